@@ -1,0 +1,472 @@
+"""The paper's robosuite task family as gymnasium environments.
+
+Tasks (all with the Panda robot and robosuite's shaped rewards):
+
+==============  ======  ======================  =============================================
+task            env     original action space   what differs
+==============  ======  ======================  =============================================
+door            Door    JOINT_TORQUE + gripper  base task of Exp1 (paper Sec. V-A)
+door_damped     Door    JOINT_TORQUE + gripper  hinge damping x5: the paper's Door transfer (Exp2)
+door_osc        Door    OSC_POSE + gripper      analytical action space (prior work, not run in the paper)
+wipe            Wipe    JOINT_POSITION          base task of Exp1
+wipe_circles    Wipe    JOINT_POSITION          dirt on random circles: the paper's Wipe transfer (Exp2)
+wipe_osc        Wipe    OSC_POSE                analytical action space (prior work, not run in the paper)
+==============  ======  ======================  =============================================
+
+Observation: one flat float32 vector ``[s_r, s_nr]``. The robot state ``s_r`` (the paper's SR(s),
+Sec. IV-A) is its leading slice, robosuite's named proprioceptive observables in this order:
+
+    robot0_joint_pos_sin (7), robot0_joint_pos_cos (7), robot0_joint_vel (7, rad/s),
+    robot0_eef_pos (3, m, world frame), robot0_eef_quat (4, xyzw),
+    robot0_gripper_qpos (2, m), robot0_gripper_qvel (2, m/s)      [Door only: Wipe's tool has no joints]
+
+so ``robot_state_dim`` is 32 on Door tasks and 28 on Wipe tasks. The rest ``s_nr`` is
+``robot0_contact`` (Wipe only) followed by robosuite's ``object-state`` vector.
+``robot_state(obs, task)`` returns the slice for one observation ``(d,)`` or a batch ``(..., d)``;
+``observation_layout(task)`` names every slice.
+
+Episode ends: reaching the horizon is reported as ``truncated`` (a time limit, so SAC keeps
+bootstrapping; robosuite's GymWrapper reports it as termination). Wipe's early terminations
+(arm collision, joint limit, all dirt wiped) are ``terminated``.
+
+Training-speed choices (REFERENCE.md, measured): no offscreen renderer unless ``render=True``;
+``hard_reset=False`` so a reset does not rebuild the MuJoCo model (~3 ms instead of ~207 ms).
+No task needs a rebuild: Wipe re-places its markers in place in ``reset_arena`` and the damped
+door's damping is re-applied at every reset.
+
+Every default below is an overridable keyword of ``make_env``; unknown keywords raise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import logging
+import os
+import sys
+import time
+from dataclasses import dataclass
+from functools import partial
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+
+TASKS: dict[str, dict[str, str]] = {
+    "door": {"env": "Door", "controller": "JOINT_TORQUE"},
+    "door_damped": {"env": "Door", "controller": "JOINT_TORQUE"},
+    "door_osc": {"env": "Door", "controller": "OSC_POSE"},
+    "wipe": {"env": "Wipe", "controller": "JOINT_POSITION"},
+    "wipe_circles": {"env": "Wipe", "controller": "JOINT_POSITION"},
+    "wipe_osc": {"env": "Wipe", "controller": "OSC_POSE"},
+}
+
+# Panda actuator torque limits (Nm), from robosuite's Panda model; used to scale the torque range.
+PANDA_TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+
+# Overridable parameters per environment, with their defaults. Comments say where each comes from.
+COMMON_DEFAULTS: dict[str, Any] = {
+    "horizon": 250,  # env steps per episode; the paper's suite used 250 on both tasks (REFERENCE.md)
+    "reward_shaping": True,  # dense shaped reward, as in the paper
+    "reward_scale": 1.0,  # robosuite's reward normalisation factor (1.0 = robosuite default)
+    "hard_reset": False,  # rebuild the MuJoCo model at every reset (slow; no task here needs it)
+    "initialization_noise": "default",  # robosuite's joint-position noise at reset ("default" = N(0, 0.02) rad)
+    "render": False,  # create the offscreen renderer (needed only for rollout clips)
+}
+DOOR_DEFAULTS: dict[str, Any] = {
+    "control_freq": 25,  # Hz; the paper's suite ran Door at 25 Hz (REFERENCE.md)
+    # Joint-torque range as a fraction of the Panda actuator limits: action 1.0 on joint j commands
+    # torque_scale * PANDA_TORQUE_LIMITS[j] on top of gravity compensation (the paper's suite
+    # applied the action as torque plus gravity compensation). robosuite's default of +-0.1 Nm
+    # does not move the arm at all (0 mm in an episode); 0.05 (4.35 Nm on the shoulder, 0.6 Nm on the wrist) lets uniform random
+    # actions move the end effector by 30-40 cm within one 250-step episode, about the 27 cm from the start pose
+    # to the handle, while 0.2 and more fling it about 1 m to its joint limits (measured; see
+    # tests/test_envs.py::test_random_torques_move_the_arm) without flinging it into its limits.
+    "torque_scale": 0.05,
+    "hinge_damping_scale": 1.0,  # multiplier on robosuite's door hinge damping (0.1); door_damped uses 5
+    "use_latch": False,  # robosuite's latch (the handle must be turned first); off as in robosuite's default
+}
+WIPE_DEFAULTS: dict[str, Any] = {
+    "control_freq": 100,  # Hz; the paper's suite ran Wipe at 100 Hz (REFERENCE.md)
+    "num_markers": 10,  # dirt markers; the paper's suite used 10 (robosuite's default is 100)
+    "joint_delta": 0.05,  # rad per step at action 1.0 (JOINT_POSITION output range; paper's suite)
+    "kp": 50.0,  # joint-position controller stiffness (paper's suite), damping ratio 1
+    "early_terminations": True,  # robosuite's Wipe default: stop on collision / joint limit / success
+}
+CIRCLE_DEFAULTS: dict[str, Any] = {
+    "n_circles": 1,  # number of dirt circles; markers are split evenly among them
+    "radius_range": (0.04, 0.08),  # m; each circle's radius is drawn uniformly from this range
+}
+_CONTROLLER_KEYS = {"JOINT_TORQUE": {"torque_scale"}, "JOINT_POSITION": {"joint_delta", "kp"}, "OSC_POSE": set()}
+
+ROBOT_STATE_KEYS: dict[str, list[tuple[str, int]]] = {
+    "Door": [
+        ("robot0_joint_pos_sin", 7), ("robot0_joint_pos_cos", 7), ("robot0_joint_vel", 7),
+        ("robot0_eef_pos", 3), ("robot0_eef_quat", 4), ("robot0_gripper_qpos", 2), ("robot0_gripper_qvel", 2),
+    ],
+    "Wipe": [
+        ("robot0_joint_pos_sin", 7), ("robot0_joint_pos_cos", 7), ("robot0_joint_vel", 7),
+        ("robot0_eef_pos", 3), ("robot0_eef_quat", 4),
+    ],
+}
+# Non-robot keys that precede robosuite's "object-state" vector in the flat observation.
+EXTRA_KEYS: dict[str, list[str]] = {"Door": [], "Wipe": ["robot0_contact"]}
+
+
+def task_defaults(task: str) -> dict[str, Any]:
+    """All overridable parameters of ``task`` with their defaults (a fresh dict)."""
+    spec = _task_spec(task)
+    env_defaults = DOOR_DEFAULTS if spec["env"] == "Door" else WIPE_DEFAULTS
+    out = {**COMMON_DEFAULTS, **env_defaults}
+    allowed_controller = set().union(*_CONTROLLER_KEYS.values()) - _CONTROLLER_KEYS[spec["controller"]]
+    for key in allowed_controller:
+        out.pop(key, None)
+    if task == "door_damped":
+        out["hinge_damping_scale"] = 5.0  # the paper's Door transfer: damping x5 (Sec. V-B, Exp2)
+    if task == "wipe_circles":
+        out.update(CIRCLE_DEFAULTS)
+    return out
+
+
+def _task_spec(task: str) -> dict[str, str]:
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid tasks: {sorted(TASKS)}")
+    return TASKS[task]
+
+
+def resolve_params(task: str, overrides: dict[str, Any]) -> dict[str, Any]:
+    """Defaults of ``task`` updated with ``overrides``; unknown keys raise ValueError naming the valid ones."""
+    params = task_defaults(task)
+    unknown = sorted(set(overrides) - set(params))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {unknown} for task {task!r}; valid: {sorted(params)}")
+    params.update(overrides)
+    if task == "wipe_circles":
+        lo, hi = params["radius_range"]
+        if not 0 < lo <= hi:
+            raise ValueError(f"radius_range must satisfy 0 < low <= high, got {params['radius_range']}")
+        if params["n_circles"] < 1 or params["num_markers"] < 3 * params["n_circles"]:
+            raise ValueError("wipe_circles needs n_circles >= 1 and at least 3 markers per circle")
+    if params["horizon"] < 1 or params["control_freq"] <= 0:
+        raise ValueError(f"horizon and control_freq must be positive, got {params['horizon']}, {params['control_freq']}")
+    return params
+
+
+# --------------------------------------------------------------------------------------------
+# Observation layout and robot state
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ObsLayout:
+    """Named slices of a task's flat observation vector."""
+
+    slices: dict[str, slice]  # observable name -> slice of the flat vector
+    robot_state: slice  # the robot state s_r (leading slice)
+    dim: int  # total observation length
+
+
+_LAYOUTS: dict[str, ObsLayout] = {}
+
+
+def observation_layout(task: str) -> ObsLayout:
+    """The named slices of ``task``'s observation (computed once per process from a real env)."""
+    if task not in _LAYOUTS:
+        env = make_env(task)
+        env.close()
+    return _LAYOUTS[task]
+
+
+def robot_state_dim(task: str) -> int:
+    """Length of the robot state s_r of ``task`` (32 on Door tasks, 28 on Wipe tasks)."""
+    return sum(n for _, n in ROBOT_STATE_KEYS[_task_spec(task)["env"]])
+
+
+def robot_state(obs: np.ndarray, task: str) -> np.ndarray:
+    """The robot state s_r of one observation ``(d,)`` or a batch ``(..., d)``: the leading slice.
+
+    Raises ValueError when the last axis is not ``task``'s observation length.
+    """
+    obs = np.asarray(obs)
+    layout = observation_layout(task)
+    if obs.shape[-1:] != (layout.dim,):
+        raise ValueError(f"observation for task {task!r} must have last dim {layout.dim}, got shape {obs.shape}")
+    return obs[..., layout.robot_state]
+
+
+# --------------------------------------------------------------------------------------------
+# robosuite construction
+# --------------------------------------------------------------------------------------------
+
+
+def _import_robosuite() -> None:
+    """Import robosuite quietly: it warns at import about optional robots and IK we never use,
+    and logs at INFO at every env creation. Errors still show."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (REFERENCE.md)
+    log = logging.getLogger("robosuite_logs")
+    if "robosuite" not in sys.modules:
+        log.disabled = True
+        import robosuite  # noqa: F401
+
+        log.disabled = False
+    log.setLevel(logging.ERROR)
+
+
+def _controller_config(controller: str, params: dict[str, Any]) -> dict[str, Any]:
+    """robosuite composite controller config: BASIC with the right arm's part controller replaced."""
+    from robosuite.controllers import load_composite_controller_config, load_part_controller_config
+
+    cfg = load_composite_controller_config(controller="BASIC")
+    part = load_part_controller_config(default_controller=controller)
+    if controller == "JOINT_TORQUE":
+        limit = params["torque_scale"] * PANDA_TORQUE_LIMITS
+        part.update(output_max=limit.tolist(), output_min=(-limit).tolist())
+    elif controller == "JOINT_POSITION":
+        delta = params["joint_delta"]
+        part.update(output_max=delta, output_min=-delta, kp=params["kp"], damping_ratio=1)
+    part["gripper"] = {"type": "GRIP"}  # robosuite asserts without a gripper entry
+    # Only the Panda's right arm exists; robosuite warns about every other body part it skips.
+    cfg["body_parts"] = {"right": part}
+    return cfg
+
+
+def _robosuite_classes() -> dict[str, type]:
+    """robosuite env classes keyed by name, including the two transfer variants defined here."""
+    from robosuite.environments.manipulation.door import Door
+    from robosuite.environments.manipulation.wipe import Wipe
+
+    from laser_lib.tasks import CirclesWipe, DampedDoor
+
+    return {"Door": Door, "Wipe": Wipe, "DampedDoor": DampedDoor, "CirclesWipe": CirclesWipe}
+
+
+def _make_robosuite(task: str, params: dict[str, Any], seed: int | None):
+    _import_robosuite()
+    spec = _task_spec(task)
+    classes = _robosuite_classes()
+    kwargs: dict[str, Any] = dict(
+        robots="Panda",
+        controller_configs=_controller_config(spec["controller"], params),
+        has_renderer=False,
+        has_offscreen_renderer=params["render"],
+        use_camera_obs=False,
+        reward_shaping=params["reward_shaping"],
+        reward_scale=params["reward_scale"],
+        control_freq=params["control_freq"],
+        horizon=params["horizon"],
+        hard_reset=params["hard_reset"],
+        initialization_noise=params["initialization_noise"],
+        seed=seed,
+    )
+    if spec["env"] == "Door":
+        cls = classes["DampedDoor"]
+        kwargs.update(use_latch=params["use_latch"], hinge_damping_scale=params["hinge_damping_scale"])
+    else:
+        from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG
+
+        task_config = dict(DEFAULT_WIPE_CONFIG, num_markers=params["num_markers"],
+                           early_terminations=params["early_terminations"])
+        kwargs["task_config"] = task_config
+        cls = classes["Wipe"]
+        if task == "wipe_circles":
+            cls = classes["CirclesWipe"]
+            kwargs.update(n_circles=params["n_circles"], radius_range=tuple(params["radius_range"]))
+    with contextlib.redirect_stdout(io.StringIO()):
+        return cls(**kwargs)
+
+
+class TaskEnv(gym.Env):
+    """A robosuite task as a gymnasium env with a flat float32 observation ``[s_r, s_nr]``.
+
+    Attributes:
+        task: task name (a key of ``TASKS``).
+        params: the resolved parameters (defaults plus overrides).
+        sim_env: the wrapped robosuite environment.
+        layout: named slices of the observation.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, task: str, seed: int | None = None, render_mode: str | None = None, **overrides: Any):
+        self.task = task
+        self.params = resolve_params(task, overrides)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if render_mode == "rgb_array":
+            self.params["render"] = True
+        self.render_mode = render_mode
+        self.sim_env = _make_robosuite(task, self.params, seed)
+        self._env_name = TASKS[task]["env"]
+        self.metadata = {**self.metadata, "render_fps": self.params["control_freq"]}
+        obs_dict = self.sim_env.reset()
+        self.layout = self._build_layout(obs_dict)
+        _LAYOUTS.setdefault(task, self.layout)
+        low, high = self.sim_env.action_spec
+        self.action_space = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.layout.dim,), dtype=np.float32)
+        if seed is not None:
+            self.action_space.seed(seed)
+        self._needs_reset = False  # the constructor's reset above starts a valid episode
+
+    def _keys(self) -> list[tuple[str, int | None]]:
+        return [*ROBOT_STATE_KEYS[self._env_name], *[(k, None) for k in EXTRA_KEYS[self._env_name]],
+                ("object-state", None)]
+
+    def _build_layout(self, obs_dict: dict[str, np.ndarray]) -> ObsLayout:
+        slices, start = {}, 0
+        for key, expected in self._keys():
+            n = int(np.size(obs_dict[key]))
+            if expected is not None and n != expected:
+                raise RuntimeError(f"robosuite observable {key} has length {n}, expected {expected}")
+            slices[key] = slice(start, start + n)
+            start += n
+        return ObsLayout(slices=slices, robot_state=slice(0, robot_state_dim(self.task)), dim=start)
+
+    def _flatten(self, obs_dict: dict[str, np.ndarray]) -> np.ndarray:
+        parts = [np.atleast_1d(np.asarray(obs_dict[key], dtype=np.float64)).ravel() for key, _ in self._keys()]
+        return np.concatenate(parts).astype(np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode. ``seed`` re-seeds robosuite's own RNG (placement, init noise, markers)."""
+        super().reset(seed=seed)
+        if seed is not None:
+            # robosuite hands the same Generator object to its placement samplers, arena and robots,
+            # so re-seed it in place rather than replacing it.
+            self.sim_env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+            self.action_space.seed(seed)
+        obs_dict = self.sim_env.reset()
+        return self._flatten(obs_dict), {}
+
+    def step(self, action: np.ndarray):
+        """One control step. Returns ``(obs, reward, terminated, truncated, info)``.
+
+        ``info["is_success"]`` is robosuite's task success at this step.
+        """
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+        obs_dict, reward, done, info = self.sim_env.step(action)
+        time_up = self.sim_env.timestep >= self.sim_env.horizon
+        # robosuite's `done` mixes the time limit with Wipe's early terminations; split them.
+        terminated = bool(done and (not time_up or self._early_termination()))
+        truncated = bool(done and not terminated)
+        info = dict(info, is_success=bool(self.sim_env._check_success()))
+        return self._flatten(obs_dict), float(reward), terminated, truncated, info
+
+    def _early_termination(self) -> bool:
+        return self._env_name == "Wipe" and self.params["early_terminations"] and bool(self.sim_env._check_terminated())
+
+    def render(self):
+        """An RGB frame (H, W, 3) uint8 from robosuite's frontview camera; needs render_mode='rgb_array'."""
+        if self.render_mode != "rgb_array":
+            raise RuntimeError("create the env with render_mode='rgb_array' to render")
+        frame = self.sim_env.sim.render(camera_name="frontview", width=256, height=256)
+        return frame[::-1].copy()  # MuJoCo's image origin is bottom-left
+
+    def close(self):
+        self.sim_env.close()
+
+
+def make_env(task: str, seed: int | None = None, **overrides: Any) -> TaskEnv:
+    """Create ``task`` (a key of ``TASKS``) as a gymnasium env.
+
+    Args:
+        task: one of ``sorted(TASKS)``.
+        seed: seeds robosuite's RNG and the action space; ``None`` leaves them unseeded.
+        **overrides: any key of ``task_defaults(task)``; also ``render_mode="rgb_array"``.
+
+    Raises:
+        ValueError: unknown task or override key (the message lists the valid ones).
+    """
+    return TaskEnv(task, seed=seed, **overrides)
+
+
+def _env_thunk(task: str, seed: int | None, overrides: dict[str, Any]) -> Callable[[], gym.Env]:
+    # Robosuite objects do not pickle: each worker builds its env from this picklable thunk.
+    return partial(make_env, task, seed, **overrides)
+
+
+def make_vec_env(task: str, n_envs: int = 16, seed: int | None = 0, vec_env: str = "subproc",
+                 start_method: str | None = None, **overrides: Any):
+    """``n_envs`` copies of ``task`` in a stable-baselines3 VecEnv (the paper ran 16 in parallel).
+
+    Env ``i`` is seeded with ``seed + i``. ``vec_env`` is ``"subproc"`` (one process per env) or
+    ``"dummy"`` (all in this process); ``start_method`` is the subprocess start method
+    (``None`` = stable-baselines3's default, forkserver). Overrides are validated here, before
+    any worker starts.
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    resolve_params(task, overrides)
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    thunks = [_env_thunk(task, None if seed is None else seed + i, overrides) for i in range(n_envs)]
+    if vec_env == "subproc":
+        venv = SubprocVecEnv(thunks, start_method=start_method)
+    elif vec_env == "dummy":
+        venv = DummyVecEnv(thunks)
+    else:
+        raise ValueError(f"vec_env must be 'subproc' or 'dummy', got {vec_env!r}")
+    if seed is not None:
+        venv.seed(seed)
+    return venv
+
+
+# --------------------------------------------------------------------------------------------
+# Throughput measurement (the main job until the experiments exist)
+# --------------------------------------------------------------------------------------------
+
+
+def measure_throughput(task: str, n_envs: int, steps: int, vec_env: str = "subproc") -> dict[str, Any]:
+    """Env steps/s of ``task`` under uniform random actions (reset time included, creation excluded)."""
+    if n_envs == 1:
+        env = make_env(task, seed=0)
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if term or trunc:
+                env.reset()
+        wall = time.perf_counter() - t0
+        env.close()
+    else:
+        venv = make_vec_env(task, n_envs=n_envs, seed=0, vec_env=vec_env)
+        venv.reset()
+        rng = np.random.default_rng(0)
+        low, high = venv.action_space.low, venv.action_space.high
+        n_vec = max(1, steps // n_envs)
+        t0 = time.perf_counter()
+        for _ in range(n_vec):
+            venv.step(rng.uniform(low, high, size=(n_envs, *low.shape)).astype(np.float32))
+        wall = time.perf_counter() - t0
+        venv.close()
+        steps = n_vec * n_envs
+    return {"task": task, "n_envs": n_envs, "vec_env": vec_env if n_envs > 1 else "none", "env_steps": steps,
+            "wall_s": round(wall, 3), "env_steps_per_s": round(steps / wall, 1), "cpu_count": os.cpu_count()}
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m laser_lib.envs --measure``: env steps/s of door and wipe, 1 and 16 envs."""
+    import pandas as pd
+    from tqdm import tqdm
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("--measure", action="store_true", help="measure env throughput")
+    parser.add_argument("--tasks", nargs="+", default=["door", "wipe"], choices=sorted(TASKS))
+    parser.add_argument("--n-envs", nargs="+", type=int, default=[1, 16])
+    parser.add_argument("--steps", type=int, default=2000, help="env steps per measurement")
+    parser.add_argument("--out", default="results/envs/throughput.csv")
+    args = parser.parse_args(argv)
+    if not args.measure:
+        parser.error("nothing to do: pass --measure")
+    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+    rows = [measure_throughput(t, n, args.steps)
+            for t, n in tqdm([(t, n) for t in args.tasks for n in args.n_envs], desc="throughput")]
+    table = pd.DataFrame(rows)
+    table.to_csv(args.out, index=False)
+    print(table.to_string(index=False))
+
+
+if __name__ == "__main__":
+    main()
