@@ -382,26 +382,42 @@ def make_env(task: str, seed: int | None = None, **overrides: Any) -> TaskEnv:
     return TaskEnv(task, seed=seed, **overrides)
 
 
-def _env_thunk(task: str, seed: int | None, overrides: dict[str, Any]) -> Callable[[], gym.Env]:
+def _build_env(task: str, seed: int | None, overrides: dict[str, Any], laser_path: str | None) -> gym.Env:
+    env = make_env(task, seed, **overrides)
+    if laser_path is None:
+        return env
+    from laser_lib.wrappers import wrap_with_laser
+
+    return wrap_with_laser(env, laser_path)
+
+
+def _env_thunk(task: str, seed: int | None, overrides: dict[str, Any],
+               laser_path: str | None = None) -> Callable[[], gym.Env]:
     # Robosuite objects do not pickle: each worker builds its env from this picklable thunk.
-    return partial(make_env, task, seed, **overrides)
+    return partial(_build_env, task, seed, overrides, laser_path)
 
 
 def make_vec_env(task: str, n_envs: int = 16, seed: int | None = 0, vec_env: str = "subproc",
-                 start_method: str | None = None, **overrides: Any):
+                 start_method: str | None = None, laser_path: str | None = None, **overrides: Any):
     """``n_envs`` copies of ``task`` in a stable-baselines3 VecEnv (the paper ran 16 in parallel).
 
     Env ``i`` is seeded with ``seed + i``. ``vec_env`` is ``"subproc"`` (one process per env) or
     ``"dummy"`` (all in this process); ``start_method`` is the subprocess start method
-    (``None`` = stable-baselines3's default, forkserver). Overrides are validated here, before
-    any worker starts.
+    (``None`` = stable-baselines3's default, forkserver). With ``laser_path`` (a LASER checkpoint)
+    every env is wrapped in ``LatentActionWrapper`` inside its worker. Overrides and the
+    checkpoint are validated here, before any worker starts.
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     resolve_params(task, overrides)
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
-    thunks = [_env_thunk(task, None if seed is None else seed + i, overrides) for i in range(n_envs)]
+    if laser_path is not None:
+        from laser_lib.laser import Laser
+        from laser_lib.wrappers import check_laser_fits_task
+
+        check_laser_fits_task(Laser.load(laser_path), task)
+    thunks = [_env_thunk(task, None if seed is None else seed + i, overrides, laser_path) for i in range(n_envs)]
     if vec_env == "subproc":
         venv = SubprocVecEnv(thunks, start_method=start_method)
     elif vec_env == "dummy":

@@ -1,0 +1,430 @@
+"""SAC (stable-baselines3) in the original, LASER or OSC action space, with curves and checkpoints.
+
+One run = one task x action space x seed, trained for ``total_steps`` env steps on ``n_envs``
+parallel envs (the paper used 16, Sec. V-A). A run directory holds:
+
+    curve.csv                 one row per evaluation (CURVE_COLUMNS), written atomically
+    checkpoints/step_<N>/     model.zip (policy, critics, optimisers), replay_buffer.pkl,
+                              curve.csv, state.json; written to a temp folder, then renamed
+    model_final.zip           the final policy
+    run.json                  the resolved TrainConfig
+
+Evaluation: every ``eval_every`` env steps (and always at step 0, where the paper reads its
+zero-shot claims) the deterministic policy runs ``eval_episodes`` episodes on a separate env whose
+episode seeds are the same at every evaluation, so curve points differ only by the policy.
+
+Resume: ``train(cfg, resume=True)`` continues from the latest complete checkpoint; evaluations
+after it are recomputed, so the curve has no gap and no duplicated step. Interrupted episodes
+restart (the vector env is reset), which is the only difference from an uninterrupted run.
+
+Expert data (``collect``): roll a trained policy out for N episodes into a ``TransitionDataset``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
+from laser_lib.seeding import seed_everything
+
+CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps", "return_mean",
+                 "return_std", "success_rate", "episodes", "wall_s"]
+ACTION_SPACES = ("original", "laser", "osc")
+OSC_TWINS = {"door": "door_osc", "wipe": "wipe_osc"}  # the analytical baseline of each base task
+
+
+@dataclass
+class SACConfig:
+    """SAC hyperparameters. The paper gives none; these are ours (see REFERENCE.md: SB3's defaults
+    are not tuned for robosuite; published robosuite SAC runs used lr ~5e-4-1e-3, batch 128 and
+    target updates every few steps)."""
+
+    net_arch: tuple[int, ...] = (256, 256)  # hidden sizes of actor and both critics
+    learning_rate: float = 5e-4  # Adam lr of actor, critics and entropy coefficient
+    batch_size: int = 128  # replay batch per gradient update
+    buffer_size: int = 1_000_000  # replay capacity (transitions)
+    gamma: float = 0.99  # discount
+    tau: float = 0.005  # Polyak factor of the target critics
+    ent_coef: str | float = "auto"  # "auto" tunes the entropy coefficient to target_entropy
+    target_entropy: str | float = "auto"  # "auto" = -action_dim
+    learning_starts: int = 2_000  # env steps of uniform random actions before the first update
+    gradient_steps: int = 8  # updates per vector step; with 16 envs, 8 = update-to-data 1/2
+    target_update_interval: int = 5  # gradient steps between target-critic updates
+
+    def __post_init__(self) -> None:
+        self.net_arch = tuple(int(h) for h in self.net_arch)
+        if self.learning_rate <= 0 or self.batch_size < 1 or self.gradient_steps < 1:
+            raise ValueError("learning_rate, batch_size and gradient_steps must be positive")
+
+
+@dataclass
+class TrainConfig:
+    """One SAC run."""
+
+    task: str  # a key of envs.TASKS; with action_space="osc", its OSC twin is used (door -> door_osc)
+    run_dir: str  # folder of this run's curve, checkpoints and final model
+    action_space: str = "original"  # "original", "laser" (needs laser_path) or "osc"
+    laser_path: str | None = None  # LASER checkpoint (laser.Laser.save) for action_space="laser"
+    variant: str = ""  # label on the curve (e.g. the LASER variant); defaults to the action space
+    total_steps: int = 100_000  # env steps (summed over the parallel envs)
+    n_envs: int = 16  # parallel envs (paper: 16)
+    seed: int = 0  # seeds Python, NumPy, torch, SAC and envs (env i gets seed + i)
+    eval_every: int = 10_000  # env steps between evaluations
+    eval_episodes: int = 5  # deterministic-policy episodes per evaluation
+    checkpoint_every: int = 25_000  # env steps between checkpoints
+    keep_checkpoints: int = 2  # newest checkpoints kept on disk
+    run_id: str = ""  # id on the curve; defaults to the run folder's name
+    vec_env: str = "subproc"  # "subproc" (a process per env) or "dummy" (one process)
+    env_overrides: dict[str, Any] = field(default_factory=dict)  # make_env overrides (e.g. horizon)
+    sac: SACConfig = field(default_factory=SACConfig)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.sac, dict):
+            self.sac = SACConfig(**self.sac)
+        if self.action_space not in ACTION_SPACES:
+            raise ValueError(f"action_space must be one of {ACTION_SPACES}, got {self.action_space!r}")
+        if self.task not in TASKS:
+            raise ValueError(f"unknown task {self.task!r}; valid tasks: {sorted(TASKS)}")
+        if self.action_space == "laser" and not self.laser_path:
+            raise ValueError("action_space='laser' needs laser_path")
+        if self.action_space == "laser" and not Path(self.laser_path).is_file():
+            raise FileNotFoundError(f"LASER checkpoint not found: {self.laser_path}")
+        _ = self.env_task  # raises when action_space="osc" and the task has no OSC twin
+        for name in ("total_steps", "n_envs", "eval_every", "eval_episodes", "checkpoint_every", "keep_checkpoints"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        self.variant = self.variant or self.action_space
+        self.run_id = self.run_id or Path(self.run_dir).name
+
+    @property
+    def env_task(self) -> str:
+        """The task the env is built as: the OSC twin for action_space='osc'."""
+        if self.action_space != "osc" or self.task.endswith("_osc"):
+            return self.task
+        if self.task not in OSC_TWINS:
+            raise ValueError(f"no OSC twin for task {self.task!r}; OSC runs exist for {sorted(OSC_TWINS)}")
+        return OSC_TWINS[self.task]
+
+
+# --------------------------------------------------------------------------------------------
+# Atomic files and checkpoints
+# --------------------------------------------------------------------------------------------
+
+
+def write_csv_atomic(frame: pd.DataFrame, path: Path) -> None:
+    """Write ``frame`` to ``path`` through a temp file and rename (never a half-written curve)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    frame.to_csv(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def latest_checkpoint(run_dir: Path) -> Path | None:
+    """Newest complete checkpoint folder (one with state.json) of a run, or None."""
+    folders = sorted((run_dir / "checkpoints").glob("step_*"))
+    complete = [f for f in folders if (f / "state.json").is_file()]
+    return complete[-1] if complete else None
+
+
+def _save_checkpoint(model, run_dir: Path, curve: pd.DataFrame, state: dict[str, Any], keep: int) -> Path:
+    root = run_dir / "checkpoints"
+    root.mkdir(parents=True, exist_ok=True)
+    final = root / f"step_{model.num_timesteps:010d}"
+    tmp = Path(tempfile.mkdtemp(prefix=".tmp_", dir=root))
+    model.save(tmp / "model.zip")
+    model.save_replay_buffer(tmp / "replay_buffer.pkl")
+    curve.to_csv(tmp / "curve.csv", index=False)
+    (tmp / "state.json").write_text(json.dumps(state))  # written last: marks the folder complete
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(tmp, final)
+    for old in sorted(root.glob("step_*"))[:-keep]:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+# --------------------------------------------------------------------------------------------
+# Training
+# --------------------------------------------------------------------------------------------
+
+
+def _make_train_env(cfg: TrainConfig):
+    return make_vec_env(cfg.env_task, n_envs=cfg.n_envs, seed=cfg.seed, vec_env=cfg.vec_env,
+                        laser_path=cfg.laser_path if cfg.action_space == "laser" else None, **cfg.env_overrides)
+
+
+def _make_eval_env(cfg: TrainConfig):
+    env = make_env(cfg.env_task, seed=cfg.seed + 10_000, **cfg.env_overrides)
+    if cfg.action_space == "laser":
+        from laser_lib.wrappers import wrap_with_laser
+
+        env = wrap_with_laser(env, cfg.laser_path)
+    return env
+
+
+def evaluate(model, env, episodes: int, seed: int) -> dict[str, float]:
+    """Deterministic-policy return over ``episodes`` episodes whose reset seeds are seed, seed+1, ...
+
+    Returns return_mean, return_std (sum of rewards per episode), success_rate (robosuite's
+    success at any step of the episode) and episodes.
+    """
+    returns, successes = [], []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        total, success, done = 0.0, False, False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += reward
+            success = success or bool(info.get("is_success", False))
+            done = terminated or truncated
+        returns.append(total)
+        successes.append(success)
+    return {"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)),
+            "success_rate": float(np.mean(successes)), "episodes": episodes}
+
+
+def _build_model(cfg: TrainConfig, venv):
+    from stable_baselines3 import SAC
+
+    s = cfg.sac
+    return SAC("MlpPolicy", venv, learning_rate=s.learning_rate, buffer_size=s.buffer_size,
+               learning_starts=s.learning_starts, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma,
+               train_freq=1, gradient_steps=s.gradient_steps, ent_coef=s.ent_coef,
+               target_entropy=s.target_entropy, target_update_interval=s.target_update_interval,
+               policy_kwargs={"net_arch": list(s.net_arch)}, seed=cfg.seed, device="cpu", verbose=0)
+
+
+def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[dict], state: dict):
+    """An SB3 callback that evaluates and checkpoints on the run's schedule (built lazily: SB3 import)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CurveCallback(BaseCallback):
+        def _on_training_start(self) -> None:
+            self._t0 = time.perf_counter() - state["wall_s"]
+            if not curve_rows:
+                self._evaluate()
+
+        def _evaluate(self) -> None:
+            steps = int(self.model.num_timesteps)
+            row = {"run_id": cfg.run_id, "task": cfg.task, "action_space": cfg.action_space,
+                   "variant": cfg.variant, "seed": cfg.seed, "env_steps": steps,
+                   **evaluate(self.model, eval_env, cfg.eval_episodes, seed=cfg.seed + 20_000)}
+            row["wall_s"] = round(time.perf_counter() - self._t0, 2)
+            curve_rows.append(row)
+            state["next_eval"] = (steps // cfg.eval_every + 1) * cfg.eval_every
+            write_csv_atomic(pd.DataFrame(curve_rows, columns=CURVE_COLUMNS), run_dir / "curve.csv")
+
+        def _on_step(self) -> bool:
+            steps = self.model.num_timesteps
+            if steps >= state["next_eval"]:
+                self._evaluate()
+            if steps >= state["next_checkpoint"]:
+                state["next_checkpoint"] = (steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+                state["wall_s"] = time.perf_counter() - self._t0
+                _save_checkpoint(self.model, run_dir, pd.DataFrame(curve_rows, columns=CURVE_COLUMNS),
+                                 dict(state, num_timesteps=int(steps)), cfg.keep_checkpoints)
+            return True
+
+        def _on_training_end(self) -> None:
+            if not curve_rows or curve_rows[-1]["env_steps"] < self.model.num_timesteps:
+                self._evaluate()
+            state["wall_s"] = time.perf_counter() - self._t0
+
+    return CurveCallback()
+
+
+def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.DataFrame:
+    """Train SAC as ``cfg`` says; return the reward curve (CURVE_COLUMNS, one row per evaluation).
+
+    With ``resume=True`` and a checkpoint in ``cfg.run_dir``, continue from it; otherwise start
+    fresh (an existing curve in the folder is replaced).
+    """
+    from stable_baselines3 import SAC
+
+    run_dir = Path(cfg.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "run.json").write_text(json.dumps(asdict(cfg), indent=1, default=str))
+    seed_everything(cfg.seed)
+    venv = _make_train_env(cfg)
+    eval_env = _make_eval_env(cfg)
+    ckpt = latest_checkpoint(run_dir) if resume else None
+    if ckpt is None:
+        model = _build_model(cfg, venv)
+        curve_rows: list[dict] = []
+        state = {"next_eval": 0, "next_checkpoint": cfg.checkpoint_every, "wall_s": 0.0}
+    else:
+        model = SAC.load(ckpt / "model.zip", env=venv, device="cpu")
+        model.load_replay_buffer(ckpt / "replay_buffer.pkl")
+        curve_rows = pd.read_csv(ckpt / "curve.csv").to_dict("records")
+        state = json.loads((ckpt / "state.json").read_text())
+    callback = _curve_callback(cfg, run_dir, eval_env, curve_rows, state)
+    remaining = max(cfg.total_steps - model.num_timesteps, 0)
+    try:
+        model.learn(remaining, callback=callback, reset_num_timesteps=ckpt is None, progress_bar=progress)
+    finally:
+        venv.close()
+        eval_env.close()
+    model.save(run_dir / "model_final.zip")
+    curve = pd.DataFrame(curve_rows, columns=CURVE_COLUMNS)
+    write_csv_atomic(curve, run_dir / "curve.csv")
+    return curve
+
+
+# --------------------------------------------------------------------------------------------
+# Expert data
+# --------------------------------------------------------------------------------------------
+
+
+def collect(model_path: str | Path, task: str, episodes: int, seed: int = 0, n_envs: int = 16,
+            deterministic: bool = False, progress: bool = True, **env_overrides: Any):
+    """Roll the SAC policy at ``model_path`` out for ``episodes`` episodes on ``task``.
+
+    Actions are sampled from the policy (``deterministic=False``, default) so the data covers the
+    expert's action distribution, not only its mode. Returns a ``TransitionDataset`` with obs,
+    robot_state, action (original units), next_robot_state, next_obs, reward, done, episode, and
+    metadata: task, source (the checkpoint), seed, the expert's return mean/std over these episodes.
+    """
+    from stable_baselines3 import SAC
+    from tqdm import tqdm
+
+    from laser_lib.data import TransitionDataset
+
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    model_path = Path(model_path)
+    if not model_path.is_file():
+        raise FileNotFoundError(f"expert checkpoint not found: {model_path}")
+    seed_everything(seed)
+    n_envs = min(n_envs, episodes)
+    venv = make_vec_env(task, n_envs=n_envs, seed=seed, vec_env="subproc" if n_envs > 1 else "dummy",
+                        **env_overrides)
+    model = SAC.load(model_path, device="cpu")
+    rows: dict[str, list] = {k: [] for k in ("obs", "action", "next_obs", "reward", "done", "episode")}
+    episode_ids = np.arange(n_envs)  # the episode each env is currently running
+    next_id, returns, ep_return = n_envs, [], np.zeros(n_envs)
+    obs = venv.reset()
+    bar = tqdm(total=episodes, desc=f"collect {task}", disable=not progress)
+    while len(returns) < episodes:
+        action, _ = model.predict(obs, deterministic=deterministic)
+        next_obs, reward, done, infos = venv.step(action)
+        for i in range(n_envs):
+            if episode_ids[i] >= episodes:
+                continue  # this env's episode is beyond the requested count
+            true_next = infos[i]["terminal_observation"] if done[i] else next_obs[i]
+            for key, value in (("obs", obs[i]), ("action", action[i]), ("next_obs", true_next),
+                               ("reward", reward[i]), ("done", done[i]), ("episode", episode_ids[i])):
+                rows[key].append(value)
+            ep_return[i] += reward[i]
+            if done[i]:
+                returns.append(ep_return[i])
+                ep_return[i], episode_ids[i], next_id = 0.0, next_id, next_id + 1
+                bar.update(1)
+        obs = next_obs
+    bar.close()
+    venv.close()
+    arrays = {k: np.asarray(v) for k, v in rows.items()}
+    return TransitionDataset(
+        robot_state=robot_state(arrays["obs"], task).astype(np.float32),
+        action=arrays["action"].astype(np.float32),
+        next_robot_state=robot_state(arrays["next_obs"], task).astype(np.float32),
+        obs=arrays["obs"].astype(np.float32), next_obs=arrays["next_obs"].astype(np.float32),
+        reward=arrays["reward"].astype(np.float32), done=arrays["done"].astype(bool),
+        episode=arrays["episode"].astype(np.int64),
+        metadata={"task": task, "source": f"expert:{model_path}", "seed": seed, "episodes": episodes,
+                  "deterministic": deterministic, "expert_return_mean": float(np.mean(returns)),
+                  "expert_return_std": float(np.std(returns))})
+
+
+# --------------------------------------------------------------------------------------------
+# Command line: one entry per step, so each can run outside a notebook
+# --------------------------------------------------------------------------------------------
+
+
+def fit_laser(data_path: str | Path, out: str | Path, **config: Any) -> pd.DataFrame:
+    """Fit a LASER (``laser.LaserConfig(**config)``) on the dataset at ``data_path``; save to ``out``."""
+    from laser_lib.data import TransitionDataset
+    from laser_lib.laser import Laser, LaserConfig
+
+    data = TransitionDataset.load(data_path)
+    laser = Laser(LaserConfig(**config), action_dim=data.action_dim, robot_state_dim=data.robot_state_dim,
+                  task=data.metadata.get("task"))
+    history = laser.fit(data)
+    laser.save(out)
+    return history
+
+
+def _parse_sets(pairs: list[str]) -> dict[str, Any]:
+    """``["key=value", ...]`` -> dict, values parsed as JSON where they parse (numbers, lists, true)."""
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep:
+            raise SystemExit(f"--set expects key=value, got {pair!r}")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m laser_lib.agents", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    tr = sub.add_parser("train", help="train SAC; writes curve.csv, checkpoints and model_final.zip")
+    tr.add_argument("--task", required=True, choices=sorted(TASKS))
+    tr.add_argument("--run-dir", required=True)
+    tr.add_argument("--action-space", default="original", choices=ACTION_SPACES)
+    tr.add_argument("--laser", dest="laser_path", help="LASER checkpoint for --action-space laser")
+    tr.add_argument("--variant", default="")
+    tr.add_argument("--steps", dest="total_steps", type=int, default=100_000)
+    tr.add_argument("--n-envs", type=int, default=16)
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--eval-every", type=int, default=10_000)
+    tr.add_argument("--eval-episodes", type=int, default=5)
+    tr.add_argument("--checkpoint-every", type=int, default=25_000)
+    tr.add_argument("--resume", action="store_true", help="continue from the latest checkpoint")
+    tr.add_argument("--sac", nargs="*", default=[], metavar="KEY=VALUE", help="SACConfig fields")
+    tr.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE", help="make_env overrides")
+    co = sub.add_parser("collect", help="roll an expert out into a TransitionDataset (.npz)")
+    co.add_argument("--expert", required=True, help="SAC model.zip")
+    co.add_argument("--task", required=True, choices=sorted(TASKS))
+    co.add_argument("--episodes", type=int, default=1000)
+    co.add_argument("--out", required=True)
+    co.add_argument("--seed", type=int, default=0)
+    co.add_argument("--n-envs", type=int, default=16)
+    co.add_argument("--deterministic", action="store_true")
+    fl = sub.add_parser("fit-laser", help="fit a LASER on a TransitionDataset")
+    fl.add_argument("--data", required=True)
+    fl.add_argument("--out", required=True)
+    fl.add_argument("--config", nargs="*", default=[], metavar="KEY=VALUE", help="LaserConfig fields")
+    args = parser.parse_args(argv)
+    if args.command == "train":
+        fields = {k: v for k, v in vars(args).items() if k not in ("command", "resume", "sac", "env")}
+        cfg = TrainConfig(**fields, sac=SACConfig(**_parse_sets(args.sac)), env_overrides=_parse_sets(args.env))
+        curve = train(cfg, resume=args.resume, progress=True)
+        print(curve.to_string(index=False))
+    elif args.command == "collect":
+        data = collect(args.expert, args.task, args.episodes, seed=args.seed, n_envs=args.n_envs,
+                       deterministic=args.deterministic)
+        data.save(args.out)
+        print(f"{len(data)} transitions -> {args.out}; expert return "
+              f"{data.metadata['expert_return_mean']:.2f} +- {data.metadata['expert_return_std']:.2f}")
+    else:
+        history = fit_laser(args.data, args.out, **_parse_sets(args.config))
+        print(history.tail(2).to_string(index=False))
+
+
+if __name__ == "__main__":
+    main()
