@@ -1,0 +1,275 @@
+"""Tests of laser_lib.laser on a synthetic task whose true latent action space is 2-D.
+
+Synthetic data (seeded): s_r ~ N(0, I_8); task coordinates c ~ U(-1, 1)^2; the action
+a = A(s_r) c + 0.01 noise in R^7 with a state-dependent embedding A(s_r) = A0 + sum_k s_r[k] A_k
+(A0 ~ N(0, 1), A_k ~ N(0, 0.3^2)), so the 2-D plane the actions lie in moves with s_r; and
+s_r' = s_r + B c + 0.01 noise. A state-conditioned decoder needs only the 2 coordinates; an
+unconditioned one must cover the union of planes (7-D) with 4 latents.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from laser_lib.data import TransitionDataset
+from laser_lib.laser import VARIANTS, Laser, LaserConfig, VariantSpec
+
+torch.set_num_threads(1)
+
+D_R, D_A, LATENT = 8, 7, 4
+# Learning setup for the synthetic task (not the thresholds): narrower nets and a larger step
+# than LaserConfig's defaults so that 50 epochs on 20k rows converge in seconds on one core.
+FIT = dict(latent_dim=LATENT, hidden_sizes=(128, 128), learning_rate=2e-3, epochs=50,
+           batch_size=256, progress=False, seed=0)
+
+
+def synthetic(n: int, rng: np.random.Generator, params: dict) -> TransitionDataset:
+    """n transitions of the synthetic task described in the module docstring."""
+    s = rng.standard_normal((n, D_R))
+    c = rng.uniform(-1.0, 1.0, (n, 2))
+    embed = params["A0"][None] + np.einsum("nk,kij->nij", s, params["Ak"])  # (n, 7, 2)
+    a = np.einsum("nij,nj->ni", embed, c) + 0.01 * rng.standard_normal((n, D_A))
+    s_next = s + c @ params["B"].T + 0.01 * rng.standard_normal((n, D_R))
+    return TransitionDataset(robot_state=s, action=a, next_robot_state=s_next,
+                             metadata={"task": "synthetic", "source": "synthetic", "seed": 0})
+
+
+@pytest.fixture(scope="session")
+def data() -> dict[str, TransitionDataset]:
+    rng = np.random.default_rng(0)
+    params = {"A0": rng.standard_normal((D_A, 2)), "Ak": 0.3 * rng.standard_normal((D_R, D_A, 2)),
+              "B": 0.7 * rng.standard_normal((D_R, 2))}
+    return {"train": synthetic(20_000, rng, params), "test": synthetic(5_000, rng, params)}
+
+
+@pytest.fixture(scope="session")
+def fitted(data) -> dict[str, Laser]:
+    """CDVAE (LASER) and DVAE (no state conditioning) fitted once with the same setup."""
+    models = {}
+    for variant in ("CDVAE", "DVAE"):
+        models[variant] = Laser(LaserConfig(variant=variant, **FIT), D_A, D_R)
+        models[variant].history = models[variant].fit(data["train"])
+    return models
+
+
+# ------------------------------------------------------------------------------ the table
+def test_variant_table_matches_paper():
+    assert set(VARIANTS) == {"CDVAE", "CDAE", "CVAE", "CAE", "DVAE", "DAE", "VAE", "AE"}
+    for name, spec in VARIANTS.items():
+        assert spec == VariantSpec(name.startswith("C"), "D" in name, name.endswith("VAE"))
+        assert spec.default_betas == (1.0, 1.0 if "D" in name else 0.0,
+                                      0.01 if name.endswith("VAE") else 0.0)
+    assert LaserConfig(variant="CAE", beta_kl=0.5).betas == (1.0, 0.0, 0.5)
+
+
+def test_docs_table_matches_variants():
+    doc = (Path(__file__).parents[1] / "docs" / "laser_variants.md").read_text()
+    rows = {}
+    for line in doc.splitlines():
+        cells = [c.strip().strip("`*") for c in line.strip().strip("|").split("|")]
+        if cells and cells[0] in VARIANTS:
+            rows[cells[0]] = cells[1:7]
+    assert set(rows) == set(VARIANTS)
+    yes = {"yes": True, "no": False}
+    for name, cells in rows.items():
+        spec = VARIANTS[name]
+        assert [yes[c] for c in cells[:3]] == [spec.conditioned, spec.dynamics, spec.variational]
+        assert tuple(float(c) for c in cells[3:6]) == spec.default_betas
+
+
+# ------------------------------------------------------------------------------ learning
+def test_history_has_one_row_per_epoch_and_split(fitted):
+    h = fitted["CDVAE"].history
+    assert list(h.columns) == ["epoch", "split", "loss", "rec", "dyn", "kl", "r2"]
+    assert len(h) == 2 * FIT["epochs"] and set(h["split"]) == {"train", "val"}
+    assert np.isfinite(h[["loss", "rec", "dyn", "kl", "r2"]].to_numpy()).all()
+    first, last = h[h.split == "val"].iloc[0], h[h.split == "val"].iloc[-1]
+    assert last["loss"] < first["loss"]
+
+
+def test_cdvae_reconstructs_heldout_actions(fitted, data):  # (a)
+    r2 = fitted["CDVAE"].reconstruction_r2(data["test"])
+    print(f"CDVAE held-out reconstruction R^2 = {r2:.4f}")
+    assert r2 >= 0.95
+
+
+def test_cdvae_leaves_a_latent_dim_inactive(fitted, data):  # (b)
+    act = fitted["CDVAE"].latent_activity(data["test"])
+    print(act.to_string())
+    assert list(act.columns) == ["dim", "mean_kl", "mu_var", "mu_mean", "active"]
+    assert act["mean_kl"].min() < 0.05 * act["mean_kl"].max()
+    assert not act["active"].all() and act["active"].sum() >= 2  # the true latent is 2-D
+
+
+def test_unconditioned_variant_reconstructs_worse(fitted, data):  # (c)
+    r2_c = fitted["CDVAE"].reconstruction_r2(data["test"])
+    r2_no_c = fitted["DVAE"].reconstruction_r2(data["test"])
+    print(f"held-out R^2: CDVAE {r2_c:.4f}, DVAE {r2_no_c:.4f}, gap {r2_c - r2_no_c:.4f}")
+    # A gap of 0.05 R^2 and 5x the unexplained variance: no C cannot follow the moving plane.
+    assert r2_c - r2_no_c >= 0.05
+    assert 1.0 - r2_no_c >= 5.0 * (1.0 - r2_c)
+
+
+def test_dynamics_loss_trains_transition(fitted, data):  # (d)
+    test = data["test"]
+    mu, _ = fitted["CDVAE"].encode(test.action, test.robot_state)
+    pred = fitted["CDVAE"].predict_next_robot_state(test.robot_state, mu)
+    mse = ((pred - test.next_robot_state) ** 2).sum(1).mean()
+    total_var = test.next_robot_state.var(0).sum()
+    copy_mse = ((test.robot_state - test.next_robot_state) ** 2).sum(1).mean()
+    print(f"transition MSE {mse:.4f}, s_r' = s_r baseline {copy_mse:.4f}, "
+          f"total var {total_var:.3f}")
+    assert copy_mse > 0.1 * total_var  # the threshold is not met by ignoring z
+    assert mse < 0.1 * total_var
+
+
+def test_save_load_round_trip(fitted, data, tmp_path):  # (e)
+    model, test = fitted["CDVAE"], data["test"]
+    path = model.save(tmp_path / "laser.pt")
+    loaded = Laser.load(path, expected_task="synthetic")
+    mu, std = model.encode(test.action, test.robot_state)
+    assert np.array_equal(loaded.decode(test.robot_state, mu), model.decode(test.robot_state, mu))
+    mu2, std2 = loaded.encode(test.action, test.robot_state)
+    assert np.array_equal(mu, mu2) and np.array_equal(std, std2)
+    assert loaded.task == "synthetic" and loaded.config == model.config
+    assert (loaded.latent_dim, loaded.action_dim, loaded.robot_state_dim) == (LATENT, D_A, D_R)
+
+
+def test_same_seed_same_history(data):  # (f)
+    small = data["train"].subset(np.arange(2_000))
+    histories = [Laser(LaserConfig(**dict(FIT, epochs=2, hidden_sizes=(32, 32), seed=s)), D_A, D_R)
+                 .fit(small) for s in (3, 3, 4)]
+    pd.testing.assert_frame_equal(histories[0], histories[1])
+    assert not histories[0]["loss"].equals(histories[2]["loss"])
+
+
+def test_loss_terms_follow_eq4(data):
+    """Recompute Eqs. 1-4 by hand on one batch (normalised units, sum over dims, batch mean)."""
+    cfg = LaserConfig(**dict(FIT, hidden_sizes=(16,), beta_rec=2.0, beta_dyn=3.0, beta_kl=0.5))
+    model = Laser(cfg, D_A, D_R)
+    model.fit_normalisers(data["train"])
+    batch = data["train"].subset(np.arange(64))
+    s, a, s1 = (torch.as_tensor(x) for x in (batch.robot_state, batch.action,
+                                             batch.next_robot_state))
+    terms = model.loss_terms(s, a, s1, generator=torch.Generator().manual_seed(5))
+    with torch.no_grad():
+        s_n = (s - model.state_mean) / model.state_std
+        a_n = (a - model.action_mean) / model.action_std
+        mu, log_std = model.encoder(torch.cat([a_n, s_n], 1)).chunk(2, 1)
+        z = mu + log_std.exp() * torch.randn(mu.shape, generator=torch.Generator().manual_seed(5))
+        rec = ((a_n - model.decoder(torch.cat([s_n, z], 1))) ** 2).sum(1).mean()
+        s1_n = (s1 - model.state_mean) / model.state_std
+        dyn = ((s1_n - s_n - model.transition(torch.cat([s_n, z], 1))) ** 2).sum(1).mean()
+        kl = (0.5 * (mu ** 2 + log_std.exp() ** 2 - 1) - log_std).sum(1).mean()
+    for name, want in (("rec", rec), ("dyn", dyn), ("kl", kl)):
+        assert torch.allclose(terms[name], want, rtol=1e-5), name
+    assert torch.allclose(terms["loss"], 2 * rec + 3 * dyn + 0.5 * kl, rtol=1e-5)
+
+
+def test_variant_without_d_does_not_train_transition(data):
+    model = Laser(LaserConfig(**dict(FIT, variant="CVAE", epochs=1, hidden_sizes=(16,))), D_A, D_R)
+    before = [p.detach().clone() for p in model.transition.parameters()]
+    history = model.fit(data["train"].subset(np.arange(1024)))
+    assert all(torch.equal(b, p) for b, p in zip(before, model.transition.parameters()))
+    assert (history["dyn"] > 0).all()  # logged although weighted 0
+
+
+# ------------------------------------------------------------------------------ bad input
+def _small(data, **changes) -> dict[str, np.ndarray]:
+    d = {k: v[:64].copy() for k, v in data["train"].arrays().items()}
+    d.update(changes)
+    return d
+
+
+def test_bad_inputs_raise_naming_the_problem(fitted, data, tmp_path):  # (g)
+    tiny = LaserConfig(**dict(FIT, epochs=1, hidden_sizes=(8,)))
+    model = Laser(tiny, D_A, D_R)
+    with pytest.raises(ValueError, match=r"action_dim mismatch: model expects 7, data has 6"):
+        model.fit(_small(data, action=np.zeros((64, 6))))
+    with pytest.raises(ValueError, match=r"robot_state_dim mismatch: model expects 8, data has 9"):
+        model.fit(_small(data, robot_state=np.zeros((64, 9)), next_robot_state=np.zeros((64, 9))))
+    bad = _small(data)
+    bad["robot_state"][5, 2] = np.nan
+    with pytest.raises(ValueError, match=r"robot_state: 1 non-finite .* row 5"):
+        model.fit(bad)
+    with pytest.raises(ValueError, match=r"unknown variant 'LASER'; valid: \['CDVAE'"):
+        LaserConfig(variant="LASER")
+    path = fitted["CDVAE"].save(tmp_path / "synthetic.pt")
+    with pytest.raises(ValueError, match=r"task 'synthetic', expected task 'Door'"):
+        Laser.load(path, expected_task="Door")
+    with pytest.raises(ValueError, match=r"z: expected shape \(N, 4\) or \(4,\), got \(3, 5\)"):
+        fitted["CDVAE"].decode(np.zeros((3, D_R)), np.zeros((3, 5)))
+    with pytest.raises(ValueError, match=r"model is for 'Wipe', data is 'synthetic'"):
+        Laser(tiny, D_A, D_R, task="Wipe").fit(data["train"].subset(np.arange(64)))
+
+
+def test_load_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="missing.pt"):
+        Laser.load(tmp_path / "missing.pt")
+    torch.save({"format": "laser-model/0"}, tmp_path / "old.pt")
+    with pytest.raises(ValueError, match=r"format 'laser-model/0' is not 'laser-model/1'"):
+        Laser.load(tmp_path / "old.pt")
+    torch.save({"format": "laser-model/1", "config": {}}, tmp_path / "partial.pt")
+    with pytest.raises(ValueError, match=r"lacks keys \['action_dim'"):
+        Laser.load(tmp_path / "partial.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match=r"not a readable LASER checkpoint"):
+        Laser.load(tmp_path / "junk.pt")
+
+
+def test_non_finite_loss_raises_floating_point_error(data):
+    model = Laser(LaserConfig(**dict(FIT, epochs=1, hidden_sizes=(8,))), D_A, D_R)
+    with torch.no_grad():
+        model.decoder[-1].bias.fill_(float("inf"))
+    with pytest.raises(FloatingPointError, match=r"non-finite rec loss .* at epoch 1"):
+        model.fit(data["train"].subset(np.arange(256)))
+
+
+# ------------------------------------------------------------------------------ API
+def test_decode_torch_is_differentiable(fitted, data):  # (h)
+    model, test = fitted["CDVAE"], data["test"]
+    s = torch.as_tensor(test.robot_state[:32])
+    z = torch.zeros(32, LATENT, requires_grad=True)
+    model.zero_grad()
+    a_hat = model.decode_torch(s, z)
+    assert a_hat.shape == (32, D_A) and a_hat.requires_grad
+    expected = model.decode(test.robot_state[:32], np.zeros((32, LATENT)))
+    np.testing.assert_allclose(a_hat.detach().numpy(), expected, rtol=1e-6, atol=1e-6)
+    a_hat.pow(2).sum().backward()
+    grads = [p.grad for p in model.decoder.parameters()]
+    assert all(g is not None and g.abs().sum() > 0 for g in grads)
+    assert z.grad is not None and z.grad.abs().sum() > 0
+    model.zero_grad()
+
+
+def test_single_rows_give_1d_arrays(fitted, data):  # (i)
+    model, test = fitted["CDVAE"], data["test"]
+    mu, std = model.encode(test.action[0], test.robot_state[0])
+    assert mu.shape == (LATENT,) and std.shape == (LATENT,) and mu.dtype == np.float32
+    a_hat = model.decode(test.robot_state[0], mu)
+    assert a_hat.shape == (D_A,) and a_hat.dtype == np.float32
+    assert model.predict_next_robot_state(test.robot_state[0], mu).shape == (D_R,)
+    batch_mu, _ = model.encode(test.action[:1], test.robot_state[:1])
+    assert np.allclose(batch_mu[0], mu, atol=1e-6)
+
+
+def test_unconditioned_variant_ignores_robot_state(fitted, data):
+    model, test = fitted["DVAE"], data["test"]
+    z = np.random.default_rng(1).standard_normal((5, LATENT)).astype(np.float32)
+    assert np.array_equal(model.decode(None, z), model.decode(test.robot_state[:5], z))
+    assert np.array_equal(model.encode(test.action[:5], None)[0],
+                          model.encode(test.action[:5], test.robot_state[:5])[0])
+
+
+def test_autoencoder_variant_is_deterministic(data):
+    model = Laser(LaserConfig(**dict(FIT, variant="CDAE", epochs=1, hidden_sizes=(16,))), D_A, D_R)
+    model.fit(data["train"].subset(np.arange(512)))
+    _, std = model.encode(data["test"].action[:10], data["test"].robot_state[:10])
+    assert np.all(std == 0)
+    act = model.latent_activity(data["test"].subset(np.arange(500)))
+    assert act["mean_kl"].isna().all() and act["active"].any()
