@@ -39,8 +39,12 @@ from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
 from laser_lib.seeding import seed_everything
 
 CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps", "return_mean",
-                 "return_std", "success_rate", "episodes", "wall_s"]
-ACTION_SPACES = ("original", "laser", "osc")
+                 "return_std", "success_rate", "episodes", "wall_s",
+                 # online LASER only (NaN otherwise): mean LASER loss terms since the last evaluation
+                 "laser_rec", "laser_dyn", "laser_kl"]
+# original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
+# osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
+ACTION_SPACES = ("original", "laser", "osc", "online")
 OSC_TWINS = {"door": "door_osc", "wipe": "wipe_osc"}  # the analytical baseline of each base task
 
 
@@ -88,6 +92,7 @@ class TrainConfig:
     vec_env: str = "subproc"  # "subproc" (a process per env) or "dummy" (one process)
     env_overrides: dict[str, Any] = field(default_factory=dict)  # make_env overrides (e.g. horizon)
     sac: SACConfig = field(default_factory=SACConfig)
+    online: dict[str, Any] = field(default_factory=dict)  # online.OnlineConfig fields (action_space="online")
 
     def __post_init__(self) -> None:
         if isinstance(self.sac, dict):
@@ -195,15 +200,29 @@ def evaluate(model, env, episodes: int, seed: int) -> dict[str, float]:
             "success_rate": float(np.mean(successes)), "episodes": episodes}
 
 
-def _build_model(cfg: TrainConfig, venv):
+def _sac_class(cfg: TrainConfig):
+    if cfg.action_space == "online":
+        from laser_lib.online import OnlineLaserSAC
+
+        return OnlineLaserSAC
     from stable_baselines3 import SAC
 
+    return SAC
+
+
+def _build_model(cfg: TrainConfig, venv):
     s = cfg.sac
-    return SAC("MlpPolicy", venv, learning_rate=s.learning_rate, buffer_size=s.buffer_size,
+    extra = {}
+    if cfg.action_space == "online":
+        from laser_lib.online import online_model_kwargs
+
+        extra = online_model_kwargs(cfg, venv)  # the LASER, its schedule and the latent policy
+    return _sac_class(cfg)("MlpPolicy", venv, learning_rate=s.learning_rate, buffer_size=s.buffer_size,
                learning_starts=s.learning_starts, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma,
                train_freq=1, gradient_steps=s.gradient_steps, ent_coef=s.ent_coef,
                target_entropy=s.target_entropy, target_update_interval=s.target_update_interval,
-               policy_kwargs={"net_arch": list(s.net_arch)}, seed=cfg.seed, device="cpu", verbose=0)
+               policy_kwargs={"net_arch": list(s.net_arch), **extra.pop("policy_kwargs", {})},
+               seed=cfg.seed, device="cpu", verbose=0, **extra)
 
 
 def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[dict], state: dict):
@@ -221,6 +240,8 @@ def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[
             row = {"run_id": cfg.run_id, "task": cfg.task, "action_space": cfg.action_space,
                    "variant": cfg.variant, "seed": cfg.seed, "env_steps": steps,
                    **evaluate(self.model, eval_env, cfg.eval_episodes, seed=cfg.seed + 20_000)}
+            # Online LASER: mean loss terms since the last evaluation (OnlineLaserSAC.pop_laser_log).
+            row.update(getattr(self.model, "pop_laser_log", dict)())
             row["wall_s"] = round(time.perf_counter() - self._t0, 2)
             curve_rows.append(row)
             state["next_eval"] = (steps // cfg.eval_every + 1) * cfg.eval_every
@@ -251,8 +272,6 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
     With ``resume=True`` and a checkpoint in ``cfg.run_dir``, continue from it; otherwise start
     fresh (an existing curve in the folder is replaced).
     """
-    from stable_baselines3 import SAC
-
     run_dir = Path(cfg.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "run.json").write_text(json.dumps(asdict(cfg), indent=1, default=str))
@@ -265,7 +284,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
         curve_rows: list[dict] = []
         state = {"next_eval": 0, "next_checkpoint": cfg.checkpoint_every, "wall_s": 0.0}
     else:
-        model = SAC.load(ckpt / "model.zip", env=venv, device="cpu")
+        model = _sac_class(cfg).load(ckpt / "model.zip", env=venv, device="cpu")
         model.load_replay_buffer(ckpt / "replay_buffer.pkl")
         curve_rows = pd.read_csv(ckpt / "curve.csv").to_dict("records")
         state = json.loads((ckpt / "state.json").read_text())
@@ -277,6 +296,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
         venv.close()
         eval_env.close()
     model.save(run_dir / "model_final.zip")
+    if hasattr(model, "save_laser"):  # online LASER: the learned space, reusable like an offline one
+        model.save_laser(run_dir / "laser_final.pt")
     curve = pd.DataFrame(curve_rows, columns=CURVE_COLUMNS)
     write_csv_atomic(curve, run_dir / "curve.csv")
     return curve

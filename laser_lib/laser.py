@@ -50,7 +50,9 @@ from laser_lib.data import TransitionDataset
 FORMAT = "laser-model/1"
 _CKPT_KEYS = ("config", "action_dim", "robot_state_dim", "task", "state_dict")
 LOG_STD_RANGE = (-10.0, 2.0)  # clamp of the encoder's log sigma, keeps exp() finite
-STD_FLOOR = 1e-6  # normaliser std floor so constant dimensions do not divide by zero
+# Normaliser std floor: near-constant dims (e.g. a quaternion component) would otherwise turn
+# numerical noise into large normalised errors that dominate L_dyn.
+STD_FLOOR = 1e-3
 ACTIVE_FRACTION = 0.05  # latent_activity: a dim is active if its score >= 5% of the largest
 PRIOR_BOX = 3.0  # latent action box of an unfitted model: +-3 sigma of the N(0, 1) prior
 BOX_MARGIN = 0.1  # fitted latent box: quantile range widened by 10% of its width on each side
