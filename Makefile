@@ -9,7 +9,9 @@ PROFILE ?= quick
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
-.PHONY: reproduce test test-slow venv clean-venv
+EXPERIMENTS := experts offline transfer online qualitative
+
+.PHONY: reproduce figures throughput test test-slow venv clean-venv
 
 venv: $(STAMP)
 
@@ -20,9 +22,18 @@ $(STAMP): environment.txt pyproject.toml
 	$(VPY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (laser .venv)" >/dev/null
 	touch $(STAMP)
 
-# Main job on the default profile. Until the experiment notebooks exist this runs what exists:
-# the task-suite throughput measurement that every later budget is planned from.
+# Main job: every experiment's sweep on $(PROFILE) (default quick), in dependency order, then
+# the aggregation into tables and figures. Finished runs are skipped, so rerunning resumes.
 reproduce: $(STAMP)
+	$(VPY) -m laser_lib.sweep $(foreach e,$(EXPERIMENTS),params/$(e).yaml) --profile $(PROFILE)
+	$(VPY) -m laser_lib.analysis --results results
+
+# Tables and figures from the results already on disk (seconds; no training).
+figures: $(STAMP)
+	$(VPY) -m laser_lib.analysis --results results
+
+# Env steps/s of the task family, single env and 16 envs.
+throughput: $(STAMP)
 	$(VPY) -m laser_lib.envs --measure --out results/envs/throughput.csv
 
 # Default test tier: everything not marked slow.

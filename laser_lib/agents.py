@@ -309,7 +309,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
 
 
 def collect(model_path: str | Path, task: str, episodes: int, seed: int = 0, n_envs: int = 16,
-            deterministic: bool = False, progress: bool = True, **env_overrides: Any):
+            deterministic: bool = False, progress: bool = True, vec_env: str = "subproc", **env_overrides: Any):
     """Roll the SAC policy at ``model_path`` out for ``episodes`` episodes on ``task``.
 
     Actions are sampled from the policy (``deterministic=False``, default) so the data covers the
@@ -329,7 +329,7 @@ def collect(model_path: str | Path, task: str, episodes: int, seed: int = 0, n_e
         raise FileNotFoundError(f"expert checkpoint not found: {model_path}")
     seed_everything(seed)
     n_envs = min(n_envs, episodes)
-    venv = make_vec_env(task, n_envs=n_envs, seed=seed, vec_env="subproc" if n_envs > 1 else "dummy",
+    venv = make_vec_env(task, n_envs=n_envs, seed=seed, vec_env=vec_env if n_envs > 1 else "dummy",
                         **env_overrides)
     model = SAC.load(model_path, device="cpu")
     rows: dict[str, list] = {k: [] for k in ("obs", "action", "next_obs", "reward", "done", "episode")}

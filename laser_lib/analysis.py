@@ -1,0 +1,255 @@
+"""Curves -> tidy tables -> summary statistics and figures.
+
+- ``load_curves(results, experiment)``: every run's curve.csv of an experiment in one tidy
+  DataFrame (one row per run x evaluation), written as ``curves.parquet`` by ``aggregate``.
+- ``summarise(curves, budgets, thresholds)``: per task x variant, IQM and 95% stratified-bootstrap
+  CI over seeds (rliable, fixed random state) of the zero-shot return (step 0), the return at
+  fixed budgets (the last evaluation at or before each budget) and the env steps to reach each
+  threshold. A seed that never reaches a threshold counts with its last evaluated step, a lower
+  bound, and the ``reached`` column says how many seeds did: the statistic is then censored.
+- ``plot_curves``: the paper's Figs. 2-4 (IQM curve and CI band per variant, a panel per task).
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+import pandas as pd
+
+BOOTSTRAP_REPS = 2000  # stratified-bootstrap resamples for the CIs
+BOOTSTRAP_SEED = 0  # fixed random state: the same curves give the same table
+
+
+def load_curves(results: str | Path, experiment: str) -> pd.DataFrame:
+    """All ``<results>/<experiment>/*/curve.csv`` in one DataFrame (empty frame if none)."""
+    paths = sorted(Path(results, experiment).glob("*/curve.csv"))
+    frames = [pd.read_csv(p) for p in paths]
+    if not frames:
+        return pd.DataFrame()
+    curves = pd.concat(frames, ignore_index=True)
+    curves.insert(0, "experiment", experiment)
+    return curves
+
+
+def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, float, float]:
+    """IQM of per-seed values and its 95% bootstrap CI: (iqm, low, high). NaN when empty."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    x = np.asarray(list(values), dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) == 0:
+        return (np.nan, np.nan, np.nan)
+    if len(x) == 1:
+        return (float(x[0]), float(x[0]), float(x[0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # arch's random_state deprecation
+        point, ci = rly.get_interval_estimates({"x": x[:, None]}, lambda s: np.array([metrics.aggregate_iqm(s)]),
+                                               reps=reps, random_state=np.random.RandomState(BOOTSTRAP_SEED))
+    return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
+
+
+def _return_at(run: pd.DataFrame, budget: int) -> float:
+    before = run[run["env_steps"] <= budget]
+    return float(before["return_mean"].iloc[-1]) if len(before) else np.nan
+
+
+def _steps_to(run: pd.DataFrame, threshold: float) -> tuple[float, bool]:
+    hit = run[run["return_mean"] >= threshold]
+    if len(hit):
+        return float(hit["env_steps"].iloc[0]), True
+    return float(run["env_steps"].iloc[-1]), False  # censored: not reached within the run
+
+
+def summarise(curves: pd.DataFrame, budgets: Iterable[int] = (),
+              thresholds: dict[str, dict[str, float]] | None = None, reps: int = BOOTSTRAP_REPS) -> pd.DataFrame:
+    """One row per (task, variant, statistic): iqm, ci_low, ci_high, seeds, reached, values.
+
+    Statistics: ``zero_shot`` (return at step 0), ``return@<budget>`` and ``steps_to[<name>]`` for
+    each threshold ``{name: {task: return}}`` (e.g. the paper's absolute 100 on Door, or a fraction
+    of the expert's final return); a task missing from a threshold's dict gets no such row.
+    """
+    thresholds = thresholds or {}
+    rows = []
+    for (task, variant), group in curves.groupby(["task", "variant"], sort=True):
+        runs = [r.sort_values("env_steps") for _, r in group.groupby("run_id")]
+        stats: dict[str, tuple[list[float], int | None]] = {
+            "zero_shot": ([_return_at(r[r["env_steps"] == 0], 0) for r in runs], None)}
+        for b in budgets:
+            stats[f"return@{int(b)}"] = ([_return_at(r, int(b)) for r in runs], None)
+        for name, per_task in thresholds.items():
+            if task not in per_task:
+                continue
+            hits = [_steps_to(r, per_task[task]) for r in runs]
+            stats[f"steps_to[{name}]"] = ([h[0] for h in hits], sum(h[1] for h in hits))
+        for stat, (values, reached) in stats.items():
+            iqm, lo, hi = iqm_ci(values, reps=reps)
+            rows.append({"task": task, "variant": variant, "statistic": stat, "iqm": iqm, "ci_low": lo,
+                         "ci_high": hi, "seeds": len(values), "reached": reached,
+                         "values": ";".join(f"{v:.4g}" for v in values)})
+    return pd.DataFrame(rows, columns=["task", "variant", "statistic", "iqm", "ci_low", "ci_high", "seeds",
+                                       "reached", "values"])
+
+
+def curve_bands(curves: pd.DataFrame, reps: int = 500) -> pd.DataFrame:
+    """Per task x variant x env_steps: IQM over seeds and its 95% CI (the curve figures' data)."""
+    rows = []
+    for (task, variant, steps), g in curves.groupby(["task", "variant", "env_steps"], sort=True):
+        iqm, lo, hi = iqm_ci(g["return_mean"], reps=reps)
+        rows.append({"task": task, "variant": variant, "env_steps": steps, "iqm": iqm, "ci_low": lo,
+                     "ci_high": hi, "seeds": len(g)})
+    return pd.DataFrame(rows)
+
+
+def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500):
+    """Return curves, one panel per task: IQM over seeds with its 95% CI band per variant."""
+    import matplotlib
+
+    matplotlib.use("Agg") if path is not None else None
+    import matplotlib.pyplot as plt
+
+    bands = curve_bands(curves, reps=reps)
+    tasks = sorted(bands["task"].unique())
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        for variant, g in bands[bands["task"] == task].groupby("variant"):
+            line, = ax.plot(g["env_steps"], g["iqm"], label=f"{variant} (n={g['seeds'].max()})")
+            ax.fill_between(g["env_steps"], g["ci_low"], g["ci_high"], color=line.get_color(), alpha=0.2)
+        ax.set(title=task, xlabel="env steps", ylabel="return (IQM, 95% CI)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+def aggregate(results: str | Path, experiment: str, budgets: Iterable[int] = (),
+              thresholds: dict[str, dict[str, float]] | None = None) -> dict[str, pd.DataFrame]:
+    """Write ``<results>/<experiment>/curves.parquet`` and ``summary.csv``; return both frames."""
+    curves = load_curves(results, experiment)
+    if curves.empty:
+        raise FileNotFoundError(f"no curves under {Path(results, experiment)}")
+    out = Path(results, experiment)
+    curves.to_parquet(out / "curves.parquet", index=False)
+    summary = summarise(curves, budgets, thresholds)
+    summary.to_csv(out / "summary.csv", index=False)
+    return {"curves": curves, "summary": summary}
+
+
+def plot_laser_history(history: pd.DataFrame, path: str | Path | None = None):
+    """LASER fit: train/val loss terms per epoch (log scale)."""
+    import matplotlib.pyplot as plt
+
+    terms = ["loss", "rec", "dyn", "kl"]
+    fig, axes = plt.subplots(1, len(terms), figsize=(3.2 * len(terms), 2.8))
+    for ax, term in zip(axes, terms):
+        for split, g in history.groupby("split"):
+            ax.plot(g["epoch"], g[term], label=split)
+        ax.set(title=term, xlabel="epoch", yscale="log")
+    axes[0].legend()
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+def plot_online_losses(curve: pd.DataFrame, path: str | Path | None = None):
+    """Online LASER: mean loss terms on replay batches between evaluations (empty for other runs)."""
+    import matplotlib.pyplot as plt
+
+    cols = [c for c in ("laser_rec", "laser_dyn", "laser_kl") if c in curve and curve[c].notna().any()]
+    fig, ax = plt.subplots(figsize=(5, 3))
+    for c in cols:
+        ax.plot(curve["env_steps"], curve[c], "o-", label=c)
+    ax.set(xlabel="env steps", ylabel="loss (normalised units)", yscale="log" if cols else "linear",
+           title="online LASER losses" if cols else "no online LASER in this run")
+    if cols:
+        ax.legend()
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# The study's tables and figures from the results folder: ``python -m laser_lib.analysis``
+# --------------------------------------------------------------------------------------------
+
+# The paper's absolute thresholds (its reward scale; Sec. V-B): Door 100, Wipe 300.
+PAPER_THRESHOLDS = {"door": 100.0, "door_damped": 100.0, "wipe": 300.0, "wipe_circles": 300.0}
+EXPERT_FRACTION = 0.5  # relative threshold: half the expert's final return (survives reward changes)
+BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of the longest run
+FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "online": "fig4_online.png"}
+BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe"}
+
+
+def expert_final_returns(results: Path) -> dict[str, float]:
+    """Base task -> final evaluated return of its expert (results/experts/<task>-s0/curve.csv)."""
+    out = {}
+    for path in sorted((results / "experts").glob("*-s0/curve.csv")):
+        curve = pd.read_csv(path)
+        if len(curve):
+            out[path.parent.name.rsplit("-s", 1)[0]] = float(curve["return_mean"].iloc[-1])
+    return out
+
+
+def study_curves(results: Path, experiment: str) -> pd.DataFrame:
+    """An experiment's curves; Exp3 (online) also takes the original-space runs of Exp1 as baseline."""
+    curves = load_curves(results, experiment)
+    if experiment == "online" and not curves.empty:
+        base = load_curves(results, "offline")
+        if not base.empty:
+            base = base[(base["variant"] == "original") & base["task"].isin(curves["task"].unique())]
+            curves = pd.concat([curves, base.assign(experiment="online")], ignore_index=True)
+    return curves
+
+
+def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS) -> dict[str, pd.DataFrame]:
+    """Aggregate every experiment found under ``results``: curves.parquet, summary.csv, figures."""
+    import shutil
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    results = Path(results)
+    figures = results / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    experts = expert_final_returns(results)
+    thresholds = {"paper": PAPER_THRESHOLDS,
+                  f"{EXPERT_FRACTION:g}x_expert": {t: EXPERT_FRACTION * experts[b] for t, b in BASE.items() if b in experts}}
+    out = {}
+    for experiment, fig_name in FIGURES.items():
+        curves = study_curves(results, experiment)
+        if curves.empty:
+            continue
+        longest = int(curves["env_steps"].max())
+        budgets = sorted({int(f * longest) for f in BUDGET_FRACTIONS})
+        summary = summarise(curves, budgets, thresholds, reps=reps)
+        curves.to_parquet(results / experiment / "curves.parquet", index=False)
+        summary.to_csv(results / experiment / "summary.csv", index=False)
+        plot_curves(curves, title=f"{experiment}: SAC return by action space", path=figures / fig_name)
+        out[experiment] = summary
+    for fig in sorted((results / "qualitative").glob("*/*.png")):
+        shutil.copy2(fig, figures / fig.name)
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m laser_lib.analysis", description=build_study.__doc__)
+    parser.add_argument("--results", default="results")
+    args = parser.parse_args(argv)
+    for experiment, summary in build_study(args.results).items():
+        print(f"== {experiment}")
+        print(summary.drop(columns="values").to_string(index=False))
+
+
+if __name__ == "__main__":
+    main()

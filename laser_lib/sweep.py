@@ -1,0 +1,239 @@
+"""Seeded sweeps of a notebook through papermill: ``python -m laser_lib.sweep params/<exp>.yaml``.
+
+A params file (flat YAML, RL-Zoo style)::
+
+    notebook: notebooks/01_offline.ipynb   # the notebook every run executes
+    experiment: offline                    # results go to <results>/<experiment>/<run_id>/
+    sweep: [task, variant]                 # parameters expanded as a cartesian product (with seeds)
+    defaults: {...}                        # notebook parameters shared by all profiles
+    profiles:
+      smoke: {seeds: [0], task: [door], variant: [original], total_steps: 400, ...}
+      quick: {...}
+      paper: {...}
+
+Every key of ``defaults`` and of each profile (but ``seeds``) must be a parameter of the notebook,
+checked with papermill's ``inspect_notebook`` before any run starts. String values may name other
+parameters and the results root as ``{results}``, ``{task}``, ``{seed}``...: they are formatted per run.
+
+Each run folder holds the executed notebook, ``params.json`` (resolved parameters),
+``provenance.json`` (git commit, package versions, seed, wall time, command) and ``status.json``
+(done / failed with the traceback) written last and atomically. Runs with status done are skipped;
+a failed run does not stop the others; the exit status is non-zero when any run failed.
+Long runs resume from their own checkpoints (the notebooks train with ``resume=True``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+RESERVED = {"seeds"}
+PACKAGES = ("laser_lib", "torch", "robosuite", "mujoco", "stable_baselines3", "gymnasium", "numpy",
+            "pandas", "papermill", "rliable")
+
+
+@dataclass
+class Run:
+    """One notebook execution of a sweep."""
+
+    run_id: str  # e.g. "door-CDVAE-s0": swept values and seed
+    params: dict[str, Any]  # resolved notebook parameters (run_dir included)
+    run_dir: Path  # <results>/<experiment>/<run_id>
+    notebook: Path  # the notebook to execute
+
+
+@dataclass
+class Sweep:
+    """A parsed, validated params file for one profile."""
+
+    experiment: str
+    notebook: Path
+    profile: str
+    runs: list[Run] = field(default_factory=list)
+
+
+def notebook_parameters(notebook: Path) -> dict[str, Any]:
+    """Names -> papermill's inspection (type, default, help) of the notebook's ``parameters`` cell."""
+    import papermill as pm
+
+    if not notebook.is_file():
+        raise FileNotFoundError(f"notebook not found: {notebook}")
+    return pm.inspect_notebook(str(notebook))
+
+
+def load_sweep(path: str | Path, profile: str, results: str | Path = "results") -> Sweep:
+    """Parse and validate a params file; expand ``profile`` into runs. Raises before any work."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"params file not found: {path}")
+    spec = yaml.safe_load(path.read_text()) or {}
+    unknown_top = sorted(set(spec) - {"notebook", "experiment", "sweep", "defaults", "profiles"})
+    if unknown_top:
+        raise ValueError(f"{path}: unknown top-level key(s) {unknown_top}")
+    profiles = spec.get("profiles") or {}
+    if profile not in profiles:
+        raise ValueError(f"{path}: unknown profile {profile!r}; profiles: {sorted(profiles)}")
+    notebook = REPO / spec["notebook"]
+    valid = set(notebook_parameters(notebook))
+    for name, block in [("defaults", spec.get("defaults") or {}), *profiles.items()]:
+        bad = sorted(set(block) - valid - RESERVED)
+        if bad:
+            raise ValueError(f"{path}: {name}: key(s) {bad} are not parameters of {spec['notebook']}; "
+                             f"valid: {sorted(valid)}")
+    params = {**(spec.get("defaults") or {}), **profiles[profile]}
+    swept = list(spec.get("sweep") or [])
+    for key in swept:
+        if not isinstance(params.get(key), list):
+            raise ValueError(f"{path}: profile {profile}: swept key {key!r} must be a list")
+    seeds = params.pop("seeds", [0])
+    sweep = Sweep(experiment=spec["experiment"], notebook=notebook, profile=profile)
+    root = Path(results) / spec["experiment"]
+    for values in itertools.product(*(params[k] for k in swept), seeds):
+        run_params = {**params, **dict(zip(swept, values[:-1])), "seed": int(values[-1])}
+        run_id = "-".join([*(str(v) for v in values[:-1]), f"s{values[-1]}"])
+        run_dir = root / run_id
+        run_params["run_dir"] = str(run_dir)
+        fmt = {**run_params, "results": str(results)}
+        run_params = {k: _format(v, fmt) for k, v in run_params.items()}
+        sweep.runs.append(Run(run_id=run_id, params=run_params, run_dir=run_dir, notebook=notebook))
+    return sweep
+
+
+def _format(value: Any, fields: dict[str, Any]) -> Any:
+    """Format ``{name}`` placeholders in strings, also inside lists and dicts."""
+    if isinstance(value, str):
+        try:
+            return value.format(**fields)
+        except KeyError as err:
+            raise ValueError(f"placeholder {err} in {value!r} names no parameter; known: {sorted(fields)}") from None
+    if isinstance(value, list):
+        return [_format(v, fields) for v in value]
+    if isinstance(value, dict):
+        return {k: _format(v, fields) for k, v in value.items()}
+    return value
+
+
+def run_status(run_dir: Path) -> dict[str, Any] | None:
+    """The run's status.json, or None when it never finished (pending or running)."""
+    path = run_dir / "status.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _write_json_atomic(path: Path, obj: Any) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(obj, indent=1, default=str))
+    os.replace(tmp, path)
+
+
+def provenance(run: Run, wall_s: float) -> dict[str, Any]:
+    """Git commit, package versions, machine and timing of a run."""
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True, timeout=10).stdout.strip()
+        except (OSError, subprocess.TimeoutExpired):
+            return ""
+
+    versions = {}
+    for pkg in PACKAGES:
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    return {"run_id": run.run_id, "seed": run.params.get("seed"), "git_commit": git("rev-parse", "HEAD"),
+            "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no")), "packages": versions,
+            "python": platform.python_version(), "machine": platform.machine(), "cpu_count": os.cpu_count(),
+            "wall_s": round(wall_s, 2), "notebook": str(run.notebook.relative_to(REPO)),
+            "command": " ".join(sys.argv)}
+
+
+def execute_run(run: Run) -> dict[str, Any]:
+    """Execute one run's notebook; never raises: the status says done or failed (with traceback)."""
+    import papermill as pm
+
+    run.run_dir.mkdir(parents=True, exist_ok=True)
+    (run.run_dir / "status.json").unlink(missing_ok=True)
+    _write_json_atomic(run.run_dir / "params.json", run.params)
+    t0 = time.perf_counter()
+    try:
+        pm.execute_notebook(str(run.notebook), str(run.run_dir / run.notebook.name), parameters=run.params,
+                            cwd=str(REPO), progress_bar=False, kernel_name="python3")
+        status = {"status": "done"}
+    except Exception as err:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
+        status = {"status": "failed", "error": f"{type(err).__name__}: {str(err)[-2000:]}",
+                  "traceback": traceback.format_exc()[-8000:]}
+    wall = time.perf_counter() - t0
+    _write_json_atomic(run.run_dir / "provenance.json", provenance(run, wall))
+    status.update(run_id=run.run_id, wall_s=round(wall, 2), finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
+    _write_json_atomic(run.run_dir / "status.json", status)  # last: marks the run complete
+    return status
+
+
+def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True) -> list[dict[str, Any]]:
+    """Execute the pending runs of ``sweep`` (``jobs`` at a time); returns every run's status."""
+    from tqdm import tqdm
+
+    todo = [r for r in sweep.runs if (run_status(r.run_dir) or {}).get("status") != "done"]
+    done = [run_status(r.run_dir) for r in sweep.runs if r not in todo]
+    bar = tqdm(total=len(sweep.runs), initial=len(done), desc=f"{sweep.experiment}/{sweep.profile}",
+               disable=not progress)
+    results = list(done)
+    if jobs <= 1:
+        for run in todo:
+            bar.set_postfix_str(run.run_id)
+            results.append(execute_run(run))
+            bar.update(1)
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            for fut in as_completed([pool.submit(execute_run, r) for r in todo]):
+                results.append(fut.result())
+                bar.update(1)
+    bar.close()
+    return results
+
+
+def check_writable(results: Path) -> None:
+    """Fail before any run when the results folder cannot be written."""
+    results.mkdir(parents=True, exist_ok=True)
+    probe = results / f".write_probe_{os.getpid()}"
+    try:
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as err:
+        raise PermissionError(f"results folder {results} is not writable: {err}") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m laser_lib.sweep", description=__doc__.split("\n")[0])
+    parser.add_argument("params", nargs="+", help="params/<experiment>.yaml (several run in order)")
+    parser.add_argument("--profile", default="quick")
+    parser.add_argument("--results", default="results", help="results root")
+    parser.add_argument("--jobs", type=int, default=1, help="runs executed in parallel")
+    args = parser.parse_args(argv)
+    sweeps = [load_sweep(p, args.profile, args.results) for p in args.params]  # all validated first
+    check_writable(Path(args.results))
+    failures = []
+    for sweep in sweeps:
+        failures += [s for s in run_sweep(sweep, jobs=args.jobs) if s.get("status") != "done"]
+    for f in failures:
+        print(f"FAILED {f['run_id']}: {f.get('error', '')[:300]}", file=sys.stderr)
+    print(f"{sum(len(s.runs) for s in sweeps) - len(failures)} runs done, {len(failures)} failed")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

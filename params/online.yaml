@@ -1,0 +1,38 @@
+# Exp3 (paper Fig. 4): LASER learned online; the original-space baseline comes from the offline
+# experiment's runs (same settings and seeds) and is joined to these curves by the aggregation.
+notebook: notebooks/03_online.ipynb
+experiment: online
+sweep: [task, variant]
+defaults:
+  task: [door, wipe]
+  variant: [online]
+profiles:
+  smoke:
+    seeds: [0]
+    task: [door]
+    total_steps: 200
+    n_envs: 2
+    vec_env: dummy
+    horizon: 20
+    eval_every: 100
+    eval_episodes: 1
+    checkpoint_every: 100
+    sac_hidden: 32
+    sac_batch_size: 16
+    sac_gradient_steps: 1
+    sac_learning_starts: 50
+    sac_buffer_size: 5000
+    laser_starts: 50
+  quick:
+    # 4 runs x 15k steps; the LASER updates add ~20% to an SAC run's wall time.
+    seeds: [0, 1]
+    total_steps: 15000
+    eval_every: 2500
+    eval_episodes: 3
+    checkpoint_every: 5000
+  paper:
+    seeds: [0, 1, 2, 3, 4]
+    variant: [online, online_nograd]
+    total_steps: 1500000
+    eval_every: 25000
+    checkpoint_every: 50000

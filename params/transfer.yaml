@@ -1,0 +1,39 @@
+# Exp2 (paper Fig. 3): the offline LASER of a base task drives SAC on its transfer task.
+# LASERs are reused from the offline experiment (laser_from), so run offline first.
+notebook: notebooks/02_transfer.ipynb
+experiment: transfer
+sweep: [task, variant]
+defaults:
+  task: [door_damped, wipe_circles]
+  variant: [original, CDVAE]
+  experts_root: "{results}/experts"
+  laser_from: "{results}/offline"
+profiles:
+  smoke:
+    seeds: [0]
+    variant: [CDVAE]
+    total_steps: 200
+    n_envs: 2
+    vec_env: dummy
+    horizon: 20
+    eval_every: 100
+    eval_episodes: 1
+    checkpoint_every: 100
+    sac_hidden: 32
+    sac_batch_size: 16
+    sac_gradient_steps: 1
+    sac_learning_starts: 50
+    sac_buffer_size: 5000
+  quick:
+    # 8 runs x 15k steps at ~100 env steps/s: ~20 min. The paper's Door claim is zero-shot (step 0),
+    # which quick measures; its Wipe claim (300 at 600k) is beyond this budget.
+    seeds: [0, 1]
+    total_steps: 15000
+    eval_every: 2500
+    eval_episodes: 3
+    checkpoint_every: 5000
+  paper:
+    seeds: [0, 1, 2, 3, 4]
+    total_steps: 1500000
+    eval_every: 25000
+    checkpoint_every: 50000

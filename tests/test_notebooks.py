@@ -1,0 +1,149 @@
+"""Notebooks, params files and sweeps: static checks, and every notebook run through papermill on
+the smoke profile into a temporary results folder, then aggregated."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import nbformat
+import pandas as pd
+import pytest
+import yaml
+
+from laser_lib import analysis, experiments, sweep
+
+REPO = Path(__file__).resolve().parents[1]
+NOTEBOOK_CONFIGS = {
+    "00_experts.ipynb": experiments.ExpertConfig,
+    "01_offline.ipynb": experiments.OfflineConfig,
+    "02_transfer.ipynb": experiments.OfflineConfig,
+    "03_online.ipynb": experiments.OnlineConfig,
+    "04_qualitative.ipynb": experiments.QualitativeConfig,
+}
+PARAMS = sorted((REPO / "params").glob("*.yaml"))
+ORDER = ["experts", "offline", "transfer", "online", "qualitative"]  # each builds on the previous
+
+
+@pytest.mark.parametrize("name", sorted(NOTEBOOK_CONFIGS))
+def test_notebook_is_stripped_tagged_and_matches_its_config(name):
+    nb = nbformat.read(REPO / "notebooks" / name, as_version=4)
+    assert nb.metadata["kernelspec"]["name"] == "python3"
+    assert not any(c.get("outputs") or c.get("execution_count") for c in nb.cells if c.cell_type == "code")
+    tagged = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+    assert len(tagged) == 1
+    params = sweep.notebook_parameters(REPO / "notebooks" / name)
+    fields = {f.name: f for f in dataclasses.fields(NOTEBOOK_CONFIGS[name])}
+    assert set(params) == set(fields), "notebook parameters and config fields differ"
+    for key, info in params.items():
+        assert info["help"], f"{name}: parameter {key} has no comment"
+        want = fields[key].type if isinstance(fields[key].type, str) else fields[key].type.__name__
+        assert info["inferred_type_name"] == want, f"{name}: {key} typed {info['inferred_type_name']}, config {want}"
+
+
+@pytest.mark.parametrize("path", PARAMS, ids=[p.stem for p in PARAMS])
+def test_every_yaml_key_of_every_profile_is_a_notebook_parameter(path, tmp_path):
+    spec = yaml.safe_load(path.read_text())
+    assert {"smoke", "quick", "paper"} <= set(spec["profiles"])
+    for profile in spec["profiles"]:
+        runs = sweep.load_sweep(path, profile, tmp_path).runs  # validates every key
+        assert runs and all(isinstance(r.params["seed"], int) for r in runs)
+        assert all("seeds" in spec["profiles"][profile] for _ in [0]), f"{profile} has no explicit seeds"
+
+
+def test_unknown_yaml_key_fails_before_any_run(tmp_path):
+    bad = yaml.safe_load((REPO / "params/experts.yaml").read_text())
+    bad["profiles"]["smoke"]["totl_steps"] = 10
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(bad))
+    with pytest.raises(ValueError, match=r"\['totl_steps'\] are not parameters of notebooks/00_experts.ipynb"):
+        sweep.main([str(path), "--profile", "smoke", "--results", str(tmp_path / "results")])
+    assert not (tmp_path / "results").exists()
+    with pytest.raises(ValueError, match="unknown profile 'quik'"):
+        sweep.load_sweep(REPO / "params/experts.yaml", "quik")
+    with pytest.raises(FileNotFoundError, match="params file not found"):
+        sweep.load_sweep(tmp_path / "missing.yaml", "smoke")
+
+
+def _sweep_cmd(exp: str, results: Path) -> list[str]:
+    return [sys.executable, "-m", "laser_lib.sweep", str(REPO / "params" / f"{exp}.yaml"), "--profile", "smoke",
+            "--results", str(results)]
+
+
+@pytest.fixture(scope="module")
+def smoke_results(tmp_path_factory):
+    """Every experiment's smoke sweep, in order; the offline sweep is SIGKILLed after its first
+    finished run and started again."""
+    results = tmp_path_factory.mktemp("results")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    subprocess.run(_sweep_cmd("experts", results), cwd=REPO, env=env, check=True, capture_output=True)
+    proc = subprocess.Popen(_sweep_cmd("offline", results), cwd=REPO, env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while not list((results / "offline").glob("*/status.json")) and time.time() < deadline:
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and the kernel it is running die mid-run
+    proc.wait()
+    first = {p.parent.name: json.loads(p.read_text()) for p in (results / "offline").glob("*/status.json")}
+    assert first, "no offline run finished before the kill"
+    for exp in ORDER[1:]:
+        done = subprocess.run(_sweep_cmd(exp, results), cwd=REPO, env=env, capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr[-3000:]
+    analysis.build_study(results, reps=200)
+    return results, first
+
+
+def test_killed_sweep_resumes_without_redoing_finished_runs(smoke_results):
+    results, first = smoke_results
+    statuses = {p.parent.name: json.loads(p.read_text()) for p in (results / "offline").glob("*/status.json")}
+    assert len(statuses) == len(sweep.load_sweep(REPO / "params/offline.yaml", "smoke", results).runs)
+    assert all(s["status"] == "done" for s in statuses.values())
+    for run_id, status in first.items():
+        assert statuses[run_id]["finished"] == status["finished"], f"{run_id} was run again"
+
+
+def test_every_run_has_its_artefacts_and_provenance(smoke_results):
+    results, _ = smoke_results
+    for exp in ORDER:
+        for run in sweep.load_sweep(REPO / f"params/{exp}.yaml", "smoke", results).runs:
+            assert sweep.run_status(run.run_dir)["status"] == "done", run.run_id
+            assert (run.run_dir / run.notebook.name).is_file()
+            prov = json.loads((run.run_dir / "provenance.json").read_text())
+            assert prov["seed"] == run.params["seed"] and prov["git_commit"] and prov["packages"]["torch"]
+            assert json.loads((run.run_dir / "params.json").read_text()) == run.params
+            if exp != "qualitative":
+                assert list(pd.read_csv(run.run_dir / "curve.csv").columns) == analysis_columns()
+
+
+def analysis_columns() -> list[str]:
+    from laser_lib.agents import CURVE_COLUMNS
+
+    return CURVE_COLUMNS
+
+
+def test_aggregation_tables_and_figures(smoke_results):
+    results, _ = smoke_results
+    for exp, fig in analysis.FIGURES.items():
+        summary = pd.read_csv(results / exp / "summary.csv")
+        assert list(summary.columns) == ["task", "variant", "statistic", "iqm", "ci_low", "ci_high", "seeds",
+                                         "reached", "values"]
+        assert "zero_shot" in set(summary["statistic"])
+        assert any(s.startswith("steps_to[") for s in summary["statistic"])
+        tidy = pd.read_parquet(results / exp / "curves.parquet")
+        assert {"experiment", "run_id", "env_steps", "return_mean"} <= set(tidy.columns)
+        assert (results / "figures" / fig).stat().st_size > 0
+    online = pd.read_parquet(results / "online" / "curves.parquet")
+    assert {"online", "original"} <= set(online["variant"]), "Exp3 lacks its original-space baseline"
+    for name in ("fig6_latent_dims.png", "fig7_traversals.png", "plane_alignment.png"):
+        assert (results / "figures" / name).stat().st_size > 0
+    qual = results / "qualitative" / "wipe-s0"
+    assert list(qual.glob("clip_*.gif")), "no rollout clip"
+    alignment = pd.read_csv(qual / "plane_alignment.csv")
+    assert set(alignment["action_space"]) == {"LASER", "original"}
+    assert alignment["plane_share"].between(0, 1).all()

@@ -1,0 +1,202 @@
+"""Online LASER (laser_lib.online): gradient flow, latent entropy, save/load, smoke runs."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from stable_baselines3.common.logger import configure
+
+from laser_lib import agents
+from laser_lib.agents import SACConfig, TrainConfig, train
+from laser_lib.laser import PRIOR_BOX, Laser
+from laser_lib.online import OnlineConfig, OnlineLaserSAC
+
+torch.set_num_threads(1)
+
+OBS_DIM, ACT_DIM, SR_DIM, K = 10, 6, 5, 3  # toy env: k = 3 differs from d_a = 6 on purpose
+TINY_SAC = SACConfig(net_arch=(32, 32), learning_starts=200, batch_size=32, gradient_steps=1, buffer_size=10_000)
+TINY_ONLINE = {"hidden_sizes": [32, 32], "batch_size": 64, "laser_starts": 200, "laser_every": 1,
+               "laser_steps": 2, "learning_rate": 3e-3}
+SHORT = {"horizon": 40}
+
+
+class ToyEnv(gym.Env):
+    """Fast stand-in: obs (10,), the first 5 dims move with the first 5 action dims."""
+
+    observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32)
+    action_space = gym.spaces.Box(-1.0, 1.0, (ACT_DIM,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.s, self.t = self.np_random.normal(size=OBS_DIM).astype(np.float32), 0
+        return self.s.copy(), {}
+
+    def step(self, action):
+        self.s[:SR_DIM] += 0.1 * np.asarray(action[:SR_DIM], np.float32)
+        self.t += 1
+        return self.s.copy(), float(-np.square(action).sum()), False, self.t >= 20, {}
+
+
+def toy_model(seed: int = 0, **online) -> OnlineLaserSAC:
+    cfg = OnlineConfig(latent_dim=K, hidden_sizes=(16, 16), batch_size=16, **online)
+    model = OnlineLaserSAC("MlpPolicy", ToyEnv(), online=cfg, task=None, robot_state_dim=SR_DIM,
+                           learning_starts=0, batch_size=16, policy_kwargs={"net_arch": [16, 16]},
+                           seed=seed, device="cpu")
+    model.set_logger(configure(None, [""]))
+    rng = np.random.default_rng(seed)
+    for _ in range(64):  # random transitions, as SAC's uniform warm-up would give
+        obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
+        model.replay_buffer.add(obs, obs + 0.1, rng.uniform(-1, 1, (1, ACT_DIM)).astype(np.float32),
+                                rng.normal(size=1), np.zeros(1), [{}])
+    return model
+
+
+def params_of(module: torch.nn.Module) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
+
+
+def same(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> bool:
+    return all(torch.equal(a[k], b[k]) for k in a)
+
+
+@pytest.mark.parametrize("decoder_grad", [True, False])
+def test_actor_update_moves_decoder_only_with_decoder_grad(decoder_grad):
+    model = toy_model(decoder_grad=decoder_grad, laser_starts=10**9)  # LASER updates off
+    laser = model.laser
+    assert model.actor.laser is laser  # one module: the policy's decoder IS LASER's decoder
+    before = {name: params_of(getattr(laser, name)) for name in ("encoder", "decoder", "transition")}
+    head_before = params_of(model.actor.mu)
+    model.train(gradient_steps=1, batch_size=16)
+    assert model._n_laser_updates == 0
+    assert not same(head_before, params_of(model.actor.mu))  # the head learns in both cases
+    assert same(before["encoder"], params_of(laser.encoder))
+    assert same(before["transition"], params_of(laser.transition))
+    assert same(before["decoder"], params_of(laser.decoder)) != decoder_grad
+    if not decoder_grad:
+        assert all(p.grad is None for p in laser.decoder.parameters())  # nothing accumulated
+
+
+def test_laser_phase_trains_all_three_networks_and_is_logged():
+    model = toy_model(decoder_grad=False, laser_starts=0, laser_every=1, laser_steps=3)
+    before = {name: params_of(getattr(model.laser, name)) for name in ("encoder", "decoder", "transition")}
+    model.train(gradient_steps=2, batch_size=16)
+    assert model._n_laser_updates == 6 and bool(model.laser.normalisers_fitted)
+    assert all(not same(before[n], params_of(getattr(model.laser, n))) for n in before)
+    log = model.pop_laser_log()
+    assert set(log) == {"laser_rec", "laser_dyn", "laser_kl"} and all(np.isfinite(list(log.values())))
+    assert all(np.isnan(v) for v in model.pop_laser_log().values())  # reset: none since
+
+
+def test_entropy_is_on_the_latent_gaussian():
+    model = toy_model()
+    assert model.target_entropy == -K
+    obs = torch.randn(7, OBS_DIM)
+    torch.manual_seed(1)
+    u, log_prob = model.actor.latent_action_log_prob(obs)
+    torch.manual_seed(1)
+    action, log_prob_a = model.actor.action_log_prob(obs)
+    assert u.shape == (7, K) and log_prob.shape == (7,) and action.shape == (7, ACT_DIM)
+    torch.testing.assert_close(log_prob, log_prob_a)
+    assert action.abs().max() <= 1.0
+    mean, log_std, _ = model.actor.get_action_dist_params(obs)  # tanh-Gaussian density over k dims
+    g = torch.atanh(u.clamp(-1 + 1e-6, 1 - 1e-6))
+    expected = torch.distributions.Normal(mean, log_std.exp()).log_prob(g).sum(-1) \
+        - torch.log(1 - u.pow(2) + 1e-6).sum(-1)
+    torch.testing.assert_close(log_prob, expected, atol=1e-3, rtol=1e-3)
+
+
+def test_nan_loss_raises_naming_the_loss():
+    model = toy_model(laser_starts=10**9)
+    model.replay_buffer.rewards[:] = np.nan
+    with pytest.raises(FloatingPointError, match="critic"):
+        model.train(gradient_steps=1, batch_size=16)
+    model = toy_model(laser_starts=0)
+    with torch.no_grad():
+        model.laser.decoder[0].weight.fill_(np.nan)
+    with pytest.raises(FloatingPointError, match="LASER"):
+        model.train(gradient_steps=1, batch_size=16)
+
+
+def test_save_load_keeps_laser_its_optimiser_and_schedule(tmp_path):
+    model = toy_model(laser_starts=0, laser_every=2)
+    model.train(gradient_steps=5, batch_size=16)
+    model.save(tmp_path / "m.zip")
+    loaded = OnlineLaserSAC.load(tmp_path / "m.zip", env=ToyEnv(), device="cpu")
+    assert same(params_of(model.laser), params_of(loaded.laser))  # E, D, T and normalisers
+    assert bool(loaded.laser.normalisers_fitted)
+    for a, b in zip(model.laser_optimizer.state.values(), loaded.laser_optimizer.state.values()):
+        assert torch.equal(a["exp_avg"], b["exp_avg"]) and torch.equal(a["step"], b["step"])
+    assert len(loaded.laser_optimizer.state) == len(model.laser_optimizer.state) > 0
+    assert (loaded._since_laser, loaded._n_laser_updates, loaded._laser_sums) == \
+        (model._since_laser, model._n_laser_updates, model._laser_sums)
+    assert loaded.online == model.online and loaded.target_entropy == -K
+    assert {id(p) for p in loaded.laser_optimizer.param_groups[0]["params"]} == \
+        {id(p) for p in loaded.laser.parameters()}  # the optimiser steps the loaded LASER
+    obs = np.random.default_rng(0).normal(size=(3, OBS_DIM)).astype(np.float32)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0],
+                                  loaded.predict(obs, deterministic=True)[0])
+
+
+def test_seed_changes_the_laser_log():
+    logs = []
+    for seed in (0, 0, 1):
+        model = toy_model(seed=seed, laser_starts=0)
+        model.train(gradient_steps=3, batch_size=16)
+        logs.append(model.pop_laser_log())
+    assert logs[0] == logs[1] and logs[0] != logs[2]
+
+
+# ------------------------------------------------------------------ robosuite smoke runs
+def online_config(tmp_path, task, name, **kw) -> TrainConfig:
+    base = dict(task=task, run_dir=str(tmp_path / name), action_space="online", variant="online-CDVAE",
+                total_steps=1600, n_envs=4, eval_every=400, eval_episodes=1, checkpoint_every=800,
+                vec_env="dummy", env_overrides=SHORT, sac=TINY_SAC, online=TINY_ONLINE)
+    return TrainConfig(**{**base, **kw})
+
+
+class Interrupt(Exception):
+    pass
+
+
+@pytest.mark.parametrize("base,transfer", [("door", "door_damped"), ("wipe", "wipe_circles")])
+def test_online_run_resume_and_transfer(tmp_path, monkeypatch, base, transfer):
+    cfg = online_config(tmp_path, base, "online")
+    real_save = agents._save_checkpoint
+
+    def save_then_crash(*args, **kwargs):
+        real_save(*args, **kwargs)
+        raise Interrupt
+
+    monkeypatch.setattr(agents, "_save_checkpoint", save_then_crash)
+    with pytest.raises(Interrupt):
+        train(cfg)
+    monkeypatch.setattr(agents, "_save_checkpoint", real_save)
+    curve = train(cfg, resume=True)
+    assert curve["env_steps"].tolist() == [0, 400, 800, 1200, 1600]
+    assert np.isfinite(curve["return_mean"]).all()
+    rec = curve["laser_rec"].to_numpy()
+    assert np.isnan(rec[0]) and np.isfinite(rec[1:]).all()  # no LASER update before step 0
+    print(f"{base}: laser_rec per evaluation {np.round(rec, 3).tolist()}")
+    assert rec[-1] < 0.5 * rec[1], f"LASER reconstruction did not fall: {rec}"
+    laser = Laser.load(tmp_path / "online" / "laser_final.pt", expected_task=base)
+    low, high = laser.latent_box()
+    assert not (np.allclose(low, -PRIOR_BOX) and np.allclose(high, PRIOR_BOX))  # fitted on replay
+    a = laser.decode(np.zeros((2, laser.robot_state_dim), np.float32), np.stack([low, high]))
+    assert a.shape == (2, laser.action_dim) and np.isfinite(a).all()
+    tcfg = online_config(tmp_path, transfer, "transfer", action_space="laser", variant="online-laser",
+                         laser_path=str(tmp_path / "online" / "laser_final.pt"), total_steps=300,
+                         eval_every=300, checkpoint_every=300, online={})
+    t_curve = train(tcfg)
+    assert t_curve["env_steps"].tolist() == [0, 300] and np.isfinite(t_curve["return_mean"]).all()
+
+
+def test_same_seed_same_online_curve(tmp_path):
+    cfg = dict(total_steps=400, eval_every=200, checkpoint_every=10_000, seed=3)
+    a = train(online_config(tmp_path, "door", "a", **cfg))
+    b = train(online_config(tmp_path, "door", "b", **cfg))
+    cols = ["env_steps", "return_mean", "return_std", "success_rate", "laser_rec", "laser_dyn", "laser_kl"]
+    pd.testing.assert_frame_equal(a[cols], b[cols])
+    assert np.isnan(a["laser_rec"].iloc[1]) and np.isfinite(a["laser_rec"].iloc[2:]).all()  # after warm-up
