@@ -16,6 +16,10 @@ EXPERIMENTS := experts offline transfer online qualitative
 venv: $(STAMP)
 
 $(STAMP): environment.txt pyproject.toml
+	@# Headless rendering (rollout clips) needs Mesa's EGL; Debian images may lack it.
+	@ldconfig -p | grep -q libEGL_mesa || { command -v apt-get >/dev/null && \
+	  (apt-get update -qq && apt-get install -y -qq libegl-mesa0 libgl1-mesa-dri >/dev/null) || \
+	  echo "warning: Mesa EGL missing; rollout clips will fail (install libegl-mesa0)"; }
 	test -x $(VPY) || $(PY) -m venv $(VENV)
 	$(VPY) -m pip install --quiet -r environment.txt
 	$(VPY) -m pip install --quiet --no-deps --no-build-isolation -e .
