@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from stable_baselines3 import SAC
 
 from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
 from laser_lib.seeding import seed_everything
@@ -135,11 +136,44 @@ def write_csv_atomic(frame: pd.DataFrame, path: Path) -> None:
     os.replace(tmp, path)
 
 
+CHECKPOINT_FILES = ("model.zip", "replay_buffer.pkl", "curve.csv")
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def checkpoint_problem(folder: Path) -> str | None:
+    """Why ``folder`` is not a usable checkpoint (missing state, file or checksum mismatch), or None."""
+    try:
+        state = json.loads((folder / "state.json").read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        return f"unreadable state.json ({err})"
+    for name in CHECKPOINT_FILES:
+        if not (folder / name).is_file():
+            return f"missing {name}"
+        if state.get("sha256", {}).get(name) != _sha256(folder / name):
+            return f"checksum mismatch in {name} (corrupt or truncated)"
+    return None
+
+
 def latest_checkpoint(run_dir: Path) -> Path | None:
-    """Newest complete checkpoint folder (one with state.json) of a run, or None."""
-    folders = sorted((run_dir / "checkpoints").glob("step_*"))
-    complete = [f for f in folders if (f / "state.json").is_file()]
-    return complete[-1] if complete else None
+    """Newest checkpoint of a run whose files match their checksums, or None. A corrupt or
+    truncated newer one is reported (a warning) and skipped, so the previous one is used."""
+    import warnings
+
+    for folder in sorted((run_dir / "checkpoints").glob("step_*"), reverse=True):
+        problem = checkpoint_problem(folder)
+        if problem is None:
+            return folder
+        warnings.warn(f"skipping checkpoint {folder}: {problem}", RuntimeWarning, stacklevel=2)
+    return None
 
 
 def _save_checkpoint(model, run_dir: Path, curve: pd.DataFrame, state: dict[str, Any], keep: int) -> Path:
@@ -150,6 +184,7 @@ def _save_checkpoint(model, run_dir: Path, curve: pd.DataFrame, state: dict[str,
     model.save(tmp / "model.zip")
     model.save_replay_buffer(tmp / "replay_buffer.pkl")
     curve.to_csv(tmp / "curve.csv", index=False)
+    state = dict(state, sha256={name: _sha256(tmp / name) for name in CHECKPOINT_FILES})
     (tmp / "state.json").write_text(json.dumps(state))  # written last: marks the folder complete
     if final.exists():
         shutil.rmtree(final)
@@ -200,14 +235,24 @@ def evaluate(model, env, episodes: int, seed: int) -> dict[str, float]:
             "success_rate": float(np.mean(successes)), "episodes": episodes}
 
 
+class CheckedSAC(SAC):
+    """SB3's SAC, stopping with FloatingPointError when a loss turns NaN/inf (no poisoned curve)."""
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        super().train(gradient_steps, batch_size)
+        for key in ("train/actor_loss", "train/critic_loss", "train/ent_coef_loss"):
+            value = self.logger.name_to_value.get(key)
+            if value is not None and not np.isfinite(value):
+                raise FloatingPointError(f"non-finite SAC {key.split('/')[1]} ({value}) "
+                                         f"at {self.num_timesteps} env steps")
+
+
 def _sac_class(cfg: TrainConfig):
     if cfg.action_space == "online":
         from laser_lib.online import OnlineLaserSAC
 
         return OnlineLaserSAC
-    from stable_baselines3 import SAC
-
-    return SAC
+    return CheckedSAC
 
 
 def _build_model(cfg: TrainConfig, venv):
@@ -288,6 +333,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
         model.load_replay_buffer(ckpt / "replay_buffer.pkl")
         curve_rows = pd.read_csv(ckpt / "curve.csv").to_dict("records")
         state = json.loads((ckpt / "state.json").read_text())
+        state.pop("sha256", None)
     callback = _curve_callback(cfg, run_dir, eval_env, curve_rows, state)
     remaining = max(cfg.total_steps - model.num_timesteps, 0)
     try:
@@ -317,7 +363,6 @@ def collect(model_path: str | Path, task: str, episodes: int, seed: int = 0, n_e
     robot_state, action (original units), next_robot_state, next_obs, reward, done, episode, and
     metadata: task, source (the checkpoint), seed, the expert's return mean/std over these episodes.
     """
-    from stable_baselines3 import SAC
     from tqdm import tqdm
 
     from laser_lib.data import TransitionDataset

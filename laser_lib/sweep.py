@@ -1,5 +1,8 @@
 """Seeded sweeps of a notebook through papermill: ``python -m laser_lib.sweep params/<exp>.yaml``.
 
+``python -m laser_lib.sweep status [results]`` lists every run: done / failed / running /
+interrupted / pending, and its env steps done of its budget.
+
 A params file (flat YAML, RL-Zoo style)::
 
     notebook: notebooks/01_offline.ipynb   # the notebook every run executes
@@ -168,6 +171,8 @@ def execute_run(run: Run) -> dict[str, Any]:
     run.run_dir.mkdir(parents=True, exist_ok=True)
     (run.run_dir / "status.json").unlink(missing_ok=True)
     _write_json_atomic(run.run_dir / "params.json", run.params)
+    _write_json_atomic(run.run_dir / "running.json", {"pid": os.getpid(), "host": platform.node(),
+                                                      "started": time.strftime("%Y-%m-%dT%H:%M:%S")})
     t0 = time.perf_counter()
     try:
         pm.execute_notebook(str(run.notebook), str(run.run_dir / run.notebook.name), parameters=run.params,
@@ -180,7 +185,48 @@ def execute_run(run: Run) -> dict[str, Any]:
     _write_json_atomic(run.run_dir / "provenance.json", provenance(run, wall))
     status.update(run_id=run.run_id, wall_s=round(wall, 2), finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
     _write_json_atomic(run.run_dir / "status.json", status)  # last: marks the run complete
+    (run.run_dir / "running.json").unlink(missing_ok=True)
     return status
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def describe_runs(results: str | Path) -> "pd.DataFrame":
+    """Every run folder under ``results/<experiment>/``: state and env steps done / budget.
+
+    state: done, failed, running (its process is alive on this host), interrupted (started, its
+    process is gone: the next sweep resumes it from its checkpoint) or pending (not started).
+    """
+    import pandas as pd
+
+    rows = []
+    for params_file in sorted(Path(results).glob("*/*/params.json")):
+        run_dir = params_file.parent
+        params = json.loads(params_file.read_text())
+        status = run_status(run_dir)
+        running = run_dir / "running.json"
+        if status is not None:
+            state = status["status"]
+        elif running.is_file():
+            info = json.loads(running.read_text())
+            alive = info.get("host") == platform.node() and _pid_alive(int(info["pid"]))
+            state = "running" if alive else "interrupted"
+        else:
+            state = "pending"
+        curve = run_dir / "curve.csv"
+        steps = int(pd.read_csv(curve)["env_steps"].max()) if curve.is_file() and curve.stat().st_size else 0
+        rows.append({"experiment": run_dir.parent.name, "run_id": run_dir.name, "state": state,
+                     "env_steps": steps, "budget": params.get("total_steps"),
+                     "error": (status or {}).get("error", "")[:120]})
+    return pd.DataFrame(rows, columns=["experiment", "run_id", "state", "env_steps", "budget", "error"])
 
 
 def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True) -> list[dict[str, Any]]:
@@ -208,9 +254,9 @@ def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True) -> list[dict[s
 
 def check_writable(results: Path) -> None:
     """Fail before any run when the results folder cannot be written."""
-    results.mkdir(parents=True, exist_ok=True)
     probe = results / f".write_probe_{os.getpid()}"
     try:
+        results.mkdir(parents=True, exist_ok=True)
         probe.write_text("ok")
         probe.unlink()
     except OSError as err:
@@ -218,6 +264,13 @@ def check_writable(results: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["status"]:
+        status = argparse.ArgumentParser(prog="python -m laser_lib.sweep status")
+        status.add_argument("results", nargs="?", default="results")
+        table = describe_runs(status.parse_args(argv[1:]).results)
+        print(table.to_string(index=False) if len(table) else "no runs")
+        return 0
     parser = argparse.ArgumentParser(prog="python -m laser_lib.sweep", description=__doc__.split("\n")[0])
     parser.add_argument("params", nargs="+", help="params/<experiment>.yaml (several run in order)")
     parser.add_argument("--profile", default="quick")

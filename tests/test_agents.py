@@ -116,3 +116,35 @@ def test_bad_config_fails_before_any_work(tmp_path):
         TrainConfig(task="drawer", run_dir=str(tmp_path))
     with pytest.raises(FileNotFoundError, match="expert checkpoint not found"):
         collect(tmp_path / "missing.zip", "door", episodes=1)
+
+
+def test_corrupt_latest_checkpoint_is_reported_and_the_previous_one_used(tmp_path):
+    cfg = tiny_config(tmp_path, "door", "corrupt", total_steps=800, checkpoint_every=400)
+    train(cfg)
+    ckpts = sorted((tmp_path / "corrupt" / "checkpoints").glob("step_*"))
+    assert [c.name for c in ckpts] == ["step_0000000400", "step_0000000800"]
+    model_zip = ckpts[-1] / "model.zip"
+    model_zip.write_bytes(model_zip.read_bytes()[:100])  # truncated, as by a crash mid-write
+    with pytest.warns(RuntimeWarning, match="checksum mismatch in model.zip"):
+        assert agents.latest_checkpoint(tmp_path / "corrupt") == ckpts[0]
+    longer = tiny_config(tmp_path, "door", "corrupt", total_steps=1200, checkpoint_every=400)
+    with pytest.warns(RuntimeWarning, match="skipping checkpoint"):
+        curve = train(longer, resume=True)
+    check_curve(curve, 1200)
+
+
+def test_nan_loss_stops_the_run_without_a_poisoned_curve(tmp_path, monkeypatch):
+    from laser_lib.envs import TaskEnv
+
+    real_step = TaskEnv.step
+
+    def nan_reward_step(self, action):
+        obs, reward, terminated, truncated, info = real_step(self, action)
+        return obs, float("nan"), terminated, truncated, info
+
+    monkeypatch.setattr(TaskEnv, "step", nan_reward_step)
+    cfg = tiny_config(tmp_path, "door", "nan", eval_every=10_000)
+    with pytest.raises(FloatingPointError, match=r"non-finite SAC (actor|critic)_loss \(nan\) at 204 env steps"):
+        train(cfg)
+    curve = pd.read_csv(tmp_path / "nan" / "curve.csv")
+    assert curve["env_steps"].tolist() == [0]  # only the step-0 evaluation was written

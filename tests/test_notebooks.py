@@ -71,6 +71,30 @@ def test_unknown_yaml_key_fails_before_any_run(tmp_path):
         sweep.load_sweep(tmp_path / "missing.yaml", "smoke")
 
 
+def test_unwritable_results_folder_fails_before_any_run(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    with pytest.raises(PermissionError, match="is not writable"):
+        sweep.main([str(REPO / "params/experts.yaml"), "--profile", "smoke", "--results", str(blocker / "results")])
+
+
+def test_status_lists_done_failed_interrupted_and_pending_runs(tmp_path):
+    results = tmp_path / "results"
+    for run_id, status, running in [("a-s0", {"status": "done"}, None), ("b-s0", {"status": "failed", "error": "boom"}, None),
+                                    ("c-s0", None, {"pid": 2**22 + 7, "host": __import__("platform").node()}),
+                                    ("d-s0", None, None)]:
+        run_dir = results / "exp" / run_id
+        run_dir.mkdir(parents=True)
+        (run_dir / "params.json").write_text(json.dumps({"total_steps": 100}))
+        if status:
+            (run_dir / "status.json").write_text(json.dumps(status))
+        if running:
+            (run_dir / "running.json").write_text(json.dumps(running))
+    table = sweep.describe_runs(results)
+    assert table.set_index("run_id")["state"].to_dict() == {"a-s0": "done", "b-s0": "failed", "c-s0": "interrupted",
+                                                           "d-s0": "pending"}
+
+
 def _sweep_cmd(exp: str, results: Path) -> list[str]:
     return [sys.executable, "-m", "laser_lib.sweep", str(REPO / "params" / f"{exp}.yaml"), "--profile", "smoke",
             "--results", str(results)]
