@@ -398,12 +398,14 @@ def _env_thunk(task: str, seed: int | None, overrides: dict[str, Any],
 
 
 def make_vec_env(task: str, n_envs: int = 16, seed: int | None = 0, vec_env: str = "subproc",
-                 start_method: str | None = None, laser_path: str | None = None, **overrides: Any):
+                 start_method: str | None = "fork", laser_path: str | None = None, **overrides: Any):
     """``n_envs`` copies of ``task`` in a stable-baselines3 VecEnv (the paper ran 16 in parallel).
 
     Env ``i`` is seeded with ``seed + i``. ``vec_env`` is ``"subproc"`` (one process per env) or
-    ``"dummy"`` (all in this process); ``start_method`` is the subprocess start method
-    (``None`` = stable-baselines3's default, forkserver). With ``laser_path`` (a LASER checkpoint)
+    ``"dummy"`` (all in this process); ``start_method`` is the subprocess start method: "fork"
+    by default (16 Door workers start in ~23 s instead of ~40 s with SB3's forkserver default,
+    measured on 2 cores, since forked workers need not re-import torch and robosuite; each worker
+    still builds its own env from a thunk). ``None`` = stable-baselines3's default. With ``laser_path`` (a LASER checkpoint)
     every env is wrapped in ``LatentActionWrapper`` inside its worker. Overrides and the
     checkpoint are validated here, before any worker starts.
     """

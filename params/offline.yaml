@@ -24,13 +24,15 @@ profiles:
     laser_epochs: 2
     laser_hidden: 32
   quick:
-    # 2 cores run SAC (16 envs, 8 updates per vector step: update-to-data 1/2) at ~100 env steps/s,
-    # so 12 runs of 15k steps take ~30 min. 15k steps is far below the paper's ranges (0.5-1.5M):
-    # quick can show zero-shot and early-learning differences, not the paper's convergence claims.
+    # 2 cores run SAC (16 envs, 8 updates per vector step: update-to-data 1/2) at ~100 env steps/s
+    # (measured), plus ~25 s to start 16 env workers and ~15 s of evaluations a run: 12 runs of 10k
+    # steps take ~30 min. 10k steps is far below the paper's ranges (0.5-1.5M): quick can show
+    # zero-shot and early-learning differences, not the paper's convergence claims. One 16-env run
+    # holds ~11 GB (each robosuite env process ~0.7 GB), so runs go one at a time on 24 GB.
     seeds: [0, 1]
     variant: [original, osc, CDVAE]
-    total_steps: 15000
-    eval_every: 2500
+    total_steps: 10000
+    eval_every: 2000
     eval_episodes: 3
     checkpoint_every: 5000
     laser_epochs: 30

@@ -24,10 +24,10 @@ profiles:
     sac_buffer_size: 5000
     laser_starts: 50
   quick:
-    # 4 runs x 15k steps; the LASER updates add ~20% to an SAC run's wall time.
+    # 4 runs x 10k steps; the LASER updates add ~20% to an SAC run's wall time.
     seeds: [0, 1]
-    total_steps: 15000
-    eval_every: 2500
+    total_steps: 10000
+    eval_every: 2000
     eval_episodes: 3
     checkpoint_every: 5000
   paper:

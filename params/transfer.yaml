@@ -25,11 +25,11 @@ profiles:
     sac_learning_starts: 50
     sac_buffer_size: 5000
   quick:
-    # 8 runs x 15k steps at ~100 env steps/s: ~20 min. The paper's Door claim is zero-shot (step 0),
+    # 8 runs x 10k steps at ~100 env steps/s plus start-up: ~20 min. The paper's Door claim is zero-shot (step 0),
     # which quick measures; its Wipe claim (300 at 600k) is beyond this budget.
     seeds: [0, 1]
-    total_steps: 15000
-    eval_every: 2500
+    total_steps: 10000
+    eval_every: 2000
     eval_episodes: 3
     checkpoint_every: 5000
   paper:
