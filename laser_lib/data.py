@@ -73,6 +73,16 @@ def _convert(name: str, value: Any) -> np.ndarray:
     return raw.astype(target, copy=False)
 
 
+def _check_array_keys(keys: Mapping[str, Any], where: str, noun: str) -> None:
+    """Raise ValueError naming unknown array ``noun`` (and the valid ones) or missing required ones."""
+    unknown = sorted(set(keys) - set(ARRAY_FIELDS))
+    if unknown:
+        raise ValueError(f"{where}unknown {noun} {unknown}; valid {noun} are {list(ARRAY_FIELDS)}")
+    missing = [k for k in REQUIRED_ARRAYS if k not in keys]
+    if missing:
+        raise ValueError(f"{where}missing required {noun} {missing}")
+
+
 @dataclass(eq=False)
 class TransitionDataset:
     """N transitions (s_r, a, s_r') plus optional observation/reward/done/episode arrays.
@@ -173,12 +183,7 @@ class TransitionDataset:
 
         Without ``metadata`` the dataset gets {"task": None, "source": "dict", "seed": None}.
         """
-        unknown = sorted(set(d) - set(ARRAY_FIELDS))
-        if unknown:
-            raise ValueError(f"unknown keys {unknown}; valid keys are {list(ARRAY_FIELDS)}")
-        missing = [k for k in REQUIRED_ARRAYS if k not in d]
-        if missing:
-            raise ValueError(f"missing required keys {missing}")
+        _check_array_keys(d, "", "keys")
         meta = dict(metadata) if metadata is not None else \
             {"task": None, "source": "dict", "seed": None}
         return cls(metadata=meta, **dict(d))
@@ -244,12 +249,7 @@ class TransitionDataset:
             metadata = json.loads(str(content.pop("__metadata__")))
         except json.JSONDecodeError as err:
             raise ValueError(f"{path}: __metadata__ is not valid JSON ({err})") from None
-        unknown = sorted(set(content) - set(ARRAY_FIELDS))
-        if unknown:
-            raise ValueError(f"{path}: unknown arrays {unknown}; valid: {list(ARRAY_FIELDS)}")
-        missing = [k for k in REQUIRED_ARRAYS if k not in content]
-        if missing:
-            raise ValueError(f"{path}: missing required arrays {missing}")
+        _check_array_keys(content, f"{path}: ", "arrays")
         try:
             return cls(metadata=metadata, **content)
         except ValueError as err:
