@@ -45,10 +45,17 @@ def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, 
         return (np.nan, np.nan, np.nan)
     if len(x) == 1:
         return (float(x[0]), float(x[0]), float(x[0]))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FutureWarning)  # arch's random_state deprecation
-        point, ci = rly.get_interval_estimates({"x": x[:, None]}, lambda s: np.array([metrics.aggregate_iqm(s)]),
-                                               reps=reps, random_state=np.random.RandomState(BOOTSTRAP_SEED))
+    # rliable 1.2's StratifiedBootstrap draws its resampling indices from NumPy's *global* RNG
+    # (np.random.choice), ignoring random_state; so seed the global RNG here and restore it after.
+    saved = np.random.get_state()
+    np.random.seed(BOOTSTRAP_SEED)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)  # arch's random_state deprecation
+            point, ci = rly.get_interval_estimates({"x": x[:, None]}, lambda s: np.array([metrics.aggregate_iqm(s)]),
+                                                   reps=reps, random_state=np.random.RandomState(BOOTSTRAP_SEED))
+    finally:
+        np.random.set_state(saved)
     return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
 
 
@@ -237,6 +244,9 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS) -> 
         out[experiment] = summary
     for fig in sorted((results / "qualitative").glob("*/*.png")):
         shutil.copy2(fig, figures / fig.name)
+    from laser_lib.report import write_report
+
+    write_report(results, experts)
     return out
 
 

@@ -1,0 +1,185 @@
+"""results/REPORT.md, generated from the summary tables: the paper's claims against ours.
+
+Each claim compares a LASER action space with a baseline on one task, with a rule fixed here
+before any quick-profile result existed (so nothing is tuned after seeing results):
+
+- ``zero_shot`` (Exp1/Exp2 Door): the step-0 return. *reproduced*: LASER's 95% CI lies above the
+  baseline's and LASER's IQM reaches the relative threshold (half the expert's final return, our
+  stand-in for the paper's absolute 100, whose reward scale robosuite 1.5 no longer has);
+  *direction only*: LASER's IQM is higher; else *not reproduced*.
+- ``steps`` (Exp1/Exp2 Wipe): env steps to reach the relative threshold. Seeds that never reach
+  it count with their last step (censored). *not measurable at this budget*: neither side reached
+  it in any seed; *reproduced*: LASER's CI lies below the baseline's; *direction only*: LASER's
+  IQM is lower; else *not reproduced*.
+- ``final`` (Exp3, and LASER vs OSC, which the paper did not run): the return at the largest
+  budget, higher is better, CIs as above.
+- Exp4a: the number of active latent dims (``Laser.latent_activity``): 2 of 4 as in the paper is
+  *reproduced*, 1 or 3 *direction only* (fewer than 4), 4 *not reproduced*.
+- Exp4b: the share of end-effector displacement in the table plane: *reproduced* when LASER's CI
+  lies above the original space's and its IQM is at least 0.9 ("approximately parallel");
+  *direction only* when its IQM is higher; else *not reproduced*.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+PLANE_SHARE_PARALLEL = 0.9  # Exp4b: "approximately parallel to the xy-plane"
+THRESHOLD = "steps_to[0.5x_expert]"
+
+
+@dataclass(frozen=True)
+class Claim:
+    name: str  # e.g. "Exp1 Door"
+    experiment: str  # results/<experiment>/summary.csv
+    task: str
+    laser: str  # variant label of the LASER side
+    baseline: str  # variant label of the baseline side
+    kind: str  # zero_shot | steps | final
+    paper: str  # what the paper reports
+
+
+CLAIMS = [
+    Claim("Exp1 Door", "offline", "door", "CDVAE", "original", "zero_shot",
+          "LASER > 100 zero-shot; the original space needs 500k steps to reach 100"),
+    Claim("Exp1 Wipe", "offline", "wipe", "CDVAE", "original", "steps",
+          "300 at 600k steps with LASER vs 1.5M in the original space"),
+    Claim("Exp2 Door damped", "transfer", "door_damped", "CDVAE", "original", "zero_shot",
+          "100 zero-shot with LASER vs > 200k steps in the original space"),
+    Claim("Exp2 Wipe circles", "transfer", "wipe_circles", "CDVAE", "original", "steps",
+          "300 at 600k steps with LASER vs 1.4M in the original space"),
+    Claim("Exp3 online Door", "online", "door", "online", "original", "final",
+          "online LASER converges faster than the original space"),
+    Claim("Exp3 online Wipe", "online", "wipe", "online", "original", "final",
+          "online LASER converges faster than the original space"),
+    Claim("LASER vs OSC, Door", "offline", "door", "CDVAE", "osc", "final", "not compared in the paper"),
+    Claim("LASER vs OSC, Wipe", "offline", "wipe", "CDVAE", "osc", "final", "not compared in the paper"),
+]
+
+
+def _row(summary: pd.DataFrame, task: str, variant: str, statistic: str) -> pd.Series | None:
+    hit = summary[(summary["task"] == task) & (summary["variant"] == variant) & (summary["statistic"] == statistic)]
+    return hit.iloc[0] if len(hit) else None
+
+
+def _fmt(row: pd.Series | None) -> str:
+    if row is None:
+        return "n/a"
+    reached = "" if pd.isna(row["reached"]) else f", reached in {int(row['reached'])}/{int(row['seeds'])} seeds"
+    return f"{row['iqm']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] ({int(row['seeds'])} seeds{reached})"
+
+
+def compare(laser: pd.Series, base: pd.Series, higher_is_better: bool) -> str:
+    """Verdict from two summary rows (iqm, ci_low, ci_high) of the same statistic."""
+    if higher_is_better:
+        disjoint, better = laser["ci_low"] > base["ci_high"], laser["iqm"] > base["iqm"]
+    else:
+        disjoint, better = laser["ci_high"] < base["ci_low"], laser["iqm"] < base["iqm"]
+    if disjoint:
+        return "reproduced"
+    return "reproduced in direction only" if better else "not reproduced"
+
+
+def judge(claim: Claim, summary: pd.DataFrame, expert_threshold: float | None) -> tuple[str, str, str, str]:
+    """(statistic, ours for LASER, ours for the baseline, verdict) of one claim."""
+    if claim.kind == "zero_shot":
+        stat = "zero_shot"
+    elif claim.kind == "steps":
+        stat = THRESHOLD
+    else:
+        finals = sorted((s for s in summary["statistic"].unique() if s.startswith("return@")),
+                        key=lambda s: int(s.split("@")[1]))
+        stat = finals[-1] if finals else "return@?"
+    laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
+    if laser is None or base is None:
+        return stat, _fmt(laser), _fmt(base), "not measured (runs missing)"
+    if claim.kind == "steps":
+        if (laser["reached"] or 0) == 0 and (base["reached"] or 0) == 0:
+            return stat, _fmt(laser), _fmt(base), "not measurable at this budget (neither side reached the threshold)"
+        verdict = compare(laser, base, higher_is_better=False)
+    else:
+        verdict = compare(laser, base, higher_is_better=True)
+        if claim.kind == "zero_shot" and verdict == "reproduced" and expert_threshold is not None \
+                and laser["iqm"] < expert_threshold:
+            verdict = "reproduced in direction only"  # better, but below the threshold the paper's claim names
+    return stat, _fmt(laser), _fmt(base), verdict
+
+
+def latent_dims_verdict(active: int) -> str:
+    return {2: "reproduced", 1: "reproduced in direction only", 3: "reproduced in direction only"}.get(
+        active, "not reproduced")
+
+
+def plane_verdict(laser: tuple[float, float, float], original: tuple[float, float, float]) -> str:
+    if laser[1] > original[2] and laser[0] >= PLANE_SHARE_PARALLEL:
+        return "reproduced"
+    return "reproduced in direction only" if laser[0] > original[0] else "not reproduced"
+
+
+def _provenance(results: Path) -> tuple[set[str], float, int]:
+    """(git commits, summed run wall seconds, run count) over every run's provenance.json."""
+    import json
+
+    commits, wall, n = set(), 0.0, 0
+    for path in results.glob("*/*/provenance.json"):
+        prov = json.loads(path.read_text())
+        commits.add(prov.get("git_commit", "")[:10] + ("+dirty" if prov.get("git_dirty") else ""))
+        wall += float(prov.get("wall_s", 0))
+        n += 1
+    return commits, wall, n
+
+
+def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
+    """Write results/REPORT.md from the summary tables and Exp4's tables; return its path."""
+    from laser_lib.analysis import BASE, EXPERT_FRACTION, iqm_ci
+
+    results = Path(results)
+    commits, wall, n_runs = _provenance(results)
+    lines = ["# LASER reproduction: report", "",
+             "Generated by `python -m laser_lib.analysis` from the tables under `results/`; do not edit by hand.", "",
+             f"- runs: {n_runs}, summed run wall time {wall / 3600:.2f} h, code commit(s): {', '.join(sorted(commits)) or 'n/a'}",
+             f"- relative threshold: {EXPERT_FRACTION:g} x the expert's final return per base task: "
+             + ", ".join(f"{t} {EXPERT_FRACTION * r:.3g}" for t, r in sorted(expert_returns.items())),
+             "- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state).",
+             "- chosen by us, not given in the paper: network sizes, learning rates, SAC settings, LASER epochs,",
+             "  the online schedule, the Door torque range, the latent box; see `params/` and `laser_lib/`.",
+             "- verdict rules are fixed in `laser_lib/report.py`, written before any result existed.", "",
+             "| claim | paper | statistic | LASER (ours) | baseline (ours) | budget (env steps) | verdict |",
+             "|---|---|---|---|---|---|---|"]
+    for claim in CLAIMS:
+        path = results / claim.experiment / "summary.csv"
+        if not path.is_file():
+            lines.append(f"| {claim.name} | {claim.paper} | | | | | not measured (no {claim.experiment} runs) |")
+            continue
+        summary = pd.read_csv(path)
+        budget = max((int(s.split("@")[1]) for s in summary["statistic"] if s.startswith("return@")), default=0)
+        base_task = BASE.get(claim.task)
+        threshold = EXPERT_FRACTION * expert_returns[base_task] if base_task in expert_returns else None
+        stat, ours, theirs, verdict = judge(claim, summary, threshold)
+        lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
+                     f"({claim.baseline}) | {budget:,} | {verdict} |")
+    lines += ["", "## Exp4: the latent space on Wipe", ""]
+    for qual in sorted((results / "qualitative").glob("*/")):
+        activity, alignment = qual / "latent_activity.csv", qual / "plane_alignment.csv"
+        if activity.is_file():
+            act = pd.read_csv(activity)
+            n_active = int(act["active"].sum())
+            lines.append(f"- Exp4a ({qual.name}): {n_active} of {len(act)} latent dims active "
+                         f"(paper: 2 of 4) -> {latent_dims_verdict(n_active)}; mean KL per dim: "
+                         + ", ".join(f"{v:.3g}" for v in act["mean_kl"]))
+        if alignment.is_file():
+            al = pd.read_csv(alignment)
+            stats = {k: iqm_ci(g["plane_share"]) for k, g in al.groupby("action_space")}
+            if {"LASER", "original"} <= set(stats):
+                lines.append(f"- Exp4b ({qual.name}): share of end-effector displacement in the table plane, "
+                             f"LASER {stats['LASER'][0]:.3f} [{stats['LASER'][1]:.3f}, {stats['LASER'][2]:.3f}] vs "
+                             f"original {stats['original'][0]:.3f} [{stats['original'][1]:.3f}, "
+                             f"{stats['original'][2]:.3f}] (paper: approximately parallel to the table) -> "
+                             f"{plane_verdict(stats['LASER'], stats['original'])}")
+    lines += ["", "## Figures", ""] + [f"- `figures/{p.name}`" for p in sorted((results / "figures").glob("*.png"))]
+    out = results / "REPORT.md"
+    out.write_text("\n".join(lines) + "\n")
+    return out

@@ -1,0 +1,79 @@
+"""Pure maths of the aggregation and the report's verdict rules, on small synthetic tables."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from laser_lib import analysis, report
+
+
+def synthetic_curves() -> pd.DataFrame:
+    """Two variants x 4 seeds on one task: 'fast' reaches 10 at step 200, 'slow' never does."""
+    rows = []
+    for variant, slope in (("fast", 0.05), ("slow", 0.01)):
+        for seed in range(4):
+            for steps in (0, 100, 200, 300):
+                rows.append({"run_id": f"{variant}-s{seed}", "task": "door", "variant": variant, "seed": seed,
+                             "env_steps": steps, "return_mean": slope * steps + 0.1 * seed})
+    return pd.DataFrame(rows)
+
+
+def test_iqm_ci_is_the_interquartile_mean_with_a_fixed_random_state():
+    values = [1.0, 2.0, 3.0, 4.0, 100.0, -50.0, 2.5, 3.5]
+    iqm, lo, hi = analysis.iqm_ci(values, reps=300)
+    x = np.sort(values)
+    assert iqm == pytest.approx(x[2:6].mean())  # the middle half of 8 values
+    assert lo <= iqm <= hi
+    assert analysis.iqm_ci(values, reps=300) == (iqm, lo, hi)  # same table twice
+    assert np.isnan(analysis.iqm_ci([])[0])
+
+
+def test_summary_returns_at_budgets_and_censored_steps_to_threshold():
+    summary = analysis.summarise(synthetic_curves(), budgets=[150, 300], thresholds={"ten": {"door": 10.0}}, reps=200)
+    get = summary.set_index(["variant", "statistic"])
+    assert get.loc[("fast", "return@150"), "iqm"] == pytest.approx(0.05 * 100 + 0.15)  # last eval <= 150 is 100
+    assert get.loc[("fast", "zero_shot"), "iqm"] == pytest.approx(0.15)
+    assert get.loc[("fast", "steps_to[ten]"), "iqm"] == 200 and get.loc[("fast", "steps_to[ten]"), "reached"] == 4
+    # 'slow' never reaches 10: censored at its last evaluated step, and reached says so.
+    assert get.loc[("slow", "steps_to[ten]"), "iqm"] == 300 and get.loc[("slow", "steps_to[ten]"), "reached"] == 0
+
+
+def row(iqm, lo, hi, reached=None, seeds=3):
+    return pd.Series({"iqm": iqm, "ci_low": lo, "ci_high": hi, "reached": reached, "seeds": seeds})
+
+
+def test_compare_needs_disjoint_cis_for_reproduced():
+    assert report.compare(row(10, 8, 12), row(5, 3, 7), higher_is_better=True) == "reproduced"
+    assert report.compare(row(10, 6, 12), row(5, 3, 7), higher_is_better=True) == "reproduced in direction only"
+    assert report.compare(row(4, 2, 6), row(5, 3, 7), higher_is_better=True) == "not reproduced"
+    assert report.compare(row(100, 90, 110), row(300, 250, 350), higher_is_better=False) == "reproduced"
+
+
+def test_steps_claim_is_not_measurable_when_neither_side_reached():
+    summary = pd.DataFrame([
+        {"task": "wipe", "variant": v, "statistic": report.THRESHOLD, "iqm": 10_000, "ci_low": 10_000,
+         "ci_high": 10_000, "seeds": 2, "reached": 0, "values": ""} for v in ("CDVAE", "original")])
+    claim = next(c for c in report.CLAIMS if c.name == "Exp1 Wipe")
+    assert report.judge(claim, summary, None)[3].startswith("not measurable at this budget")
+
+
+def test_zero_shot_below_the_threshold_is_direction_only():
+    summary = pd.DataFrame([
+        {"task": "door", "variant": "CDVAE", "statistic": "zero_shot", "iqm": 5.0, "ci_low": 4.0, "ci_high": 6.0,
+         "seeds": 2, "reached": None, "values": ""},
+        {"task": "door", "variant": "original", "statistic": "zero_shot", "iqm": 1.0, "ci_low": 0.5, "ci_high": 1.5,
+         "seeds": 2, "reached": None, "values": ""}])
+    claim = next(c for c in report.CLAIMS if c.name == "Exp1 Door")
+    assert report.judge(claim, summary, expert_threshold=50.0)[3] == "reproduced in direction only"
+    assert report.judge(claim, summary, expert_threshold=3.0)[3] == "reproduced"
+
+
+def test_exp4_verdicts():
+    assert report.latent_dims_verdict(2) == "reproduced"
+    assert report.latent_dims_verdict(3) == "reproduced in direction only"
+    assert report.latent_dims_verdict(4) == "not reproduced"
+    assert report.plane_verdict((0.95, 0.93, 0.97), (0.6, 0.5, 0.7)) == "reproduced"
+    assert report.plane_verdict((0.8, 0.75, 0.85), (0.6, 0.5, 0.7)) == "reproduced in direction only"
+    assert report.plane_verdict((0.5, 0.4, 0.6), (0.6, 0.5, 0.7)) == "not reproduced"
