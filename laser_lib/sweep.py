@@ -229,8 +229,49 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
     return pd.DataFrame(rows, columns=["experiment", "run_id", "state", "env_steps", "budget", "error"])
 
 
-def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True) -> list[dict[str, Any]]:
-    """Execute the pending runs of ``sweep`` (``jobs`` at a time); returns every run's status."""
+MEMORY_PER_ENV = 0.75e9  # bytes: one robosuite env process holds ~0.7 GB (measured, Door and Wipe)
+
+
+def run_needs(run: Run) -> tuple[float, float]:
+    """(CPUs, bytes of memory) a run needs: its env processes plus the learner."""
+    subproc = run.params.get("vec_env", "subproc") == "subproc"
+    n_envs = int(run.params.get("n_envs", 1)) if subproc else 1
+    return float(max(1, min(n_envs, 16))), MEMORY_PER_ENV * (n_envs + 1)
+
+
+def _run_ray(todo: list[Run], address: str | None, jobs: int, bar) -> list[dict[str, Any]]:
+    """Each run as a Ray task declaring its CPUs and memory (capped at what the cluster has, so a
+    16-env run still schedules on a 2-CPU laptop). Runs write to the shared results folder."""
+    import ray
+
+    if not ray.is_initialized():
+        ray.init(address=address, num_cpus=None if address else jobs, include_dashboard=False,
+                 log_to_driver=False, configure_logging=False)
+    total = ray.cluster_resources()
+    task = ray.remote(execute_run)
+    refs = {}
+    for run in todo:
+        cpus, memory = run_needs(run)
+        opts = {"num_cpus": min(cpus, total.get("CPU", 1)), "memory": min(memory, 0.9 * total.get("memory", memory)),
+                "max_retries": 0}
+        refs[task.options(**opts).remote(run)] = run
+    results = []
+    pending = list(refs)
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        results.append(ray.get(ready[0]))
+        bar.update(1)
+    return results
+
+
+def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True, executor: str = "local",
+              address: str | None = None) -> list[dict[str, Any]]:
+    """Execute the pending runs of ``sweep``; returns every run's status.
+
+    ``executor="local"`` runs ``jobs`` at a time in a process pool (1: in this process);
+    ``executor="ray"`` submits each run as a Ray task, to a new local instance with ``jobs`` CPUs
+    or to the cluster at ``address`` ("auto" = the one this machine belongs to).
+    """
     from tqdm import tqdm
 
     todo = [r for r in sweep.runs if (run_status(r.run_dir) or {}).get("status") != "done"]
@@ -238,7 +279,9 @@ def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True) -> list[dict[s
     bar = tqdm(total=len(sweep.runs), initial=len(done), desc=f"{sweep.experiment}/{sweep.profile}",
                disable=not progress)
     results = list(done)
-    if jobs <= 1:
+    if executor == "ray":
+        results += _run_ray(todo, address, max(jobs, 1), bar)
+    elif jobs <= 1:
         for run in todo:
             bar.set_postfix_str(run.run_id)
             results.append(execute_run(run))
@@ -275,13 +318,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("params", nargs="+", help="params/<experiment>.yaml (several run in order)")
     parser.add_argument("--profile", default="quick")
     parser.add_argument("--results", default="results", help="results root")
-    parser.add_argument("--jobs", type=int, default=1, help="runs executed in parallel")
+    parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (local) / CPUs of a new Ray instance")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local")
+    parser.add_argument("--address", default=None, help="Ray cluster address (e.g. auto); default: a new local instance")
     args = parser.parse_args(argv)
     sweeps = [load_sweep(p, args.profile, args.results) for p in args.params]  # all validated first
     check_writable(Path(args.results))
     failures = []
     for sweep in sweeps:
-        failures += [s for s in run_sweep(sweep, jobs=args.jobs) if s.get("status") != "done"]
+        statuses = run_sweep(sweep, jobs=args.jobs, executor=args.executor, address=args.address)
+        failures += [s for s in statuses if s.get("status") != "done"]
     for f in failures:
         print(f"FAILED {f['run_id']}: {f.get('error', '')[:300]}", file=sys.stderr)
     print(f"{sum(len(s.runs) for s in sweeps) - len(failures)} runs done, {len(failures)} failed")

@@ -171,3 +171,44 @@ def test_aggregation_tables_and_figures(smoke_results):
     alignment = pd.read_csv(qual / "plane_alignment.csv")
     assert set(alignment["action_space"]) == {"LASER", "original"}
     assert alignment["plane_share"].between(0, 1).all()
+
+
+def test_ray_executor_gives_the_local_executors_curves(smoke_results, tmp_path):
+    results, _ = smoke_results
+    ray_results = tmp_path / "ray"
+    assert sweep.main([str(REPO / "params/experts.yaml"), "--profile", "smoke", "--results", str(ray_results),
+                       "--executor", "ray", "--jobs", "2"]) == 0
+    cols = ["env_steps", "return_mean", "return_std", "success_rate"]
+    for run in sweep.load_sweep(REPO / "params/experts.yaml", "smoke", results).runs:
+        local = pd.read_csv(run.run_dir / "curve.csv")[cols]
+        remote = pd.read_csv(ray_results / "experts" / run.run_id / "curve.csv")[cols]
+        pd.testing.assert_frame_equal(local, remote)
+
+
+def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_curve(tmp_path):
+    spec = yaml.safe_load((REPO / "params/experts.yaml").read_text())
+    spec["defaults"]["task"] = ["door"]
+    spec["profiles"]["smoke"].update(total_steps=1200, checkpoint_every=400, eval_every=200, expert_episodes=1)
+    params = tmp_path / "long.yaml"
+    params.write_text(yaml.safe_dump(spec))
+    results = tmp_path / "results"
+    cmd = [sys.executable, "-m", "laser_lib.sweep", str(params), "--profile", "smoke", "--results", str(results)]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    run_dir = results / "experts" / "door-s0"
+    deadline = time.time() + 300
+    while not list(run_dir.glob("checkpoints/step_*/state.json")) and time.time() < deadline:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)  # kill -9 the sweep, its kernel and the training inside it
+    proc.wait()
+    assert sweep.describe_runs(results)["state"].tolist() == ["interrupted"]
+    killed = pd.read_csv(run_dir / "curve.csv")
+    assert killed["env_steps"].max() < 1200, "the run finished before it could be killed"
+    checkpoint = pd.read_csv(sorted(run_dir.glob("checkpoints/step_*"))[-1] / "curve.csv")
+    assert subprocess.run(cmd, cwd=REPO, env=env, capture_output=True).returncode == 0
+    curve = pd.read_csv(run_dir / "curve.csv")
+    assert curve["env_steps"].tolist() == list(range(0, 1201, 200))  # complete, no gap, no duplicate
+    # Resumed, not retrained: the rows up to the checkpoint are the killed run's, wall clock included.
+    pd.testing.assert_frame_equal(curve.iloc[: len(checkpoint)], checkpoint)
+    assert sweep.run_status(run_dir)["status"] == "done"
