@@ -79,7 +79,7 @@ class TrainConfig:
 
     task: str  # a key of envs.TASKS; with action_space="osc", its OSC twin is used (door -> door_osc)
     run_dir: str  # folder of this run's curve, checkpoints and final model
-    action_space: str = "original"  # "original", "laser" (needs laser_path) or "osc"
+    action_space: str = "original"  # "original", "laser" (needs laser_path), "osc" or "online"
     laser_path: str | None = None  # LASER checkpoint (laser.Laser.save) for action_space="laser"
     variant: str = ""  # label on the curve (e.g. the LASER variant); defaults to the action space
     total_steps: int = 100_000  # env steps (summed over the parallel envs)
