@@ -19,6 +19,7 @@ from typing import Iterable
 import numpy as np
 import pandas as pd
 
+REPO = Path(__file__).resolve().parents[1]
 BOOTSTRAP_REPS = 2000  # stratified-bootstrap resamples for the CIs
 BOOTSTRAP_SEED = 0  # fixed random state: the same curves give the same table
 
@@ -197,12 +198,21 @@ BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "
 
 
 def expert_final_returns(results: Path) -> dict[str, float]:
-    """Base task -> final evaluated return of its expert (results/experts/<task>-s0/curve.csv)."""
+    """Base task -> final evaluated return of its expert run (results/experts/<task>-s0): its own
+    curve.csv, or for a reused committed expert the curve beside that policy (expert_source.json)."""
+    import json
+
     out = {}
-    for path in sorted((results / "experts").glob("*-s0/curve.csv")):
-        curve = pd.read_csv(path)
-        if len(curve):
-            out[path.parent.name.rsplit("-s", 1)[0]] = float(curve["return_mean"].iloc[-1])
+    for run_dir in sorted((results / "experts").glob("*-s0")):
+        curve_path = run_dir / "curve.csv"
+        source = run_dir / "expert_source.json"
+        if not curve_path.is_file() and source.is_file():
+            reused = Path(json.loads(source.read_text())["reused"])  # relative to the repository root
+            curve_path = (reused if reused.is_absolute() else REPO / reused).parent / "curve.csv"
+        if curve_path.is_file():
+            curve = pd.read_csv(curve_path)
+            if len(curve):
+                out[run_dir.name.rsplit("-s", 1)[0]] = float(curve["return_mean"].iloc[-1])
     return out
 
 
