@@ -30,8 +30,29 @@ BASE_TASK = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circle
              "door_osc": "door", "wipe_osc": "wipe"}
 
 
+class NotebookConfig:
+    """A config whose fields are a notebook's parameters."""
+
+    @classmethod
+    def from_namespace(cls, namespace: dict[str, Any]):
+        """Build from a notebook's globals: every field is read from the parameter of its name."""
+        missing = [f.name for f in dataclasses.fields(cls) if f.name not in namespace]
+        if missing:
+            raise NameError(f"{cls.__name__}: the notebook defines no parameter(s) {missing}")
+        return cls(**{f.name: namespace[f.name] for f in dataclasses.fields(cls)})
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any]):
+        """Build from a notebook's parameters; unknown keys raise naming the valid ones."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(params) - names)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} parameter(s) {unknown}; valid: {sorted(names)}")
+        return cls(**params)
+
+
 @dataclass
-class RunConfig:
+class RunConfig(NotebookConfig):
     """Fields shared by every SAC run (the paper gives no SAC settings: all ours, see params/)."""
 
     task: str = "door"  # env task (envs.TASKS)
@@ -60,24 +81,6 @@ class RunConfig:
                            n_envs=self.n_envs, vec_env=self.vec_env, seed=self.seed, eval_every=self.eval_every,
                            eval_episodes=self.eval_episodes, checkpoint_every=self.checkpoint_every,
                            run_id=Path(self.run_dir).name, env_overrides=overrides, sac=sac, **kw)
-
-    @classmethod
-    def from_namespace(cls, namespace: dict[str, Any]):
-        """Build from a notebook's globals: every field is read from the parameter of its name."""
-        missing = [f.name for f in dataclasses.fields(cls) if f.name not in namespace]
-        if missing:
-            raise NameError(f"{cls.__name__}: the notebook defines no parameter(s) {missing}")
-        return cls(**{f.name: namespace[f.name] for f in dataclasses.fields(cls)})
-
-    @classmethod
-    def from_params(cls, params: dict[str, Any]):
-        """Build from a notebook's parameters; unknown keys raise naming the valid ones."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(params) - names)
-        if unknown:
-            raise ValueError(f"unknown {cls.__name__} parameter(s) {unknown}; valid: {sorted(names)}")
-        return cls(**params)
-
 
 @dataclass
 class ExpertConfig(RunConfig):
@@ -202,7 +205,7 @@ def run_online(cfg: OnlineConfig) -> dict[str, Any]:
 
 
 @dataclass
-class QualitativeConfig:
+class QualitativeConfig(NotebookConfig):
     """Exp4 on Wipe: latent dims (Fig. 6), traversals (Fig. 7), plane alignment, rollout clips."""
 
     task: str = "wipe"  # task of the LASER and the traversals (paper: Wipe)
@@ -216,8 +219,6 @@ class QualitativeConfig:
     traversal_period: float = 50.0  # env steps per sinusoid period (before a random 0.5-1.5x rate)
     clip_runs: list = dataclasses.field(default_factory=list)  # run folders whose final policy is rendered
     clip_steps: int = 100  # env steps per rollout clip
-
-    from_namespace = classmethod(RunConfig.from_namespace.__func__)
 
 
 def run_qualitative(cfg: QualitativeConfig) -> dict[str, Any]:
