@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from laser_lib.envs import make_env, robot_state
+from laser_lib.envs import TASKS, make_env, robot_state
 
 
 def encoder_means(laser, dataset, n_rollouts: int = 10) -> pd.DataFrame:
@@ -53,8 +53,9 @@ def traversals(task: str, n_traj: int, n_steps: int, period: float, laser=None, 
     With ``laser`` the sinusoid runs over its latent box and is decoded with the current robot
     state (Exp4b); without, it runs over the task's original action box.
     """
-    env = make_env(task, seed=seed, early_terminations=False, **env_overrides) if task.startswith("wipe") \
-        else make_env(task, seed=seed, **env_overrides)
+    if TASKS[task]["env"] == "Wipe":  # a traversal must not stop at Wipe's early terminations
+        env_overrides = {"early_terminations": False, **env_overrides}
+    env = make_env(task, seed=seed, **env_overrides)
     eef = env.layout.slices["robot0_eef_pos"]
     low, high = laser.latent_box() if laser is not None else (env.action_space.low, env.action_space.high)
     rng = np.random.default_rng(seed)
