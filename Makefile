@@ -38,7 +38,7 @@ figures: $(STAMP)
 
 # Env steps/s of the task family, single env and 16 envs.
 throughput: $(STAMP)
-	$(VPY) -m laser_lib.envs --measure --out results/envs/throughput.csv
+	$(VPY) -m laser_lib.bench --out results/benchmarks
 
 # Default test tier: everything not marked slow.
 test: $(STAMP)

@@ -38,6 +38,7 @@ from stable_baselines3 import SAC
 
 from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
 from laser_lib.seeding import seed_everything
+from laser_lib.vecenv import OverlappedUpdates
 
 CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps", "return_mean",
                  "return_std", "success_rate", "episodes", "wall_s",
@@ -66,6 +67,12 @@ class SACConfig:
     learning_starts: int = 2_000  # env steps of uniform random actions before the first update
     gradient_steps: int = 8  # updates per vector step; with 16 envs, 8 = update-to-data 1/2
     target_update_interval: int = 5  # gradient steps between target-critic updates
+    # Run a vector step's updates while a WorkerVecEnv simulates it (vecenv.OverlappedUpdates):
+    # same updates, each sampling the buffer before that step's n_envs transitions. False = SB3's order.
+    overlap_updates: bool = True
+    # torch's fused Adam kernel for the actor and critics: the same Adam update,
+    # ~25% less time per SAC update on this CPU (measured, batch 128, [256, 256]).
+    fused_adam: bool = True
 
     def __post_init__(self) -> None:
         self.net_arch = tuple(int(h) for h in self.net_arch)
@@ -90,7 +97,7 @@ class TrainConfig:
     checkpoint_every: int = 25_000  # env steps between checkpoints
     keep_checkpoints: int = 2  # newest checkpoints kept on disk
     run_id: str = ""  # id on the curve; defaults to the run folder's name
-    vec_env: str = "subproc"  # "subproc" (a process per env) or "dummy" (one process)
+    vec_env: str = "workers"  # envs.VEC_ENVS: "workers" (a process per core), "subproc" (per env), "dummy"
     env_overrides: dict[str, Any] = field(default_factory=dict)  # make_env overrides (e.g. horizon)
     sac: SACConfig = field(default_factory=SACConfig)
     online: dict[str, Any] = field(default_factory=dict)  # online.OnlineConfig fields (action_space="online")
@@ -235,7 +242,7 @@ def evaluate(model, env, episodes: int, seed: int) -> dict[str, float]:
             "success_rate": float(np.mean(successes)), "episodes": episodes}
 
 
-class CheckedSAC(SAC):
+class CheckedSAC(OverlappedUpdates, SAC):
     """SB3's SAC, stopping with FloatingPointError when a loss turns NaN/inf (no poisoned curve)."""
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
@@ -255,6 +262,10 @@ def _sac_class(cfg: TrainConfig):
     return CheckedSAC
 
 
+def _optimizer_kwargs(s: SACConfig) -> dict[str, Any]:
+    return {"optimizer_kwargs": {"fused": True}} if s.fused_adam else {}
+
+
 def _build_model(cfg: TrainConfig, venv):
     s = cfg.sac
     extra = {}
@@ -266,8 +277,8 @@ def _build_model(cfg: TrainConfig, venv):
                learning_starts=s.learning_starts, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma,
                train_freq=1, gradient_steps=s.gradient_steps, ent_coef=s.ent_coef,
                target_entropy=s.target_entropy, target_update_interval=s.target_update_interval,
-               policy_kwargs={"net_arch": list(s.net_arch), **extra.pop("policy_kwargs", {})},
-               seed=cfg.seed, device="cpu", verbose=0, **extra)
+               policy_kwargs={"net_arch": list(s.net_arch), **_optimizer_kwargs(s), **extra.pop("policy_kwargs", {})},
+               seed=cfg.seed, device="cpu", verbose=0, overlap_updates=s.overlap_updates, **extra)
 
 
 def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[dict], state: dict):
@@ -355,7 +366,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
 
 
 def collect(model_path: str | Path, task: str, episodes: int, seed: int = 0, n_envs: int = 16,
-            deterministic: bool = False, progress: bool = True, vec_env: str = "subproc", **env_overrides: Any):
+            deterministic: bool = False, progress: bool = True, vec_env: str = "workers", **env_overrides: Any):
     """Roll the SAC policy at ``model_path`` out for ``episodes`` episodes on ``task``.
 
     Actions are sampled from the policy (``deterministic=False``, default) so the data covers the

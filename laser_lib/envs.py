@@ -39,19 +39,19 @@ Every default below is an overridable keyword of ``make_env``; unknown keywords 
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import io
 import logging
 import os
 import sys
-import time
 from dataclasses import dataclass
 from functools import partial
 from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
+
+from laser_lib.fastsim import LeanStep
 
 TASKS: dict[str, dict[str, str]] = {
     "door": {"env": "Door", "controller": "JOINT_TORQUE"},
@@ -288,7 +288,8 @@ class TaskEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(self, task: str, seed: int | None = None, render_mode: str | None = None, **overrides: Any):
+    def __init__(self, task: str, seed: int | None = None, render_mode: str | None = None, lean: bool = True,
+                 **overrides: Any):
         self.task = task
         self.params = resolve_params(task, overrides)
         if render_mode not in (None, "rgb_array"):
@@ -300,6 +301,9 @@ class TaskEnv(gym.Env):
         self._env_name = TASKS[task]["env"]
         self.metadata = {**self.metadata, "render_fps": self.params["control_freq"]}
         obs_dict = self.sim_env.reset()
+        # robosuite's step with less per-substep Python and equal results (laser_lib.fastsim);
+        # lean=False runs robosuite's own step (the stock path the equivalence test compares to).
+        self._lean = LeanStep(self.sim_env) if lean else None
         self.layout = self._build_layout(obs_dict)
         _LAYOUTS.setdefault(task, self.layout)
         low, high = self.sim_env.action_spec
@@ -336,6 +340,8 @@ class TaskEnv(gym.Env):
             self.sim_env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
             self.action_space.seed(seed)
         obs_dict = self.sim_env.reset()
+        if self._lean is not None:
+            self._lean.bind()  # robosuite rebuilt its controllers
         return self._flatten(obs_dict), {}
 
     def step(self, action: np.ndarray):
@@ -346,7 +352,8 @@ class TaskEnv(gym.Env):
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
-        obs_dict, reward, done, info = self.sim_env.step(action)
+        step = self.sim_env.step if self._lean is None else self._lean.step
+        obs_dict, reward, done, info = step(action)
         time_up = self.sim_env.timestep >= self.sim_env.horizon
         # robosuite's `done` mixes the time limit with Wipe's early terminations; split them.
         terminated = bool(done and (not time_up or self._early_termination()))
@@ -368,22 +375,25 @@ class TaskEnv(gym.Env):
         self.sim_env.close()
 
 
-def make_env(task: str, seed: int | None = None, **overrides: Any) -> TaskEnv:
+def make_env(task: str, seed: int | None = None, lean: bool = True, **overrides: Any) -> TaskEnv:
     """Create ``task`` (a key of ``TASKS``) as a gymnasium env.
 
     Args:
         task: one of ``sorted(TASKS)``.
         seed: seeds robosuite's RNG and the action space; ``None`` leaves them unseeded.
+        lean: step with ``laser_lib.fastsim.LeanStep`` (equal results, ~3x less Python per step);
+            ``False`` runs robosuite's own ``env.step``.
         **overrides: any key of ``task_defaults(task)``; also ``render_mode="rgb_array"``.
 
     Raises:
         ValueError: unknown task or override key (the message lists the valid ones).
     """
-    return TaskEnv(task, seed=seed, **overrides)
+    return TaskEnv(task, seed=seed, lean=lean, **overrides)
 
 
-def _build_env(task: str, seed: int | None, overrides: dict[str, Any], laser_path: str | None) -> gym.Env:
-    env = make_env(task, seed, **overrides)
+def _build_env(task: str, seed: int | None, overrides: dict[str, Any], laser_path: str | None,
+               lean: bool = True) -> gym.Env:
+    env = make_env(task, seed, lean=lean, **overrides)
     if laser_path is None:
         return env
     from laser_lib.wrappers import wrap_with_laser
@@ -392,99 +402,56 @@ def _build_env(task: str, seed: int | None, overrides: dict[str, Any], laser_pat
 
 
 def _env_thunk(task: str, seed: int | None, overrides: dict[str, Any],
-               laser_path: str | None = None) -> Callable[[], gym.Env]:
+               laser_path: str | None = None, lean: bool = True) -> Callable[[], gym.Env]:
     # Robosuite objects do not pickle: each worker builds its env from this picklable thunk.
-    return partial(_build_env, task, seed, overrides, laser_path)
+    return partial(_build_env, task, seed, overrides, laser_path, lean)
 
 
-def make_vec_env(task: str, n_envs: int = 16, seed: int | None = 0, vec_env: str = "subproc",
-                 start_method: str | None = "fork", laser_path: str | None = None, **overrides: Any):
+VEC_ENVS = ("workers", "subproc", "dummy")
+
+
+def make_vec_env(task: str, n_envs: int = 16, seed: int | None = 0, vec_env: str = "workers",
+                 start_method: str | None = "fork", laser_path: str | None = None, lean: bool = True,
+                 n_workers: int | None = None, **overrides: Any):
     """``n_envs`` copies of ``task`` in a stable-baselines3 VecEnv (the paper ran 16 in parallel).
 
-    Env ``i`` is seeded with ``seed + i``. ``vec_env`` is ``"subproc"`` (one process per env) or
-    ``"dummy"`` (all in this process); ``start_method`` is the subprocess start method: "fork"
-    by default (16 Door workers start in ~23 s instead of ~40 s with SB3's forkserver default,
-    measured on 2 cores, since forked workers need not re-import torch and robosuite; each worker
-    still builds its own env from a thunk). ``None`` = stable-baselines3's default. With ``laser_path`` (a LASER checkpoint)
-    every env is wrapped in ``LatentActionWrapper`` inside its worker. Overrides and the
-    checkpoint are validated here, before any worker starts.
+    Env ``i`` is seeded with ``seed + i``. ``vec_env`` is one of
+
+    - ``"workers"`` (default): ``laser_lib.vecenv.WorkerVecEnv``, one process per core (or
+      ``n_workers``), each stepping its block of envs in turn;
+    - ``"subproc"``: stable-baselines3's ``SubprocVecEnv``, one process per env;
+    - ``"dummy"``: all envs in this process (fast start; smoke runs and tests).
+
+    ``start_method`` is the subprocess start method: "fork" by default (16 Door processes start
+    in ~23 s instead of ~40 s with SB3's forkserver default, measured on 2 cores, since forked
+    workers need not re-import torch and robosuite; each still builds its envs from thunks);
+    ``None`` = stable-baselines3's default. ``lean=False`` steps with robosuite's own ``env.step``
+    instead of ``laser_lib.fastsim.LeanStep`` (same results, slower). With ``laser_path`` (a LASER
+    checkpoint) every env is wrapped in ``LatentActionWrapper`` inside its worker. Overrides and
+    the checkpoint are validated here, before any worker starts.
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from laser_lib.vecenv import WorkerVecEnv
 
     resolve_params(task, overrides)
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
     if laser_path is not None:
         from laser_lib.laser import Laser
         from laser_lib.wrappers import check_laser_fits_task
 
         check_laser_fits_task(Laser.load(laser_path), task)
-    thunks = [_env_thunk(task, None if seed is None else seed + i, overrides, laser_path) for i in range(n_envs)]
-    if vec_env == "subproc":
+    thunks = [_env_thunk(task, None if seed is None else seed + i, overrides, laser_path, lean)
+              for i in range(n_envs)]
+    if vec_env == "workers":
+        venv = WorkerVecEnv(thunks, n_workers=n_workers, start_method=start_method or "fork")
+    elif vec_env == "subproc":
         venv = SubprocVecEnv(thunks, start_method=start_method)
-    elif vec_env == "dummy":
-        venv = DummyVecEnv(thunks)
     else:
-        raise ValueError(f"vec_env must be 'subproc' or 'dummy', got {vec_env!r}")
+        venv = DummyVecEnv(thunks)
     if seed is not None:
         venv.seed(seed)
     return venv
-
-
-# --------------------------------------------------------------------------------------------
-# Throughput measurement (the main job until the experiments exist)
-# --------------------------------------------------------------------------------------------
-
-
-def measure_throughput(task: str, n_envs: int, steps: int, vec_env: str = "subproc") -> dict[str, Any]:
-    """Env steps/s of ``task`` under uniform random actions (reset time included, creation excluded)."""
-    if n_envs == 1:
-        env = make_env(task, seed=0)
-        env.reset(seed=0)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            _, _, term, trunc, _ = env.step(env.action_space.sample())
-            if term or trunc:
-                env.reset()
-        wall = time.perf_counter() - t0
-        env.close()
-    else:
-        venv = make_vec_env(task, n_envs=n_envs, seed=0, vec_env=vec_env)
-        venv.reset()
-        rng = np.random.default_rng(0)
-        low, high = venv.action_space.low, venv.action_space.high
-        n_vec = max(1, steps // n_envs)
-        t0 = time.perf_counter()
-        for _ in range(n_vec):
-            venv.step(rng.uniform(low, high, size=(n_envs, *low.shape)).astype(np.float32))
-        wall = time.perf_counter() - t0
-        venv.close()
-        steps = n_vec * n_envs
-    return {"task": task, "n_envs": n_envs, "vec_env": vec_env if n_envs > 1 else "none", "env_steps": steps,
-            "wall_s": round(wall, 3), "env_steps_per_s": round(steps / wall, 1), "cpu_count": os.cpu_count()}
-
-
-def main(argv: list[str] | None = None) -> None:
-    """``python -m laser_lib.envs --measure``: env steps/s of door and wipe, 1 and 16 envs."""
-    import pandas as pd
-    from tqdm import tqdm
-
-    parser = argparse.ArgumentParser(description=main.__doc__)
-    parser.add_argument("--measure", action="store_true", help="measure env throughput")
-    parser.add_argument("--tasks", nargs="+", default=["door", "wipe"], choices=sorted(TASKS))
-    parser.add_argument("--n-envs", nargs="+", type=int, default=[1, 16])
-    parser.add_argument("--steps", type=int, default=2000, help="env steps per measurement")
-    parser.add_argument("--out", default="results/envs/throughput.csv")
-    args = parser.parse_args(argv)
-    if not args.measure:
-        parser.error("nothing to do: pass --measure")
-    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    rows = [measure_throughput(t, n, args.steps)
-            for t, n in tqdm([(t, n) for t in args.tasks for n in args.n_envs], desc="throughput")]
-    table = pd.DataFrame(rows)
-    table.to_csv(args.out, index=False)
-    print(table.to_string(index=False))
-
-
-if __name__ == "__main__":
-    main()

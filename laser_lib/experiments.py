@@ -60,7 +60,7 @@ class RunConfig(NotebookConfig):
     run_dir: str = "results/manual"  # where the curve, checkpoints and models go
     total_steps: int = 100_000  # env steps of SAC training
     n_envs: int = 16  # parallel envs (paper: 16)
-    vec_env: str = "subproc"  # subproc: a process per env; dummy: all in one (fast start, smoke runs)
+    vec_env: str = "workers"  # workers: a process per core (fast); subproc: a process per env; dummy: one process
     eval_every: int = 10_000  # env steps between evaluations
     eval_episodes: int = 5  # deterministic episodes per evaluation
     checkpoint_every: int = 25_000  # env steps between checkpoints (runs resume from them)

@@ -56,6 +56,7 @@ from torch.nn import functional as F
 
 from laser_lib.envs import robot_state_dim
 from laser_lib.laser import PRIOR_BOX, Laser, LaserConfig
+from laser_lib.vecenv import OverlappedUpdates
 
 LASER_TERMS = ("rec", "dyn", "kl")
 
@@ -198,7 +199,7 @@ def _check_finite(name: str, value: torch.Tensor) -> None:
         raise FloatingPointError(f"non-finite {name} loss ({value.item()})")
 
 
-class OnlineLaserSAC(SAC):
+class OnlineLaserSAC(OverlappedUpdates, SAC):
     """SAC acting through an online-learned LASER decoder (paper Sec. IV-C; module docstring).
 
     Args (beyond SAC's): ``online`` (OnlineConfig or a dict of its fields), ``task`` (the env's

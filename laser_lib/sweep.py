@@ -229,14 +229,19 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
     return pd.DataFrame(rows, columns=["experiment", "run_id", "state", "env_steps", "budget", "error"])
 
 
-MEMORY_PER_ENV = 0.75e9  # bytes: one robosuite env process holds ~0.7 GB (measured, Door and Wipe)
+# Resident memory, measured on Door and Wipe: one robosuite env in its own process (SubprocVecEnv)
+# ~0.7 GB; one more env in a WorkerVecEnv worker ~0.2 GB (a worker holding 8 envs: ~1.7 GB).
+MEMORY_PER_ENV_PROCESS = 0.75e9  # bytes
+MEMORY_PER_ENV_IN_WORKER = 0.25e9  # bytes
+MEMORY_LEARNER = 1.0e9  # bytes: the kernel with torch, SAC and its replay buffer
 
 
 def run_needs(run: Run) -> tuple[float, float]:
     """(CPUs, bytes of memory) a run needs: its env processes plus the learner."""
-    subproc = run.params.get("vec_env", "subproc") == "subproc"
-    n_envs = int(run.params.get("n_envs", 1)) if subproc else 1
-    return float(max(1, min(n_envs, 16))), MEMORY_PER_ENV * (n_envs + 1)
+    vec_env = run.params.get("vec_env", "workers")
+    n_envs = int(run.params.get("n_envs", 1)) if vec_env != "dummy" else 1
+    per_env = MEMORY_PER_ENV_PROCESS if vec_env == "subproc" else MEMORY_PER_ENV_IN_WORKER
+    return float(max(1, min(n_envs, 16))), MEMORY_LEARNER + per_env * int(run.params.get("n_envs", 1))
 
 
 def _run_ray(todo: list[Run], address: str | None, jobs: int, bar) -> list[dict[str, Any]]:
@@ -252,14 +257,22 @@ def _run_ray(todo: list[Run], address: str | None, jobs: int, bar) -> list[dict[
     refs = {}
     for run in todo:
         cpus, memory = run_needs(run)
-        opts = {"num_cpus": min(cpus, total.get("CPU", 1)), "memory": min(memory, 0.9 * total.get("memory", memory)),
-                "max_retries": 0}
+        cpus = min(cpus, total.get("CPU", 1))
+        opts = {"num_cpus": cpus, "memory": min(memory, 0.9 * total.get("memory", memory)), "max_retries": 0,
+                # a WorkerVecEnv starts one worker per CPU the task declared, not per core of the node
+                "runtime_env": {"env_vars": {"LASER_N_WORKERS": str(int(cpus))}}}
         refs[task.options(**opts).remote(run)] = run
     results = []
     pending = list(refs)
     while pending:
         ready, pending = ray.wait(pending, num_returns=1)
-        results.append(ray.get(ready[0]))
+        try:
+            results.append(ray.get(ready[0]))
+        except (ray.exceptions.RayError, OSError) as err:
+            # The task's process or node died (execute_run itself never raises). No status.json is
+            # written, so the run stays "interrupted" and the next sweep resumes it from its checkpoint.
+            run = refs[ready[0]]
+            results.append({"status": "failed", "run_id": run.run_id, "error": f"Ray task lost: {err}"[:2000]})
         bar.update(1)
     return results
 

@@ -95,11 +95,12 @@ def test_resume_after_first_checkpoint_gives_a_complete_curve(tmp_path, monkeypa
 
 
 def test_same_seed_same_curve(tmp_path):
-    a = train(tiny_config(tmp_path, "door", "a", seed=3))
-    b = train(tiny_config(tmp_path, "door", "b", seed=3))
+    """On the default training path: worker processes, LeanStep, overlapped updates."""
+    a = train(tiny_config(tmp_path, "door", "a", seed=3, vec_env="workers"))
+    b = train(tiny_config(tmp_path, "door", "b", seed=3, vec_env="workers"))
     cols = ["env_steps", "return_mean", "return_std", "success_rate"]
     pd.testing.assert_frame_equal(a[cols], b[cols])
-    c = train(tiny_config(tmp_path, "door", "c", seed=4))
+    c = train(tiny_config(tmp_path, "door", "c", seed=4, vec_env="workers"))
     assert not np.array_equal(a["return_mean"].to_numpy(), c["return_mean"].to_numpy())
 
 

@@ -77,3 +77,37 @@ def test_exp4_verdicts():
     assert report.plane_verdict((0.95, 0.93, 0.97), (0.6, 0.5, 0.7)) == "reproduced"
     assert report.plane_verdict((0.8, 0.75, 0.85), (0.6, 0.5, 0.7)) == "reproduced in direction only"
     assert report.plane_verdict((0.5, 0.4, 0.6), (0.6, 0.5, 0.7)) == "not reproduced"
+
+
+TABLES = ["offline/summary.csv", "transfer/summary.csv", "online/summary.csv",
+          "offline/curves.parquet", "transfer/curves.parquet", "online/curves.parquet", "REPORT.md"]
+
+
+def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(tmp_path):
+    """What `make figures` does on a fresh clone: from the committed run files alone (no notebook,
+    no model), build_study regenerates tables and report equal to the committed ones."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    tracked = subprocess.run(["git", "ls-files", "results"], cwd=repo, capture_output=True, text=True,
+                             check=True).stdout.split()
+    if "results/REPORT.md" not in tracked:
+        pytest.skip("no committed study results")
+    copy = tmp_path / "results"
+    for name in tracked:
+        rel = Path(name).relative_to("results")
+        if name.endswith((".ipynb", ".gif", ".zip")) or str(rel) in TABLES:
+            continue  # not read by the aggregation; the tables are what it must rebuild
+        (copy / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(repo / name, copy / rel)
+    analysis.build_study(copy)
+    for table in TABLES:
+        committed, rebuilt = repo / "results" / table, copy / table
+        if table.endswith(".csv"):
+            pd.testing.assert_frame_equal(pd.read_csv(rebuilt), pd.read_csv(committed), check_exact=True)
+        elif table.endswith(".parquet"):
+            pd.testing.assert_frame_equal(pd.read_parquet(rebuilt), pd.read_parquet(committed), check_exact=True)
+        else:
+            assert rebuilt.read_text() == committed.read_text(), f"{table} differs"

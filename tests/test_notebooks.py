@@ -3,6 +3,7 @@ the smoke profile into a temporary results folder, then aggregated."""
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import json
 import os
@@ -45,6 +46,10 @@ def test_notebook_is_stripped_tagged_and_matches_its_config(name):
         assert info["help"], f"{name}: parameter {key} has no comment"
         want = fields[key].type if isinstance(fields[key].type, str) else fields[key].type.__name__
         assert info["inferred_type_name"] == want, f"{name}: {key} typed {info['inferred_type_name']}, config {want}"
+        # tools/make_notebooks.py gives each notebook its own example task/run folder; all else is the config's
+        if fields[key].default is not dataclasses.MISSING and key not in ("task", "run_dir", "laser_from"):
+            default = ast.literal_eval(info["default"])
+            assert default == fields[key].default, f"{name}: {key} defaults to {default!r}, config to {fields[key].default!r}"
 
 
 @pytest.mark.parametrize("path", PARAMS, ids=[p.stem for p in PARAMS])
@@ -212,3 +217,27 @@ def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_cu
     # Resumed, not retrained: the rows up to the checkpoint are the killed run's, wall clock included.
     pd.testing.assert_frame_equal(curve.iloc[: len(checkpoint)], checkpoint)
     assert sweep.run_status(run_dir)["status"] == "done"
+
+
+@pytest.mark.parametrize("executor", ["local", "ray"])
+def test_a_run_that_raises_is_recorded_and_the_others_finish(tmp_path, executor, capsys):
+    """One run of two fails inside its notebook (batch size 0): its error and traceback are
+    recorded, the other run completes, the exit status is 1, and a rerun skips the finished run."""
+    spec = yaml.safe_load((REPO / "params/experts.yaml").read_text())
+    spec["sweep"] = ["task", "sac_batch_size"]
+    spec["defaults"] = {"task": ["door"]}
+    spec["profiles"]["smoke"]["sac_batch_size"] = [0, 16]
+    params = tmp_path / "faulty.yaml"
+    params.write_text(yaml.safe_dump(spec))
+    results = tmp_path / "results"
+    argv = [str(params), "--profile", "smoke", "--results", str(results), "--executor", executor, "--jobs", "2"]
+    assert sweep.main(argv) == 1
+    assert "FAILED door-0-s0: " in capsys.readouterr().err
+    failed, done = sweep.run_status(results / "experts" / "door-0-s0"), sweep.run_status(results / "experts" / "door-16-s0")
+    assert failed["status"] == "failed" and "batch_size" in failed["error"]
+    assert "Traceback" in failed["traceback"] or "PapermillExecutionError" in failed["traceback"]
+    assert done["status"] == "done" and (results / "experts" / "door-16-s0" / "model_final.zip").is_file()
+    table = sweep.describe_runs(results).set_index("run_id")["state"].to_dict()
+    assert table == {"door-0-s0": "failed", "door-16-s0": "done"}
+    assert sweep.main(argv) == 1  # the failed run is retried (and fails again); the done one is skipped
+    assert sweep.run_status(results / "experts" / "door-16-s0")["finished"] == done["finished"]

@@ -1,0 +1,186 @@
+"""Training-throughput benchmark: ``python -m laser_lib.bench`` (or ``make throughput``).
+
+For each task it measures, in one process and one run, env steps per second of
+
+(a) ``raw``: ``mujoco.mj_step`` on the task's own MuJoCo model, no Python control, converted to
+    env-step equivalents (substeps per control step: 20 on Door, 5 on Wipe) and multiplied by
+    the core count: what the physics alone allows on this machine;
+(b) ``stock``: stable-baselines3's ``SubprocVecEnv`` (one process per env) of robosuite envs
+    as robosuite makes them for training (no renderer, no camera observations, its default
+    ``hard_reset=True``), stepped by robosuite's own ``env.step`` (``lean=False``), and
+    stable-baselines3's SAC; ``stock_soft`` is the same with the project's soft resets
+    (``hard_reset=False``), to show how much of the ratio the resets make;
+(c) ``project``: the project's default path, ``WorkerVecEnv`` (one process per core) of envs
+    stepped by ``fastsim.LeanStep``, and for SAC the project's ``agents.CheckedSAC`` whose updates
+    run while the workers simulate (``vecenv.OverlappedUpdates``); ``project_sequential`` is the
+    same with SB3's update order, to show what the overlap adds;
+
+each under uniform random actions and under SAC training (the project's SAC settings with one
+gradient update per vector step, timed only after ``learning_starts``). All paths build the same
+envs (no renderer, soft resets) and run in this process with the same torch settings, so the
+ratios (c)/(b) and (c)/(a) compare only the stepping path. Results go to
+``results/benchmarks/throughput.csv`` and ``throughput.md`` with the machine's core count.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from laser_lib.envs import TASKS, make_env, make_vec_env
+
+PATHS = {  # name -> make_vec_env keywords
+    "stock": {"vec_env": "subproc", "lean": False, "hard_reset": True},
+    "stock_soft": {"vec_env": "subproc", "lean": False},
+    "project": {"vec_env": "workers", "lean": True},
+}
+SAC_RUNS = {  # path -> [(row name, project SAC with overlapped updates?)]; None = SB3's own SAC
+    "stock": [("stock", None)],
+    "stock_soft": [("stock_soft", None)],
+    "project": [("project_sequential", False), ("project", True)],
+}
+
+
+def raw_physics(task: str, substeps: int = 4000) -> dict[str, Any]:
+    """(a): env-step equivalents/s of bare ``mj_step`` on ``task``'s model, all cores."""
+    import mujoco
+
+    env = make_env(task, seed=0)
+    model, data = env.sim_env.sim.model._model, env.sim_env.sim.data._data
+    per_env_step = int(env.sim_env.control_timestep / env.sim_env.model_timestep)
+    t0 = time.perf_counter()
+    for _ in range(substeps):
+        mujoco.mj_step(model, data)
+    wall = time.perf_counter() - t0
+    env.close()
+    cores = os.cpu_count() or 1
+    steps = substeps / per_env_step
+    return _row(task, "raw", "physics", 1, steps, wall, scale=cores,
+                note=f"{per_env_step} substeps per env step; one core x {cores}")
+
+
+def random_actions(venv, vector_steps: int) -> tuple[int, float]:
+    """Env steps and seconds of ``vector_steps`` vector steps of uniform random actions."""
+    rng = np.random.default_rng(0)
+    low, high = venv.action_space.low, venv.action_space.high
+    venv.reset()
+    actions = rng.uniform(low, high, size=(vector_steps, venv.num_envs, *low.shape)).astype(np.float32)
+    venv.step(actions[0])  # first step after reset: not timed
+    t0 = time.perf_counter()
+    for a in actions[1:]:
+        venv.step(a)
+    return (vector_steps - 1) * venv.num_envs, time.perf_counter() - t0
+
+
+def sac_training(venv, measured_steps: int, overlap: bool | None, seed: int = 0) -> tuple[int, float]:
+    """Env steps and seconds of SAC training after ``learning_starts``, one update per vector step.
+
+    ``overlap=None`` is stable-baselines3's own SAC; True/False the project's CheckedSAC with or
+    without overlapped updates.
+    """
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from laser_lib.agents import CheckedSAC, SACConfig, _optimizer_kwargs
+
+    s = SACConfig()
+    warmup = 10 * venv.num_envs
+    marks: dict[str, float] = {}
+
+    class Timer(BaseCallback):
+        def _on_step(self) -> bool:
+            if "start" not in marks and self.model.num_timesteps >= warmup:
+                marks["start"], marks["start_steps"] = time.perf_counter(), self.model.num_timesteps
+            return True
+
+    kwargs = {} if overlap is None else {"overlap_updates": overlap}
+    optimizer = {} if overlap is None else _optimizer_kwargs(s)  # fused Adam on the project path
+    model = (SAC if overlap is None else CheckedSAC)("MlpPolicy", venv, learning_rate=s.learning_rate, buffer_size=warmup + measured_steps + 1024,
+                learning_starts=warmup, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma, train_freq=1,
+                gradient_steps=1, target_update_interval=s.target_update_interval,
+                policy_kwargs={"net_arch": list(s.net_arch), **optimizer}, seed=seed, device="cpu", verbose=0, **kwargs)
+    model.learn(total_timesteps=warmup + measured_steps, callback=Timer())
+    return model.num_timesteps - int(marks["start_steps"]), time.perf_counter() - marks["start"]
+
+
+def _row(task: str, path: str, workload: str, n_envs: int, steps: float, wall: float,
+         scale: float = 1.0, note: str = "") -> dict[str, Any]:
+    return {"task": task, "path": path, "workload": workload, "n_envs": n_envs, "env_steps": int(steps),
+            "wall_s": round(wall, 3), "env_steps_per_s": round(scale * steps / wall, 1),
+            "cpu_count": os.cpu_count(), "note": note}
+
+
+def run(tasks: list[str], n_envs: int, random_steps: int, sac_steps: int, bar=None) -> pd.DataFrame:
+    """All measurements for ``tasks``: one row per (task, path, workload)."""
+    rows = []
+    for task in tasks:
+        rows.append(raw_physics(task))
+        for path, kwargs in PATHS.items():
+            venv = make_vec_env(task, n_envs=n_envs, seed=0, **kwargs)
+            steps, wall = random_actions(venv, max(2, random_steps // n_envs))
+            rows.append(_row(task, path, "random", n_envs, steps, wall))
+            for name, overlap in SAC_RUNS[path]:
+                steps, wall = sac_training(venv, sac_steps, overlap)
+                note = "1 update per vector step" + ("" if overlap is None else ", fused Adam")
+                note += ", overlapped" if overlap else ""
+                rows.append(_row(task, name, "sac", n_envs, steps, wall, note=note))
+            venv.close()
+            if bar is not None:
+                bar.update()
+    return pd.DataFrame(rows)
+
+
+def ratios(table: pd.DataFrame) -> pd.DataFrame:
+    """Per (task, workload): stock, project and raw env steps/s, project/stock and project/raw."""
+    rate = table.set_index(["task", "path", "workload"])["env_steps_per_s"]
+    out = []
+    for task in table["task"].unique():
+        raw = rate[(task, "raw", "physics")]
+        for workload, path in (("random", "project"), ("sac", "project_sequential"), ("sac", "project")):
+            stock, soft = rate[(task, "stock", workload)], rate[(task, "stock_soft", workload)]
+            project = rate[(task, path, workload)]
+            out.append({"task": task, "workload": workload, "project path": path, "stock (b)": stock,
+                        "project (c)": project, "raw physics (a)": raw, "(c)/(b)": round(project / stock, 2),
+                        "(c)/(a)": round(project / raw, 2), "stock_soft": soft,
+                        "(c)/stock_soft": round(project / soft, 2)})
+    return pd.DataFrame(out)
+
+
+def _markdown(frame: pd.DataFrame) -> str:
+    lines = ["| " + " | ".join(map(str, frame.columns)) + " |", "|" + "---|" * len(frame.columns)]
+    lines += ["| " + " | ".join(map(str, row)) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    from tqdm import tqdm
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--tasks", nargs="+", default=["door", "wipe"], choices=sorted(TASKS))
+    parser.add_argument("--n-envs", type=int, default=16)
+    # Defaults time two full 250-step episodes per env, so each path pays its resets.
+    parser.add_argument("--random-steps", type=int, default=8000, help="env steps of random actions per path")
+    parser.add_argument("--sac-steps", type=int, default=8000, help="env steps of SAC training timed per path")
+    parser.add_argument("--out", default="results/benchmarks")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with tqdm(total=len(args.tasks) * len(PATHS), desc="benchmark") as bar:
+        table = run(args.tasks, args.n_envs, args.random_steps, args.sac_steps, bar)
+    summary = ratios(table)
+    table.to_csv(out / "throughput.csv", index=False)
+    header = (f"# Training throughput ({os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
+              f"{args.n_envs} envs)\n\nGenerated by `python -m laser_lib.bench`; env steps per second.\n\n")
+    (out / "throughput.md").write_text(header + _markdown(summary) + "\n\n" + _markdown(table) + "\n")
+    print(summary.to_string(index=False))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,227 @@
+"""robosuite's control step with the same semantics and less Python per MuJoCo substep.
+
+robosuite's ``MujocoEnv.step`` runs, for each of its ``control_timestep / model_timestep`` MuJoCo
+substeps (20 on Door at 25 Hz), ``mj_step1``, the robot's full controller stack, ``mj_step2`` and
+an update of every observable. Profiled on Door with joint torques (REFERENCE.md), 64% of a step
+is ``robot.control``: every substep it recomputes site Jacobians, end-effector velocities and the
+mass matrix, which torque control never reads, and rebuilds the action limits three times; the
+physics is 16%.
+
+``LeanStep`` keeps robosuite as the simulator and its models, controllers, rewards and
+observables as the semantics:
+
+- the first substep of a control step (the policy step) runs robosuite's own ``_pre_action``
+  unchanged: goal setting, action scaling and clipping, and the proprioceptive buffers that
+  Wipe's reward reads (``recent_ee_forcetorques``, ``recent_ee_acc``);
+- every later substep computes exactly the command robosuite's controller would, with the same
+  floating-point operations in the same order, from only the quantities that command depends on:
+  joint torque = goal + gravity compensation (``qfrc_bias``); joint position = mass matrix times
+  the PD torque, plus gravity compensation; the gripper's command does not change within a control
+  step, so its actuator value from the policy substep is left in place;
+- observables are updated only at the substeps where robosuite's own sampling clock samples or
+  rolls over (2 of 20 on Door), by robosuite's own ``_update_observables``; between those, only
+  the clock advances, with the same float additions robosuite makes;
+- rewards, terminations and the returned observations are robosuite's ``_post_action`` and
+  ``_get_observations``, unchanged.
+
+Any controller it does not know (OSC_POSE, interpolators, variable impedance), observables with
+delays, or an env without ``lite_physics`` fall back to robosuite's per-substep code for that part,
+so the result equals robosuite's in every case; ``tests/test_envs.py`` checks observations, rewards
+and ends against the stock step to 1e-6 over two full episodes of every task.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import mujoco
+import numpy as np
+
+
+def _index(indexes: Any) -> slice | np.ndarray:
+    """A slice when ``indexes`` are contiguous (a view: same values, no fancy-indexing copy)."""
+    arr = np.asarray(indexes, dtype=int).ravel()
+    if len(arr) and np.array_equal(arr, np.arange(arr[0], arr[0] + len(arr))):
+        return slice(int(arr[0]), int(arr[0]) + len(arr))
+    return arr
+
+
+def _joint_torque_command(controller: Any, data: Any) -> Callable[[], np.ndarray]:
+    """robosuite ``JointTorqueController.run_controller`` without its unused ``update()``."""
+    qvel_index = _index(controller.qvel_index)
+    goal = np.array(controller.goal_torque)  # what robosuite's run_controller copies as current_torque
+
+    def command() -> np.ndarray:
+        return goal + data.qfrc_bias[qvel_index]
+
+    return command
+
+
+def _joint_position_command(controller: Any, model: Any, data: Any) -> Callable[[], np.ndarray]:
+    """robosuite ``JointPositionController.run_controller`` (fixed impedance) without Jacobians."""
+    qpos_index, qvel_index = _index(controller.qpos_index), _index(controller.qvel_index)
+    # robosuite's fancy-indexed (contiguous) copy: np.dot on a strided view may sum in another order
+    rows = np.asarray(controller.qvel_index)
+    goal = np.array(controller.goal_qpos)
+    kp, kd = np.array(controller.kp), controller.kd
+    nv = model.nv
+
+    def command() -> np.ndarray:
+        joint_pos = np.array(data.qpos[qpos_index])
+        joint_vel = np.array(data.qvel[qvel_index])
+        full = np.ndarray(shape=(nv, nv), dtype=np.float64, order="C")
+        mujoco.mj_fullM(model, full, data.qM)
+        mass_matrix = full[rows, :][:, rows]
+        desired_torque = np.multiply(np.array(goal - joint_pos), kp) + np.multiply(-joint_vel, kd)
+        return np.dot(mass_matrix, desired_torque) + data.qfrc_bias[qvel_index]
+
+    return command
+
+
+def _is_plain(controller: Any) -> bool:
+    return getattr(controller, "interpolator", None) is None
+
+
+class LeanStep:
+    """``step(action)`` equal to robosuite's ``env.step(action)`` for one single-robot env.
+
+    Call ``bind()`` after every ``env.reset()``: robosuite rebuilds its controllers at every reset
+    and its MuJoCo model and data at a hard reset.
+    """
+
+    def __init__(self, env: Any):
+        if len(env.robots) != 1:
+            raise ValueError("LeanStep supports single-robot envs")
+        self.env = env
+        self.n_substeps = int(env.control_timestep / env.model_timestep)
+        self.bind()
+
+    # ------------------------------------------------------------------ setup after each reset
+
+    def bind(self) -> None:
+        """Read the robot's (new) controllers and observables; decide what can be lean."""
+        env, robot = self.env, self.env.robots[0]
+        self.robot = robot
+        self.model, self.data = env.sim.model._model, env.sim.data._data  # new after a hard reset
+        self.observables = [o for o in env._observables.values() if o._enabled]
+        clocks = {(o._sampling_timestep, o._delayer is _no_delay()) for o in self.observables}
+        self.lean_observables = env.lite_physics and len(clocks) == 1 and next(iter(clocks))[1]
+        self.parts = []  # (actuator indexes, ctrl low, ctrl high, controller, kind)
+        self.lean_control = env.lite_physics
+        ctrlrange = env.sim.model.actuator_ctrlrange
+        for name, controller in robot.composite_controller.part_controllers.items():
+            if not robot._enabled_parts.get(name, False):
+                continue
+            idx = _index(robot._ref_actuators_indexes_dict[name])
+            kind = self._kind(name, controller)
+            if kind is None:
+                self.lean_control = False
+            self.parts.append((idx, ctrlrange[idx, 0], ctrlrange[idx, 1], controller, kind))
+
+    def _kind(self, name: str, controller: Any) -> str | None:
+        from robosuite.controllers.parts.generic.joint_pos import JointPositionController
+        from robosuite.controllers.parts.generic.joint_tor import JointTorqueController
+        from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
+
+        if not _is_plain(controller):
+            return None
+        if type(controller) is JointTorqueController and controller.use_torque_compensation:
+            return "torque"
+        if (type(controller) is JointPositionController and controller.impedance_mode == "fixed"
+                and controller.use_torque_compensation):
+            return "position"
+        if type(controller) is SimpleGripController:
+            return "constant"
+        return None
+
+    # ------------------------------------------------------------------ the step
+
+    def step(self, action: np.ndarray):
+        """robosuite's ``MujocoEnv.step``: returns ``(obs_dict, reward, done, info)``."""
+        env = self.env
+        if not (self.lean_control or self.lean_observables):
+            return env.step(action)
+        if env.done:
+            raise ValueError("executing action in terminated episode")
+        env.timestep += 1
+        clock = _Clock(self.observables, env.model_timestep) if self.lean_observables else None
+        commands: list = []
+        for i in range(self.n_substeps):
+            mujoco.mj_step1(self.model, self.data)
+            if i == 0 or not self.lean_control:
+                env._pre_action(action, policy_step=i == 0)
+                if i == 0 and self.lean_control:
+                    commands = self._commands()
+            else:
+                self._apply(commands)
+            mujoco.mj_step2(self.model, self.data)
+            if clock is None:
+                env._update_observables()
+            elif clock.tick():  # a sample is due: robosuite's own update (sensors, corrupters, filters)
+                env._update_observables()
+                clock.read()
+        if clock is not None:
+            clock.write()
+        env.cur_time += env.control_timestep  # robosuite adds the control timestep once per step
+        reward, done, info = env._post_action(action)
+        return env._get_observations(), reward, done, info
+
+    def _commands(self) -> list:
+        """Per part: (indexes, low, high, command function or None for "leave ctrl as is")."""
+        out = []
+        for idx, low, high, controller, kind in self.parts:
+            if kind == "torque":
+                out.append((idx, low, high, _joint_torque_command(controller, self.data)))
+            elif kind == "position":
+                out.append((idx, low, high, _joint_position_command(controller, self.model, self.data)))
+        return out
+
+    def _apply(self, commands: list) -> None:
+        ctrl = self.data.ctrl
+        for idx, low, high, command in commands:
+            # robosuite's FixedBaseRobot.control clips with np.clip; max-then-min is the same values
+            ctrl[idx] = np.minimum(np.maximum(command(), low), high)
+
+
+def _no_delay():
+    from robosuite.utils.observables import NO_DELAY
+
+    return NO_DELAY
+
+
+class _Clock:
+    """robosuite's ``Observable.update`` timer, shared by observables with one sampling rate and no delay.
+
+    robosuite advances every observable's ``_time_since_last_sample`` by the model timestep at each
+    substep, samples when it has not sampled in this period, and rolls the timer over once it
+    reaches the sampling period. ``tick()`` makes the same float addition on one copy and says
+    whether this substep does either; before robosuite's own update runs, every observable's timer
+    is set to the value robosuite would have had.
+    """
+
+    def __init__(self, observables: list, dt: float):
+        self.observables, self.dt = observables, dt
+        self.read()
+        self.period = observables[0]._sampling_timestep
+
+    def read(self) -> None:
+        first = self.observables[0]
+        self.time, self.sampled = first._time_since_last_sample, first._sampled
+
+    def tick(self) -> bool:
+        """Advance one substep; True when robosuite's update must run now to sample."""
+        before, self.time = self.time, self.time + self.dt
+        if not self.sampled and self.period - 0.0 >= self.time:
+            for o in self.observables:
+                o._time_since_last_sample = before  # robosuite's update adds dt itself
+            return True
+        if self.time >= self.period:  # the roll-over of a period already sampled: no sensor runs
+            self.time %= self.period
+            self.sampled = False
+            for o in self.observables:
+                o._sampled = False
+        return False
+
+    def write(self) -> None:
+        for o in self.observables:
+            o._time_since_last_sample = self.time

@@ -1,0 +1,109 @@
+"""Contracts of the fast training path: LeanStep equals robosuite's step, WorkerVecEnv equals
+DummyVecEnv, and overlapped SAC updates keep SB3's number of updates and its determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from laser_lib.agents import CheckedSAC
+from laser_lib.envs import TASKS, make_env, make_vec_env
+
+torch.set_num_threads(1)
+
+
+def two_episodes(env, seed: int) -> dict[str, np.ndarray]:
+    """Observations, rewards, ends and successes of two full episodes under a fixed action sequence."""
+    rng = np.random.default_rng(seed)
+    out: dict[str, list] = {"obs": [], "reward": [], "terminated": [], "truncated": [], "success": []}
+    for episode in range(2):
+        obs, _ = env.reset(seed=seed + episode)
+        out["obs"].append(obs)
+        done = False
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
+            for key, value in zip(out, (obs, reward, terminated, truncated, info["is_success"])):
+                out[key].append(value)
+            done = terminated or truncated
+    return {key: np.array(value) for key, value in out.items()}
+
+
+LEAN_CONTROL = {"door": True, "door_damped": True, "wipe": True, "wipe_circles": True,
+                "door_osc": False, "wipe_osc": False}  # OSC falls back to robosuite's controller code
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_lean_step_equals_robosuite_step_over_two_episodes(task):
+    stock, lean = make_env(task, seed=5, lean=False), make_env(task, seed=5)
+    assert lean._lean.lean_control == LEAN_CONTROL[task] and lean._lean.lean_observables
+    a, b = two_episodes(stock, seed=5), two_episodes(lean, seed=5)
+    assert len(a["reward"]) == len(b["reward"]) >= 2 * 40, "episodes ended at different steps"
+    for key in ("obs", "reward"):
+        np.testing.assert_allclose(b[key], a[key], rtol=0, atol=1e-6, err_msg=key)
+    for key in ("terminated", "truncated", "success"):
+        np.testing.assert_array_equal(b[key], a[key], err_msg=key)
+
+
+def test_lean_step_equals_robosuite_step_with_hard_resets():
+    """A hard reset rebuilds the MuJoCo model: LeanStep must follow it to the new one."""
+    stock, lean = make_env("door", seed=1, lean=False, hard_reset=True), make_env("door", seed=1, hard_reset=True)
+    a, b = two_episodes(stock, seed=1), two_episodes(lean, seed=1)
+    np.testing.assert_allclose(b["obs"], a["obs"], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(b["reward"], a["reward"], rtol=0, atol=1e-6)
+
+
+def test_lean_step_runs_robosuite_controllers_once_per_control_step(monkeypatch):
+    """The point of LeanStep: robosuite's controller stack runs at the policy substep only."""
+    env = make_env("door", seed=0)
+    env.reset(seed=0)
+    robot = env.sim_env.robots[0]
+    calls = []
+    control = robot.control
+    monkeypatch.setattr(robot, "control", lambda *a, **k: (calls.append(1), control(*a, **k))[1])
+    env.step(np.zeros(env.action_space.shape))
+    assert len(calls) == 1 and env._lean.n_substeps == 20
+
+
+def test_worker_vec_env_equals_dummy_vec_env_across_auto_resets():
+    kw = dict(n_envs=4, seed=3, horizon=6)  # episodes of 6 steps: two auto-resets in 14 steps
+    workers, dummy = make_vec_env("door", vec_env="workers", n_workers=2, **kw), make_vec_env("door", vec_env="dummy", **kw)
+    assert isinstance(dummy, DummyVecEnv) and len(workers.processes) == 2
+    np.testing.assert_array_equal(workers.reset(), dummy.reset())
+    rng, n_done = np.random.default_rng(0), 0
+    for _ in range(14):
+        actions = rng.uniform(-1, 1, (4, *workers.action_space.shape)).astype(np.float32)
+        (obs_w, rew_w, done_w, info_w), (obs_d, rew_d, done_d, info_d) = workers.step(actions), dummy.step(actions)
+        np.testing.assert_array_equal(obs_w, obs_d)
+        np.testing.assert_array_equal(rew_w, rew_d)
+        np.testing.assert_array_equal(done_w, done_d)
+        n_done += int(done_d.sum())
+        for iw, idd in zip(info_w, info_d):
+            assert iw["TimeLimit.truncated"] == idd["TimeLimit.truncated"]
+            if "terminal_observation" in idd:
+                np.testing.assert_array_equal(iw["terminal_observation"], idd["terminal_observation"])
+    assert n_done == 2 * 4, "each env should have reached its 6-step horizon twice"
+    assert workers.get_attr("task", indices=[1, 3]) == ["door", "door"]
+    workers.set_attr("marker", 7, indices=[2])
+    assert workers.get_attr("marker", indices=[2]) == [7] and not workers.has_attr("no_such_attribute")
+    workers.close()
+    dummy.close()
+
+
+def _sac(venv, overlap: bool) -> CheckedSAC:
+    return CheckedSAC("MlpPolicy", venv, learning_starts=40, batch_size=16, gradient_steps=2, train_freq=1,
+                      policy_kwargs={"net_arch": [16, 16]}, seed=0, device="cpu", overlap_updates=overlap)
+
+
+def test_overlapped_updates_keep_the_update_count_and_are_deterministic():
+    params = []
+    for overlap in (True, True, False):
+        venv = make_vec_env("door", n_envs=2, seed=0, vec_env="workers", horizon=20)
+        model = _sac(venv, overlap).learn(120)
+        assert model._n_updates == 2 * ((120 - 40) // 2), "not one update pair per vector step after learning_starts"
+        assert "train" not in model.__dict__ and venv.before_wait is None  # hook removed after learn
+        params.append(torch.cat([p.detach().flatten() for p in model.policy.parameters()]))
+        venv.close()
+    assert torch.equal(params[0], params[1]), "same seed, different weights: overlapped updates are not deterministic"
+    assert not torch.equal(params[0], params[2]), "overlap made no difference: the hook did not run"
