@@ -36,7 +36,7 @@ reproduce: $(STAMP)
 figures: $(STAMP)
 	$(VPY) -m laser_lib.analysis --results results
 
-# Env steps/s of the task family, single env and 16 envs.
+# Training throughput: raw MuJoCo vs stock robosuite/SB3 vs the project's path (laser_lib.bench).
 throughput: $(STAMP)
 	$(VPY) -m laser_lib.bench --out results/benchmarks
 
