@@ -76,11 +76,21 @@ def test_unknown_yaml_key_fails_before_any_run(tmp_path):
         sweep.load_sweep(tmp_path / "missing.yaml", "smoke")
 
 
-def test_unwritable_results_folder_fails_before_any_run(tmp_path):
+@pytest.mark.parametrize("executor", ["local", "ray"])
+def test_unwritable_results_folder_or_bad_yaml_fails_before_any_run(tmp_path, executor, monkeypatch):
+    monkeypatch.setattr(sweep, "run_sweep", lambda *a, **k: pytest.fail("a run started"))
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     with pytest.raises(PermissionError, match="is not writable"):
-        sweep.main([str(REPO / "params/experts.yaml"), "--profile", "smoke", "--results", str(blocker / "results")])
+        sweep.main([str(REPO / "params/experts.yaml"), "--profile", "smoke", "--results", str(blocker / "results"),
+                    "--executor", executor])
+    bad = yaml.safe_load((REPO / "params/experts.yaml").read_text())
+    bad["profiles"]["smoke"]["n_env"] = 2
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(bad))
+    with pytest.raises(ValueError, match=r"\['n_env'\] are not parameters"):
+        sweep.main([str(tmp_path / "bad.yaml"), "--profile", "smoke", "--results", str(tmp_path / "r"),
+                    "--executor", executor])
+    assert not (tmp_path / "r").exists()
 
 
 def test_status_lists_done_failed_interrupted_and_pending_runs(tmp_path):
@@ -190,14 +200,17 @@ def test_ray_executor_gives_the_local_executors_curves(smoke_results, tmp_path):
         pd.testing.assert_frame_equal(local, remote)
 
 
-def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_curve(tmp_path):
+@pytest.mark.parametrize("executor", ["local", "ray"])
+def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_curve(tmp_path, executor):
+    """kill -9 of the sweep (and with Ray, of the local Ray instance it started: machine loss)."""
     spec = yaml.safe_load((REPO / "params/experts.yaml").read_text())
     spec["defaults"]["task"] = ["door"]
     spec["profiles"]["smoke"].update(total_steps=1200, checkpoint_every=400, eval_every=200, expert_episodes=1)
     params = tmp_path / "long.yaml"
     params.write_text(yaml.safe_dump(spec))
     results = tmp_path / "results"
-    cmd = [sys.executable, "-m", "laser_lib.sweep", str(params), "--profile", "smoke", "--results", str(results)]
+    cmd = [sys.executable, "-m", "laser_lib.sweep", str(params), "--profile", "smoke", "--results", str(results),
+           "--executor", executor, "--jobs", "2"]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -207,6 +220,9 @@ def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_cu
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)  # kill -9 the sweep, its kernel and the training inside it
     proc.wait()
+    deadline = time.time() + 20  # the run's own process (a pool or Ray worker) dies a moment later
+    while sweep.describe_runs(results)["state"].tolist() == ["running"] and time.time() < deadline:
+        time.sleep(0.2)
     assert sweep.describe_runs(results)["state"].tolist() == ["interrupted"]
     killed = pd.read_csv(run_dir / "curve.csv")
     assert killed["env_steps"].max() < 1200, "the run finished before it could be killed"
