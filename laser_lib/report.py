@@ -9,8 +9,9 @@ before any quick-profile result existed (so nothing is tuned after seeing result
   *direction only*: LASER's IQM is higher; else *not reproduced*.
 - ``steps`` (Exp1/Exp2 Wipe): env steps to reach the relative threshold. Seeds that never reach
   it count with their last step (censored). *not measurable at this budget*: neither side reached
-  it in any seed; *reproduced*: LASER's CI lies below the baseline's; *direction only*: LASER's
-  IQM is lower; else *not reproduced*.
+  it in any seed, or (rule added after the first quick run, see ``RULES_ADDED_LATER``) the
+  baseline meets it at step 0 in every seed; *reproduced*: LASER's CI lies below the baseline's;
+  *direction only*: LASER's IQM is lower; else *not reproduced*.
 - ``final`` (Exp3, and LASER vs OSC, which the paper did not run): the return at the largest
   budget, higher is better, CIs as above.
 - Exp4a: the number of active latent dims (``Laser.latent_activity``): 2 of 4 as in the paper is
@@ -29,6 +30,12 @@ import pandas as pd
 
 PLANE_SHARE_PARALLEL = 0.9  # Exp4b: "approximately parallel to the xy-plane"
 THRESHOLD = "steps_to[0.5x_expert]"
+# Verdict rules changed after results existed; the report prints each, so none is silent.
+RULES_ADDED_LATER = [
+    "after the first quick run (2026-12-12): a steps-to-threshold claim whose baseline meets the "
+    "threshold at step 0 in every seed is *not measurable at this budget* (it read *not reproduced* "
+    "before): an untrained policy already reaches the threshold, so no speed-up can show.",
+]
 
 
 @dataclass(frozen=True)
@@ -74,17 +81,28 @@ def _fmt(row: pd.Series | None) -> str:
 
 def compare(laser: pd.Series, base: pd.Series, higher_is_better: bool) -> str:
     """Verdict from two summary rows (iqm, ci_low, ci_high) of the same statistic."""
+    return _compare(laser, base, higher_is_better)[0]
+
+
+def _compare(laser: pd.Series, base: pd.Series, higher_is_better: bool) -> tuple[str, str]:
+    """(verdict, reason) from two summary rows of the same statistic."""
+    side = "above" if higher_is_better else "below"
     if higher_is_better:
         disjoint, better = laser["ci_low"] > base["ci_high"], laser["iqm"] > base["iqm"]
     else:
         disjoint, better = laser["ci_high"] < base["ci_low"], laser["iqm"] < base["iqm"]
+    ci = f"[{laser['ci_low']:.3g}, {laser['ci_high']:.3g}] vs [{base['ci_low']:.3g}, {base['ci_high']:.3g}]"
     if disjoint:
-        return "reproduced"
-    return "reproduced in direction only" if better else "not reproduced"
+        return "reproduced", f"LASER's 95% CI lies {side} the baseline's: {ci}"
+    if better:
+        return ("reproduced in direction only",
+                f"LASER's IQM is {'higher' if higher_is_better else 'lower'} but the CIs overlap "
+                f"({int(laser['seeds'])} vs {int(base['seeds'])} seeds): {ci}")
+    return "not reproduced", f"the baseline's IQM is as good or better: {base['iqm']:.3g} vs LASER {laser['iqm']:.3g}"
 
 
-def judge(claim: Claim, summary: pd.DataFrame, expert_threshold: float | None) -> tuple[str, str, str, str]:
-    """(statistic, ours for LASER, ours for the baseline, verdict) of one claim."""
+def judge(claim: Claim, summary: pd.DataFrame, expert_threshold: float | None) -> tuple[str, str, str, str, str]:
+    """(statistic, ours for LASER, ours for the baseline, verdict, reason) of one claim."""
     if claim.kind == "zero_shot":
         stat = "zero_shot"
     elif claim.kind == "steps":
@@ -95,17 +113,24 @@ def judge(claim: Claim, summary: pd.DataFrame, expert_threshold: float | None) -
         stat = finals[-1] if finals else "return@?"
     laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
     if laser is None or base is None:
-        return stat, _fmt(laser), _fmt(base), "not measured (runs missing)"
+        return stat, _fmt(laser), _fmt(base), "not measured (runs missing)", "no runs of one side"
+    ours, theirs = _fmt(laser), _fmt(base)
     if claim.kind == "steps":
         if (laser["reached"] or 0) == 0 and (base["reached"] or 0) == 0:
-            return stat, _fmt(laser), _fmt(base), "not measurable at this budget (neither side reached the threshold)"
-        verdict = compare(laser, base, higher_is_better=False)
+            return stat, ours, theirs, "not measurable at this budget", "neither side reached the threshold"
+        if base["ci_high"] == 0 and base["reached"] == base["seeds"]:
+            return (stat, ours, theirs, "not measurable at this budget",
+                    "the baseline meets the threshold at step 0 in every seed (rule added later, see above)")
+        verdict, reason = _compare(laser, base, higher_is_better=False)
     else:
-        verdict = compare(laser, base, higher_is_better=True)
+        verdict, reason = _compare(laser, base, higher_is_better=True)
         if claim.kind == "zero_shot" and verdict == "reproduced" and expert_threshold is not None \
                 and laser["iqm"] < expert_threshold:
-            verdict = "reproduced in direction only"  # better, but below the threshold the paper's claim names
-    return stat, _fmt(laser), _fmt(base), verdict
+            # better, but below the threshold the paper's claim names
+            verdict = "reproduced in direction only"
+            reason = (f"LASER's CI lies above the baseline's, but its IQM {laser['iqm']:.3g} is below the "
+                      f"threshold {expert_threshold:.3g} (half the expert's final return)")
+    return stat, ours, theirs, verdict, reason
 
 
 def latent_dims_verdict(active: int) -> str:
@@ -146,21 +171,22 @@ def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
              "- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state).",
              "- chosen by us, not given in the paper: network sizes, learning rates, SAC settings, LASER epochs,",
              "  the online schedule, the Door torque range, the latent box; see `params/` and `laser_lib/`.",
-             "- verdict rules are fixed in `laser_lib/report.py`, written before any result existed.", "",
-             "| claim | paper | statistic | LASER (ours) | baseline (ours) | budget (env steps) | verdict |",
-             "|---|---|---|---|---|---|---|"]
+             "- verdict rules are fixed in `laser_lib/report.py`, written before any result existed, except:",
+             *[f"  - rule added {rule}" for rule in RULES_ADDED_LATER], "",
+             "| claim | paper | statistic | LASER (ours) | baseline (ours) | budget (env steps) | verdict | reason |",
+             "|---|---|---|---|---|---|---|---|"]
     for claim in CLAIMS:
         path = results / claim.experiment / "summary.csv"
         if not path.is_file():
-            lines.append(f"| {claim.name} | {claim.paper} | | | | | not measured (no {claim.experiment} runs) |")
+            lines.append(f"| {claim.name} | {claim.paper} | | | | | not measured | no {claim.experiment} runs |")
             continue
         summary = pd.read_csv(path)
         budget = max((int(s.split("@")[1]) for s in summary["statistic"] if s.startswith("return@")), default=0)
         base_task = BASE.get(claim.task)
         threshold = EXPERT_FRACTION * expert_returns[base_task] if base_task in expert_returns else None
-        stat, ours, theirs, verdict = judge(claim, summary, threshold)
+        stat, ours, theirs, verdict, reason = judge(claim, summary, threshold)
         lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
-                     f"({claim.baseline}) | {budget:,} | {verdict} |")
+                     f"({claim.baseline}) | {budget:,} | {verdict} | {reason} |")
     lines += ["", "## Exp4: the latent space on Wipe", ""]
     for qual in sorted((results / "qualitative").glob("*/")):
         activity, alignment = qual / "latent_activity.csv", qual / "plane_alignment.csv"

@@ -59,6 +59,19 @@ def test_steps_claim_is_not_measurable_when_neither_side_reached():
     assert report.judge(claim, summary, None)[3].startswith("not measurable at this budget")
 
 
+def test_steps_claim_is_not_measurable_when_the_baseline_meets_the_threshold_at_step_0():
+    summary = pd.DataFrame([
+        {"task": "wipe", "variant": "CDVAE", "statistic": report.THRESHOLD, "iqm": 5000, "ci_low": 0,
+         "ci_high": 10_000, "seeds": 2, "reached": 1, "values": ""},
+        {"task": "wipe", "variant": "original", "statistic": report.THRESHOLD, "iqm": 0, "ci_low": 0,
+         "ci_high": 0, "seeds": 2, "reached": 2, "values": ""}])
+    claim = next(c for c in report.CLAIMS if c.name == "Exp1 Wipe")
+    stat, _, _, verdict, reason = report.judge(claim, summary, None)
+    assert (stat, verdict) == (report.THRESHOLD, "not measurable at this budget") and "step 0" in reason
+    summary.loc[1, ["iqm", "ci_high"]] = [20_000, 30_000]  # the baseline needs training: measurable again
+    assert report.judge(claim, summary, None)[3] == "reproduced in direction only"  # 5k vs 20k steps, CIs overlap
+
+
 def test_zero_shot_below_the_threshold_is_direction_only():
     summary = pd.DataFrame([
         {"task": "door", "variant": "CDVAE", "statistic": "zero_shot", "iqm": 5.0, "ci_low": 4.0, "ci_high": 6.0,
