@@ -26,7 +26,7 @@ observables as the semantics:
 
 Any controller it does not know (OSC_POSE, interpolators, variable impedance), observables with
 delays, or an env without ``lite_physics`` fall back to robosuite's per-substep code for that part,
-so the result equals robosuite's in every case; ``tests/test_envs.py`` checks observations, rewards
+so the result equals robosuite's in every case; ``tests/test_fast.py`` checks observations, rewards
 and ends against the stock step to 1e-6 over two full episodes of every task.
 """
 

@@ -8,7 +8,7 @@ stable-baselines3 ``DummyVecEnv`` of its contiguous block of envs and steps them
 another, so a vector step is one message per worker and no core runs more than one busy process.
 Auto-reset, ``terminal_observation``, ``TimeLimit.truncated``, seeding (env ``i`` gets
 ``seed + i``) and ``reset_infos`` are ``DummyVecEnv``'s own, hence the same as SB3's other VecEnvs;
-``tests/test_envs.py`` checks the observations against ``DummyVecEnv`` step by step.
+``tests/test_fast.py`` checks the observations against ``DummyVecEnv`` step by step.
 
 Each forked worker also holds one robosuite model per env instead of one process per env
 (~0.7 GB each), so 16 Door envs need a fraction of the memory.
