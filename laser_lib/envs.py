@@ -29,7 +29,9 @@ Episode ends: reaching the horizon is reported as ``truncated`` (a time limit, s
 bootstrapping; robosuite's GymWrapper reports it as termination). Wipe's early terminations
 (arm collision, joint limit, all dirt wiped) are ``terminated``.
 
-Training-speed choices (REFERENCE.md, measured): no offscreen renderer unless ``render=True``;
+Training-speed choices (REFERENCE.md, measured): each step runs ``laser_lib.fastsim.LeanStep``
+(robosuite's step with its per-substep Python cut to what the result depends on; ``lean=False``
+for robosuite's own); no offscreen renderer unless ``render=True``;
 ``hard_reset=False`` so a reset does not rebuild the MuJoCo model (~3 ms instead of ~207 ms).
 No task needs a rebuild: Wipe re-places its markers in place in ``reset_arena`` and the damped
 door's damping is re-applied at every reset.
@@ -381,8 +383,8 @@ def make_env(task: str, seed: int | None = None, lean: bool = True, **overrides:
     Args:
         task: one of ``sorted(TASKS)``.
         seed: seeds robosuite's RNG and the action space; ``None`` leaves them unseeded.
-        lean: step with ``laser_lib.fastsim.LeanStep`` (equal results, ~3x less Python per step);
-            ``False`` runs robosuite's own ``env.step``.
+        lean: step with ``laser_lib.fastsim.LeanStep`` (equal results; measured single-env steps/s
+            ~2.7x robosuite's on Door, ~1.4x on Wipe); ``False`` runs robosuite's own ``env.step``.
         **overrides: any key of ``task_defaults(task)``; also ``render_mode="rgb_array"``.
 
     Raises:

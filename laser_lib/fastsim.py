@@ -101,7 +101,6 @@ class LeanStep:
     def bind(self) -> None:
         """Read the robot's (new) controllers and observables; decide what can be lean."""
         env, robot = self.env, self.env.robots[0]
-        self.robot = robot
         self.model, self.data = env.sim.model._model, env.sim.data._data  # new after a hard reset
         self.observables = [o for o in env._observables.values() if o._enabled]
         clocks = {(o._sampling_timestep, o._delayer is _no_delay()) for o in self.observables}
@@ -113,12 +112,13 @@ class LeanStep:
             if not robot._enabled_parts.get(name, False):
                 continue
             idx = _index(robot._ref_actuators_indexes_dict[name])
-            kind = self._kind(name, controller)
+            kind = self._kind(controller)
             if kind is None:
                 self.lean_control = False
             self.parts.append((idx, ctrlrange[idx, 0], ctrlrange[idx, 1], controller, kind))
 
-    def _kind(self, name: str, controller: Any) -> str | None:
+    def _kind(self, controller: Any) -> str | None:
+        """How LeanStep computes this controller's later substeps; None = robosuite's own code."""
         from robosuite.controllers.parts.generic.joint_pos import JointPositionController
         from robosuite.controllers.parts.generic.joint_tor import JointTorqueController
         from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
@@ -167,7 +167,8 @@ class LeanStep:
         return env._get_observations(), reward, done, info
 
     def _commands(self) -> list:
-        """Per part: (indexes, low, high, command function or None for "leave ctrl as is")."""
+        """(indexes, low, high, command function) per part whose command changes between substeps;
+        a gripper's ("constant") keeps the actuator value robosuite set at the policy substep."""
         out = []
         for idx, low, high, controller, kind in self.parts:
             if kind == "torque":

@@ -159,7 +159,8 @@ def provenance(run: Run, wall_s: float) -> dict[str, Any]:
             versions[pkg] = None
     return {"run_id": run.run_id, "seed": run.params.get("seed"), "git_commit": git("rev-parse", "HEAD"),
             # dirty = code differs from the commit; what runs write under results/ does not count
-            "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!results")), "packages": versions,
+            "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!results")),
+            "packages": versions,
             "python": platform.python_version(), "machine": platform.machine(), "cpu_count": os.cpu_count(),
             "wall_s": round(wall_s, 2), "notebook": str(run.notebook.relative_to(REPO)),
             "command": " ".join(sys.argv)}
