@@ -79,19 +79,21 @@ def random_actions(venv, vector_steps: int) -> tuple[int, float]:
     return (vector_steps - 1) * venv.num_envs, time.perf_counter() - t0
 
 
-def sac_training(venv, measured_steps: int, overlap: bool | None, seed: int = 0) -> tuple[int, float]:
+def sac_training(venv, task: str, measured_steps: int, overlap: bool | None, seed: int = 0) -> tuple[int, float]:
     """Env steps and seconds of SAC training after ``learning_starts``, one update per vector step.
 
-    ``overlap=None`` is stable-baselines3's own SAC; True/False the project's CheckedSAC with or
-    without overlapped updates.
+    ``overlap=None`` is stable-baselines3's own SAC with the project's hyperparameters; True/False
+    the project's model exactly as training builds it (``agents._build_model``: CheckedSAC, fused
+    Adam) with or without overlapped updates.
     """
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from laser_lib.agents import CheckedSAC, SACConfig, _optimizer_kwargs
+    from laser_lib.agents import SACConfig, TrainConfig, _build_model
 
-    s = SACConfig()
     warmup = 10 * venv.num_envs
+    s = SACConfig(gradient_steps=1, learning_starts=warmup, buffer_size=warmup + measured_steps + 1024,
+                  overlap_updates=bool(overlap))
     marks: dict[str, float] = {}
 
     class Timer(BaseCallback):
@@ -100,12 +102,14 @@ def sac_training(venv, measured_steps: int, overlap: bool | None, seed: int = 0)
                 marks["start"], marks["start_steps"] = time.perf_counter(), self.model.num_timesteps
             return True
 
-    kwargs = {} if overlap is None else {"overlap_updates": overlap}
-    optimizer = {} if overlap is None else _optimizer_kwargs(s)  # fused Adam on the project path
-    model = (SAC if overlap is None else CheckedSAC)("MlpPolicy", venv, learning_rate=s.learning_rate, buffer_size=warmup + measured_steps + 1024,
-                learning_starts=warmup, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma, train_freq=1,
-                gradient_steps=1, target_update_interval=s.target_update_interval,
-                policy_kwargs={"net_arch": list(s.net_arch), **optimizer}, seed=seed, device="cpu", verbose=0, **kwargs)
+    if overlap is None:
+        model = SAC("MlpPolicy", venv, learning_rate=s.learning_rate, buffer_size=s.buffer_size,
+                    learning_starts=s.learning_starts, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma,
+                    train_freq=1, gradient_steps=s.gradient_steps, ent_coef=s.ent_coef,
+                    target_entropy=s.target_entropy, target_update_interval=s.target_update_interval,
+                    policy_kwargs={"net_arch": list(s.net_arch)}, seed=seed, device="cpu", verbose=0)
+    else:
+        model = _build_model(TrainConfig(task=task, run_dir="bench", seed=seed, sac=s), venv)
     model.learn(total_timesteps=warmup + measured_steps, callback=Timer())
     return model.num_timesteps - int(marks["start_steps"]), time.perf_counter() - marks["start"]
 
@@ -127,7 +131,7 @@ def run(tasks: list[str], n_envs: int, random_steps: int, sac_steps: int, bar=No
             steps, wall = random_actions(venv, max(2, random_steps // n_envs))
             rows.append(_row(task, path, "random", n_envs, steps, wall))
             for name, overlap in SAC_RUNS[path]:
-                steps, wall = sac_training(venv, sac_steps, overlap)
+                steps, wall = sac_training(venv, task, sac_steps, overlap)
                 note = "1 update per vector step" + ("" if overlap is None else ", fused Adam")
                 note += ", overlapped" if overlap else ""
                 rows.append(_row(task, name, "sac", n_envs, steps, wall, note=note))
