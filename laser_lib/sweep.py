@@ -244,10 +244,10 @@ MEMORY_LEARNER = 1.0e9  # bytes: the kernel with torch, SAC and its replay buffe
 
 def run_needs(run: Run) -> tuple[float, float]:
     """(CPUs, bytes of memory) a run needs: its env processes plus the learner."""
-    vec_env = run.params.get("vec_env", "workers")
-    n_envs = int(run.params.get("n_envs", 1)) if vec_env != "dummy" else 1
+    vec_env, n_envs = run.params.get("vec_env", "workers"), int(run.params.get("n_envs", 1))
+    cpus = 1 if vec_env == "dummy" else max(1, min(n_envs, 16))  # dummy: every env in the learner's process
     per_env = MEMORY_PER_ENV_PROCESS if vec_env == "subproc" else MEMORY_PER_ENV_IN_WORKER
-    return float(max(1, min(n_envs, 16))), MEMORY_LEARNER + per_env * int(run.params.get("n_envs", 1))
+    return float(cpus), MEMORY_LEARNER + per_env * n_envs
 
 
 def _run_ray(todo: list[Run], address: str | None, jobs: int, bar) -> list[dict[str, Any]]:
