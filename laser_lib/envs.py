@@ -53,8 +53,6 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 
-from laser_lib.fastsim import LeanStep
-
 TASKS: dict[str, dict[str, str]] = {
     "door": {"env": "Door", "controller": "JOINT_TORQUE"},
     "door_damped": {"env": "Door", "controller": "JOINT_TORQUE"},
@@ -305,6 +303,8 @@ class TaskEnv(gym.Env):
         obs_dict = self.sim_env.reset()
         # robosuite's step with less per-substep Python and equal results (laser_lib.fastsim);
         # lean=False runs robosuite's own step (the stock path the equivalence test compares to).
+        from laser_lib.fastsim import LeanStep  # imports mujoco: after _import_robosuite set MUJOCO_GL
+
         self._lean = LeanStep(self.sim_env) if lean else None
         self.layout = self._build_layout(obs_dict)
         _LAYOUTS.setdefault(task, self.layout)
