@@ -105,17 +105,26 @@ class LeanStep:
         self.observables = [o for o in env._observables.values() if o._enabled]
         clocks = {(o._sampling_timestep, o._delayer is _no_delay()) for o in self.observables}
         self.lean_observables = env.lite_physics and len(clocks) == 1 and next(iter(clocks))[1]
-        self.parts = []  # (actuator indexes, ctrl low, ctrl high, controller, kind)
+        self.parts = []  # (actuator indexes, ctrl low, ctrl high, controller, kind, part name)
         self.lean_control = env.lite_physics
         ctrlrange = env.sim.model.actuator_ctrlrange
-        for name, controller in robot.composite_controller.part_controllers.items():
+        composite = robot.composite_controller
+        for name, controller in composite.part_controllers.items():
             if not robot._enabled_parts.get(name, False):
                 continue
             idx = _index(robot._ref_actuators_indexes_dict[name])
             kind = self._kind(controller)
             if kind is None:
                 self.lean_control = False
-            self.parts.append((idx, ctrlrange[idx, 0], ctrlrange[idx, 1], controller, kind))
+            self.parts.append((idx, ctrlrange[idx, 0], ctrlrange[idx, 1], controller, kind, name))
+        # The policy substep without robosuite's per-step bookkeeping (Jacobians, mass matrix, the
+        # robot's recent_* buffers): only for joint torques plus a simple gripper, every part enabled,
+        # and a task whose reward and observables read none of that bookkeeping (_NO_BOOKKEEPING).
+        self.lean_policy = (self.lean_control and type(composite).__name__ == "CompositeController"
+                            and len(self.parts) == len(composite.part_controllers)
+                            and {p[4] for p in self.parts} <= {"torque", "constant"}
+                            and _reads_no_bookkeeping(env))
+        self.splits = [composite._action_split_indexes[p[5]] for p in self.parts]
 
     def _kind(self, controller: Any) -> str | None:
         """How LeanStep computes this controller's later substeps; None = robosuite's own code."""
@@ -148,7 +157,10 @@ class LeanStep:
         commands: list = []
         for i in range(self.n_substeps):
             mujoco.mj_step1(self.model, self.data)
-            if i == 0 or not self.lean_control:
+            if i == 0 and self.lean_policy:
+                self._policy_substep(action)
+                commands = self._commands()
+            elif i == 0 or not self.lean_control:
                 env._pre_action(action, policy_step=i == 0)
                 if i == 0 and self.lean_control:
                     commands = self._commands()
@@ -166,11 +178,44 @@ class LeanStep:
         reward, done, info = env._post_action(action)
         return env._get_observations(), reward, done, info
 
+    def _policy_substep(self, action: np.ndarray) -> None:
+        """robosuite's ``_pre_action(action, policy_step=True)`` for joint torques and a simple gripper,
+        minus what only its bookkeeping reads: ``controller.update()`` (Jacobians, mass matrix: torque
+        control reads neither) and the robot's ``recent_*`` proprioceptive buffers.
+
+        Goals, torques and the actuator values are robosuite's, computed by its own functions in its
+        order: the composite controller sets every part's goal, then runs every part, then clips.
+        """
+        env = self.env
+        if len(action) != env.action_dim:  # robosuite's own check, with its message
+            raise AssertionError(f"environment got invalid action dimension -- expected {env.action_dim}, "
+                                 f"got {len(action)}")
+        grippers = env.robots[0].composite_controller.grippers
+        for (start, end), (_, _, _, controller, kind, name) in zip(self.splits, self.parts):
+            part_action = action[start:end]
+            if kind == "torque":  # JointTorqueController.set_goal without its update()
+                if len(part_action) != controller.control_dim:
+                    raise AssertionError("Delta torque must be equal to the robot's joint dimension space!")
+                controller.goal_torque = np.clip(controller.scale_action(part_action),
+                                                 controller.torque_limits[0], controller.torque_limits[1])
+            else:
+                controller.set_goal(grippers[name].format_action(part_action))
+        ctrl = self.data.ctrl
+        for idx, low, high, controller, kind, _ in self.parts:
+            if kind == "torque":  # JointTorqueController.run_controller without its update()
+                controller.current_torque = np.array(controller.goal_torque)
+                controller.torques = controller.current_torque + controller.torque_compensation
+                controller.new_update = True
+                applied = controller.torques
+            else:
+                applied = controller.run_controller()
+            ctrl[idx] = np.clip(applied, low, high)
+
     def _commands(self) -> list:
         """(indexes, low, high, command function) per part whose command changes between substeps;
         a gripper's ("constant") keeps the actuator value robosuite set at the policy substep."""
         out = []
-        for idx, low, high, controller, kind in self.parts:
+        for idx, low, high, controller, kind, _ in self.parts:
             if kind == "torque":
                 out.append((idx, low, high, _joint_torque_command(controller, self.data)))
             elif kind == "position":
@@ -182,6 +227,16 @@ class LeanStep:
         for idx, low, high, command in commands:
             # robosuite's FixedBaseRobot.control clips with np.clip; max-then-min is the same values
             ctrl[idx] = np.minimum(np.maximum(command(), low), high)
+
+
+def _reads_no_bookkeeping(env: Any) -> bool:
+    """True for tasks whose reward, success and observables read only MuJoCo state, never the
+    controllers' Jacobians or the robot's ``recent_*`` buffers. robosuite's Door: reward and success
+    from handle/hinge/gripper positions, observables from ``sim.data``. Not Wipe: its reward reads
+    ``recent_ee_forcetorques`` and ``recent_ee_acc``."""
+    from robosuite.environments.manipulation.door import Door
+
+    return isinstance(env, Door)
 
 
 def _no_delay():

@@ -54,16 +54,27 @@ def test_lean_step_equals_robosuite_step_with_hard_resets():
     np.testing.assert_allclose(b["reward"], a["reward"], rtol=0, atol=1e-6)
 
 
-def test_lean_step_runs_robosuite_controllers_once_per_control_step(monkeypatch):
-    """The point of LeanStep: robosuite's controller stack runs at the policy substep only."""
-    env = make_env("door", seed=0)
+@pytest.mark.parametrize("task, control_calls, update_calls", [("wipe", 1, 2), ("door", 0, 0)])
+def test_lean_step_runs_robosuite_controllers_at_most_once_per_control_step(monkeypatch, task, control_calls,
+                                                                           update_calls):
+    """The point of LeanStep: robosuite's controller stack runs at the policy substep only (Wipe:
+    joint positions; its set_goal and run_controller each call ``update``, the second a no-op), and
+    not at all where torque control needs none of its bookkeeping (Door)."""
+    env = make_env(task, seed=0)
     env.reset(seed=0)
     robot = env.sim_env.robots[0]
-    calls = []
-    control = robot.control
-    monkeypatch.setattr(robot, "control", lambda *a, **k: (calls.append(1), control(*a, **k))[1])
+    arm = robot.composite_controller.part_controllers["right"]
+    calls = {"control": 0, "update": 0}
+
+    def counting(name, fn):
+        return lambda *a, **k: (calls.__setitem__(name, calls[name] + 1), fn(*a, **k))[1]
+
+    monkeypatch.setattr(robot, "control", counting("control", robot.control))
+    monkeypatch.setattr(arm, "update", counting("update", arm.update))
     env.step(np.zeros(env.action_space.shape))
-    assert len(calls) == 1 and env._lean.n_substeps == 20
+    assert env._lean.n_substeps == {"wipe": 5, "door": 20}[task]
+    assert calls == {"control": control_calls, "update": update_calls}
+    assert env._lean.lean_policy == (task == "door")
 
 
 def test_worker_vec_env_equals_dummy_vec_env_across_auto_resets():
