@@ -29,6 +29,7 @@ import shutil
 import tempfile
 import time
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -243,15 +244,38 @@ def evaluate(model, env, episodes: int, seed: int) -> dict[str, float]:
 
 
 class CheckedSAC(OverlappedUpdates, SAC):
-    """SB3's SAC, stopping with FloatingPointError when a loss turns NaN/inf (no poisoned curve)."""
+    """SB3's SAC, stopping with FloatingPointError when a loss turns NaN/inf (no poisoned curve).
+
+    One saving, with the same update bitwise (``tests/test_agents.py``): SB3's actor loss
+    backpropagates through both critics, which also computes the critics' weight gradients;
+    nothing reads them (the next critic ``zero_grad`` drops them). The critics' parameters stop
+    requiring gradients from the critic's optimizer step to the actor's, so the actor's backward
+    computes only what reaches the actor (~7% of an update on this CPU, batch 128, [256, 256]).
+    """
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        critic = list(self.critic.parameters())
+        # torch keeps step hooks out of an optimizer's pickled state; a loaded model registers them here
+        self.critic.optimizer.register_step_post_hook(partial(_hook_requires_grad, critic, False))
+        self.actor.optimizer.register_step_post_hook(partial(_hook_requires_grad, critic, True))
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
-        super().train(gradient_steps, batch_size)
+        try:
+            super().train(gradient_steps, batch_size)
+        finally:  # an exception between the two optimizer steps must not leave the critics frozen
+            _hook_requires_grad(list(self.critic.parameters()), True)
         for key in ("train/actor_loss", "train/critic_loss", "train/ent_coef_loss"):
             value = self.logger.name_to_value.get(key)
             if value is not None and not np.isfinite(value):
                 raise FloatingPointError(f"non-finite SAC {key.split('/')[1]} ({value}) "
                                          f"at {self.num_timesteps} env steps")
+
+
+def _hook_requires_grad(params: list, flag: bool, *_hook_args: Any) -> None:
+    """Set ``requires_grad`` of ``params`` (used as a torch optimizer step hook)."""
+    for p in params:
+        p.requires_grad_(flag)
 
 
 def _sac_class(cfg: TrainConfig):

@@ -149,3 +149,20 @@ def test_nan_loss_stops_the_run_without_a_poisoned_curve(tmp_path, monkeypatch):
         train(cfg)
     curve = pd.read_csv(tmp_path / "nan" / "curve.csv")
     assert curve["env_steps"].tolist() == [0]  # only the step-0 evaluation was written
+
+
+@pytest.mark.parametrize("fused", [False, True])
+def test_checked_sac_update_equals_sb3_update_bitwise(fused):
+    """CheckedSAC skips the critics' weight gradients of the actor loss: the same update as SB3's."""
+    import copy
+
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    kwargs = dict(learning_starts=50, batch_size=32, gradient_steps=3, target_update_interval=2, seed=0,
+                  device="cpu", policy_kwargs={"net_arch": [32, 32], "optimizer_kwargs": {"fused": fused}})
+    models = [cls("MlpPolicy", gym.make("Pendulum-v1"), **kwargs).learn(200) for cls in (SAC, agents.CheckedSAC)]
+    sb3, checked = (torch.cat([p.detach().flatten() for p in m.policy.parameters()]) for m in models)
+    assert models[1]._n_updates == models[0]._n_updates > 0
+    assert torch.equal(sb3, checked)
+    assert all(p.requires_grad for p in models[1].critic.parameters()), "critics left frozen after train"
