@@ -117,13 +117,13 @@ class LeanStep:
             if kind is None:
                 self.lean_control = False
             self.parts.append((idx, ctrlrange[idx, 0], ctrlrange[idx, 1], controller, kind, name))
-        # The policy substep without robosuite's per-step bookkeeping (Jacobians, mass matrix, the
-        # robot's recent_* buffers): only for joint torques plus a simple gripper, every part enabled,
-        # and a task whose reward and observables read none of that bookkeeping (_NO_BOOKKEEPING).
+        # The policy substep without robosuite's bookkeeping (end-effector Jacobians and velocities,
+        # the robot's recent_* buffers): only with joint controllers, every part enabled, and a task
+        # whose reward and observables read at most the buffers _buffers_read(env) names.
+        self.buffers_read = _buffers_read(env)
         self.lean_policy = (self.lean_control and type(composite).__name__ == "CompositeController"
                             and len(self.parts) == len(composite.part_controllers)
-                            and {p[4] for p in self.parts} <= {"torque", "constant"}
-                            and _reads_no_bookkeeping(env))
+                            and self.buffers_read is not None)
         self.splits = [composite._action_split_indexes[p[5]] for p in self.parts]
 
     def _kind(self, controller: Any) -> str | None:
@@ -179,18 +179,19 @@ class LeanStep:
         return env._get_observations(), reward, done, info
 
     def _policy_substep(self, action: np.ndarray) -> None:
-        """robosuite's ``_pre_action(action, policy_step=True)`` for joint torques and a simple gripper,
-        minus what only its bookkeeping reads: ``controller.update()`` (Jacobians, mass matrix: torque
-        control reads neither) and the robot's ``recent_*`` proprioceptive buffers.
+        """robosuite's ``_pre_action(action, policy_step=True)`` for joint controllers and a simple
+        gripper, minus the bookkeeping this task never reads: the end-effector reference data
+        (site Jacobians and velocities; torque control also skips the mass matrix) and the robot's
+        ``recent_*`` buffers other than those in ``self.buffers_read``.
 
-        Goals, torques and the actuator values are robosuite's, computed by its own functions in its
-        order: the composite controller sets every part's goal, then runs every part, then clips.
+        Goals, torques and actuator values come from robosuite's own functions in its order: every
+        part's goal is set, then every part runs, then the commands are clipped into ``ctrl``.
         """
-        env = self.env
+        env, robot = self.env, self.env.robots[0]
         if len(action) != env.action_dim:  # robosuite's own check, with its message
             raise AssertionError(f"environment got invalid action dimension -- expected {env.action_dim}, "
                                  f"got {len(action)}")
-        grippers = env.robots[0].composite_controller.grippers
+        grippers = robot.composite_controller.grippers
         for (start, end), (_, _, _, controller, kind, name) in zip(self.splits, self.parts):
             part_action = action[start:end]
             if kind == "torque":  # JointTorqueController.set_goal without its update()
@@ -198,6 +199,9 @@ class LeanStep:
                     raise AssertionError("Delta torque must be equal to the robot's joint dimension space!")
                 controller.goal_torque = np.clip(controller.scale_action(part_action),
                                                  controller.torque_limits[0], controller.torque_limits[1])
+            elif kind == "position":  # robosuite's set_goal after the joint part of its update()
+                _joint_state_update(controller, self.model, self.data)
+                controller.set_goal(part_action)
             else:
                 controller.set_goal(grippers[name].format_action(part_action))
         ctrl = self.data.ctrl
@@ -207,9 +211,12 @@ class LeanStep:
                 controller.torques = controller.current_torque + controller.torque_compensation
                 controller.new_update = True
                 applied = controller.torques
-            else:
+            else:  # robosuite's run_controller; a position controller's update() is a no-op now
                 applied = controller.run_controller()
             ctrl[idx] = np.clip(applied, low, high)
+        if "recent_ee_forcetorques" in self.buffers_read:  # as FixedBaseRobot.control pushes it
+            for arm in robot.arms:
+                robot.recent_ee_forcetorques[arm].push(np.concatenate((robot.ee_force[arm], robot.ee_torque[arm])))
 
     def _commands(self) -> list:
         """(indexes, low, high, command function) per part whose command changes between substeps;
@@ -229,14 +236,35 @@ class LeanStep:
             ctrl[idx] = np.minimum(np.maximum(command(), low), high)
 
 
-def _reads_no_bookkeeping(env: Any) -> bool:
-    """True for tasks whose reward, success and observables read only MuJoCo state, never the
-    controllers' Jacobians or the robot's ``recent_*`` buffers. robosuite's Door: reward and success
-    from handle/hinge/gripper positions, observables from ``sim.data``. Not Wipe: its reward reads
-    ``recent_ee_forcetorques`` and ``recent_ee_acc``."""
-    from robosuite.environments.manipulation.door import Door
+def _joint_state_update(controller: Any, model: Any, data: Any) -> None:
+    """robosuite ``Controller.update()`` (lite physics) minus ``update_reference_data()``: joint
+    positions, velocities and the mass matrix, the same operations; marks the state as fresh."""
+    controller.joint_pos = np.array(data.qpos[controller.qpos_index])
+    controller.joint_vel = np.array(data.qvel[controller.qvel_index])
+    full = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
+    mujoco.mj_fullM(model, full, data.qM)
+    full = np.reshape(full, (len(data.qvel), len(data.qvel)))
+    controller.mass_matrix = full[controller.qvel_index, :][:, controller.qvel_index]
+    controller.new_update = False
 
-    return isinstance(env, Door)
+
+def _buffers_read(env: Any) -> tuple[str, ...] | None:
+    """The robot's ``recent_*`` buffers that this task's reward, success and observables read, or
+    None when unknown (then LeanStep keeps robosuite's whole policy substep).
+
+    robosuite's Door reads none: its reward and success come from handle, hinge and gripper
+    positions, its observables from ``sim.data``. Wipe's reward reads ``recent_ee_forcetorques``
+    (the force penalty and pressure terms) and ``recent_ee_acc``, the latter only multiplied by
+    ``ee_accel_penalty``, which is 0 in robosuite's default Wipe config and in ours.
+    """
+    from robosuite.environments.manipulation.door import Door
+    from robosuite.environments.manipulation.wipe import Wipe
+
+    if isinstance(env, Door):
+        return ()
+    if isinstance(env, Wipe) and env.ee_accel_penalty == 0:
+        return ("recent_ee_forcetorques",)
+    return None
 
 
 def _no_delay():

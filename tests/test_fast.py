@@ -46,6 +46,27 @@ def test_lean_step_equals_robosuite_step_over_two_episodes(task):
         np.testing.assert_array_equal(b[key], a[key], err_msg=key)
 
 
+def test_lean_step_equals_robosuite_step_while_pressing_on_the_table():
+    """Random actions never reach Wipe's table; this constant action (shoulder down, wrist up) does,
+    so the contact, force and pressure terms of Wipe's reward, which read the one robot buffer
+    LeanStep keeps, are compared too."""
+    action = np.array([0, 1, 0, 0, 0, -1, 0], dtype=float)
+    runs = []
+    for env in (make_env("wipe", seed=0, lean=False), make_env("wipe", seed=0)):
+        env.reset(seed=0)
+        rows, contacts, force = [], 0, 0.0
+        for _ in range(250):
+            obs, reward, terminated, truncated, _ = env.step(action)
+            rows.append(np.concatenate([obs, [reward, terminated, truncated]]))
+            contacts += env.sim_env.sim.data.ncon > 0
+            force = max(force, np.linalg.norm(env.sim_env.robots[0].recent_ee_forcetorques["right"].current[:3]))
+            if terminated or truncated:
+                break
+        runs.append(np.array(rows))
+        assert contacts >= 10 and force > 10, f"the tool touched the table at {contacts} steps, max force {force:.1f} N"
+    np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-6)
+
+
 def test_lean_step_equals_robosuite_step_with_hard_resets():
     """A hard reset rebuilds the MuJoCo model: LeanStep must follow it to the new one."""
     stock, lean = make_env("door", seed=1, lean=False, hard_reset=True), make_env("door", seed=1, hard_reset=True)
@@ -54,27 +75,25 @@ def test_lean_step_equals_robosuite_step_with_hard_resets():
     np.testing.assert_allclose(b["reward"], a["reward"], rtol=0, atol=1e-6)
 
 
-@pytest.mark.parametrize("task, control_calls, update_calls", [("wipe", 1, 2), ("door", 0, 0)])
-def test_lean_step_runs_robosuite_controllers_at_most_once_per_control_step(monkeypatch, task, control_calls,
-                                                                           update_calls):
-    """The point of LeanStep: robosuite's controller stack runs at the policy substep only (Wipe:
-    joint positions; its set_goal and run_controller each call ``update``, the second a no-op), and
-    not at all where torque control needs none of its bookkeeping (Door)."""
+@pytest.mark.parametrize("task, control_calls", [("wipe", 0), ("door", 0), ("wipe_osc", 5)])
+def test_lean_step_skips_robosuite_controller_bookkeeping(monkeypatch, task, control_calls):
+    """The point of LeanStep: with joint controllers robosuite's controller stack (``robot.control``,
+    the end-effector Jacobians of ``update_reference_data``) does not run at all; OSC needs it
+    and gets robosuite's code at every substep (5 on Wipe)."""
     env = make_env(task, seed=0)
     env.reset(seed=0)
     robot = env.sim_env.robots[0]
     arm = robot.composite_controller.part_controllers["right"]
-    calls = {"control": 0, "update": 0}
+    calls = {"control": 0, "reference": 0}
 
     def counting(name, fn):
         return lambda *a, **k: (calls.__setitem__(name, calls[name] + 1), fn(*a, **k))[1]
 
     monkeypatch.setattr(robot, "control", counting("control", robot.control))
-    monkeypatch.setattr(arm, "update", counting("update", arm.update))
+    monkeypatch.setattr(arm, "update_reference_data", counting("reference", arm.update_reference_data))
     env.step(np.zeros(env.action_space.shape))
-    assert env._lean.n_substeps == {"wipe": 5, "door": 20}[task]
-    assert calls == {"control": control_calls, "update": update_calls}
-    assert env._lean.lean_policy == (task == "door")
+    assert calls["control"] == control_calls and (calls["reference"] > 0) == (control_calls > 0), calls
+    assert env._lean.lean_policy == (control_calls == 0)
 
 
 def test_worker_vec_env_equals_dummy_vec_env_across_auto_resets():
