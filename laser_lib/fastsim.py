@@ -10,9 +10,14 @@ physics is 16%.
 ``LeanStep`` keeps robosuite as the simulator and its models, controllers, rewards and
 observables as the semantics:
 
-- the first substep of a control step (the policy step) runs robosuite's own ``_pre_action``
-  unchanged: goal setting, action scaling and clipping, and the proprioceptive buffers that
-  Wipe's reward reads (``recent_ee_forcetorques``, ``recent_ee_acc``);
+- the first substep of a control step (the policy step) sets goals and commands with robosuite's
+  own functions (action scaling and clipping, ``set_goal``, ``run_controller``, the gripper's
+  ``format_action``) in robosuite's order, but skips the bookkeeping the task never reads: the
+  end-effector reference data (site Jacobians and velocities; torque control also skips the mass
+  matrix) and the robot's ``recent_*`` buffers, except those the task's reward reads
+  (``_buffers_read``: none on Door, ``recent_ee_forcetorques`` on Wipe, whose ``recent_ee_acc``
+  term is multiplied by ``ee_accel_penalty = 0``). A task it does not know, or Wipe with a
+  non-zero acceleration penalty, gets robosuite's own ``_pre_action`` unchanged;
 - every later substep computes exactly the command robosuite's controller would, with the same
   floating-point operations in the same order, from only the quantities that command depends on:
   joint torque = goal + gravity compensation (``qfrc_bias``); joint position = mass matrix times
@@ -27,7 +32,10 @@ observables as the semantics:
 Any controller it does not know (OSC_POSE, interpolators, variable impedance), observables with
 delays, or an env without ``lite_physics`` fall back to robosuite's per-substep code for that part,
 so the result equals robosuite's in every case; ``tests/test_fast.py`` checks observations, rewards
-and ends against the stock step to 1e-6 over two full episodes of every task.
+and ends against the stock step to 1e-6 over two full episodes of every task, and over an episode
+of Wipe's tool pressing on the table (contact, force and pressure terms). After a lean step the
+robot's unread buffers and the controllers' end-effector reference data are stale; nothing in
+these tasks, their wrappers or this project reads them.
 """
 
 from __future__ import annotations
