@@ -10,6 +10,9 @@ For each task it measures, in one process and one run, env steps per second of
     ``hard_reset=True``), stepped by robosuite's own ``env.step`` (``lean=False``), and
     stable-baselines3's SAC; ``stock_soft`` is the same with the project's soft resets
     (``hard_reset=False``), to show how much of the ratio the resets make;
+(a') ``physics_only``: the same ``WorkerVecEnv`` and SAC as (c), but each env is the task's MuJoCo
+    model under bare ``mj_step`` behind the task's spaces (``PhysicsOnlyEnv``): what training
+    would reach if robosuite's per-step Python (controllers, reward, observables) cost nothing;
 (c) ``project``: the project's default path, ``WorkerVecEnv`` (one process per core) of envs
     stepped by ``fastsim.LeanStep``, and for SAC the project's ``agents.CheckedSAC`` whose updates
     run while the workers simulate (``vecenv.OverlappedUpdates``); ``project_sequential`` is the
@@ -31,6 +34,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pandas as pd
 
@@ -64,6 +68,51 @@ def raw_physics(task: str, substeps: int = 4000) -> dict[str, Any]:
     steps = substeps / per_env_step
     return _row(task, "raw", "physics", 1, steps, wall, scale=cores,
                 note=f"{per_env_step} substeps per env step; one core x {cores}")
+
+
+class PhysicsOnlyEnv(gym.Env):
+    """``task``'s MuJoCo model stepped by bare ``mj_step`` (its substeps per control step), with the
+    task's observation and action spaces, zero reward and the task's horizon; the observation is
+    zeros but for the arm's joint positions. Only a cost model for (a'): SAC learns nothing here."""
+
+    def __init__(self, task: str, seed: int):
+        import mujoco
+
+        self._mj_step, self._mj_forward = mujoco.mj_step, mujoco.mj_forward
+        self._task_env = make_env(task, seed=seed)  # owns the model and data
+        sim_env = self._task_env.sim_env
+        self.observation_space, self.action_space = self._task_env.observation_space, self._task_env.action_space
+        self.model, self.data = sim_env.sim.model._model, sim_env.sim.data._data
+        self.substeps = int(sim_env.control_timestep / sim_env.model_timestep)
+        self.horizon, self.t = sim_env.horizon, 0
+        self.start = (self.data.qpos.copy(), self.data.qvel.copy())
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.data.qpos[:], self.data.qvel[:] = self.start
+        self._mj_forward(self.model, self.data)
+        self.t = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        for _ in range(self.substeps):
+            self._mj_step(self.model, self.data)
+        self.t += 1
+        return self._obs(), 0.0, False, self.t >= self.horizon, {"is_success": False}
+
+    def _obs(self) -> np.ndarray:
+        obs = np.zeros(self.observation_space.shape, np.float32)
+        obs[:7] = self.data.qpos[:7]
+        return obs
+
+
+def physics_only_vec_env(task: str, n_envs: int):
+    """(a'): ``n_envs`` ``PhysicsOnlyEnv`` in the project's ``WorkerVecEnv``."""
+    from functools import partial
+
+    from laser_lib.vecenv import WorkerVecEnv
+
+    return WorkerVecEnv([partial(PhysicsOnlyEnv, task, i) for i in range(n_envs)])
 
 
 def random_actions(venv, vector_steps: int) -> tuple[int, float]:
@@ -126,6 +175,13 @@ def run(tasks: list[str], n_envs: int, random_steps: int, sac_steps: int, bar=No
     rows = []
     for task in tasks:
         rows.append(raw_physics(task))
+        venv = physics_only_vec_env(task, n_envs)
+        steps, wall = random_actions(venv, max(2, random_steps // n_envs))
+        rows.append(_row(task, "physics_only", "random", n_envs, steps, wall))
+        steps, wall = sac_training(venv, task, sac_steps, True)
+        rows.append(_row(task, "physics_only", "sac", n_envs, steps, wall,
+                         note="1 update per vector step, fused Adam, overlapped; no robosuite Python"))
+        venv.close()
         for path, kwargs in PATHS.items():
             venv = make_vec_env(task, n_envs=n_envs, seed=0, **kwargs)
             steps, wall = random_actions(venv, max(2, random_steps // n_envs))
@@ -149,11 +205,12 @@ def ratios(table: pd.DataFrame) -> pd.DataFrame:
         raw = rate[(task, "raw", "physics")]
         for workload, path in (("random", "project"), ("sac", "project_sequential"), ("sac", "project")):
             stock, soft = rate[(task, "stock", workload)], rate[(task, "stock_soft", workload)]
-            project = rate[(task, path, workload)]
+            project, ceiling = rate[(task, path, workload)], rate[(task, "physics_only", workload)]
             out.append({"task": task, "workload": workload, "project path": path, "stock (b)": stock,
                         "project (c)": project, "raw physics (a)": raw, "(c)/(b)": round(project / stock, 2),
-                        "(c)/(a)": round(project / raw, 2), "stock_soft": soft,
-                        "(c)/stock_soft": round(project / soft, 2)})
+                        "(c)/(a)": round(project / raw, 2), "physics only (a')": ceiling,
+                        "(a')/(b)": round(ceiling / stock, 2), "(c)/(a')": round(project / ceiling, 2),
+                        "stock_soft": soft, "(c)/stock_soft": round(project / soft, 2)})
     return pd.DataFrame(out)
 
 
@@ -176,7 +233,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with tqdm(total=len(args.tasks) * len(PATHS), desc="benchmark") as bar:
+    with tqdm(total=len(args.tasks) * len(PATHS), desc="benchmark") as bar:  # a tick per stepping path
         table = run(args.tasks, args.n_envs, args.random_steps, args.sac_steps, bar)
     summary = ratios(table)
     table.to_csv(out / "throughput.csv", index=False)

@@ -1,0 +1,40 @@
+"""Smoke run of the throughput benchmark: every path and workload measured, ratios from the rows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from laser_lib import bench
+
+
+def test_benchmark_writes_every_row_and_ratios_computed_from_them(tmp_path):
+    bench.main(["--tasks", "door", "--n-envs", "2", "--random-steps", "32", "--sac-steps", "32",
+                "--out", str(tmp_path)])
+    table = pd.read_csv(tmp_path / "throughput.csv")
+    rows = set(zip(table["path"], table["workload"]))
+    assert rows == {("raw", "physics"), ("physics_only", "random"), ("physics_only", "sac"),
+                    ("stock", "random"), ("stock", "sac"), ("stock_soft", "random"), ("stock_soft", "sac"),
+                    ("project", "random"), ("project_sequential", "sac"), ("project", "sac")}
+    assert (table["env_steps_per_s"] > 0).all() and (table["cpu_count"] >= 1).all()
+    summary = bench.ratios(table)
+    rate = table.set_index(["path", "workload"])["env_steps_per_s"]
+    sac = summary[summary["project path"] == "project"].set_index("workload")
+    assert np.isclose(sac.loc["sac", "(c)/(b)"], round(rate[("project", "sac")] / rate[("stock", "sac")], 2))
+    assert np.isclose(sac.loc["sac", "(c)/(a')"], round(rate[("project", "sac")] / rate[("physics_only", "sac")], 2))
+    assert "(c)/(b)" in (tmp_path / "throughput.md").read_text()
+
+
+def test_physics_only_env_keeps_the_task_spaces_and_horizon():
+    env = bench.PhysicsOnlyEnv("door", seed=0)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape and env.substeps == 20
+    qpos = env.data.qpos.copy()
+    truncated, steps = False, 0
+    while not truncated:
+        obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+        steps += 1
+    assert steps == env.horizon and reward == 0.0 and not terminated
+    assert not np.array_equal(env.data.qpos, qpos), "mj_step did not move the model"
+    env.reset()
+    np.testing.assert_array_equal(env.data.qpos, qpos)
