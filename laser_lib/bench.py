@@ -164,50 +164,71 @@ def sac_training(venv, task: str, measured_steps: int, overlap: bool | None, see
 
 
 def _row(task: str, path: str, workload: str, n_envs: int, steps: float, wall: float,
-         scale: float = 1.0, note: str = "") -> dict[str, Any]:
-    return {"task": task, "path": path, "workload": workload, "n_envs": n_envs, "env_steps": int(steps),
-            "wall_s": round(wall, 3), "env_steps_per_s": round(scale * steps / wall, 1),
+         scale: float = 1.0, note: str = "", round_: int = 0) -> dict[str, Any]:
+    return {"task": task, "path": path, "workload": workload, "round": round_, "n_envs": n_envs,
+            "env_steps": int(steps), "wall_s": round(wall, 3), "env_steps_per_s": round(scale * steps / wall, 1),
             "cpu_count": os.cpu_count(), "note": note}
 
 
-def run(tasks: list[str], n_envs: int, random_steps: int, sac_steps: int, bar=None) -> pd.DataFrame:
-    """All measurements for ``tasks``: one row per (task, path, workload)."""
+def _measure(task: str, path: str, venv, sac_runs: list, n_envs: int, random_steps: int, sac_steps: int,
+             round_: int = 0) -> list[dict[str, Any]]:
+    """Rows of random actions then each SAC run of ``sac_runs`` [(row name, overlap)] on ``venv``."""
+    steps, wall = random_actions(venv, max(2, random_steps // n_envs))
+    rows = [_row(task, path, "random", n_envs, steps, wall, round_=round_)]
+    for name, overlap in sac_runs:
+        steps, wall = sac_training(venv, task, sac_steps, overlap)
+        note = "1 update per vector step" + ("" if overlap is None else ", fused Adam")
+        note += ", overlapped" if overlap else ""
+        rows.append(_row(task, name, "sac", n_envs, steps, wall, note=note, round_=round_))
+    return rows
+
+
+def run(tasks: list[str], n_envs: int, random_steps: int, sac_steps: int, rounds: int = 2,
+        bar=None) -> pd.DataFrame:
+    """All measurements for ``tasks``: one row per (task, path, workload, round).
+
+    (a), (a') and ``stock_soft`` are measured once; (b) and (c) ``rounds`` times, alternating
+    stock and project with both vec envs alive, so that a drift in this shared machine's speed
+    (runs differ by up to ~20%) falls on both paths alike.
+    """
     rows = []
     for task in tasks:
         rows.append(raw_physics(task))
         venv = physics_only_vec_env(task, n_envs)
-        steps, wall = random_actions(venv, max(2, random_steps // n_envs))
-        rows.append(_row(task, "physics_only", "random", n_envs, steps, wall))
-        steps, wall = sac_training(venv, task, sac_steps, True)
-        rows.append(_row(task, "physics_only", "sac", n_envs, steps, wall,
-                         note="1 update per vector step, fused Adam, overlapped; no robosuite Python"))
+        rows += _measure(task, "physics_only", venv, [("physics_only", True)], n_envs, random_steps, sac_steps)
         venv.close()
-        for path, kwargs in PATHS.items():
-            venv = make_vec_env(task, n_envs=n_envs, seed=0, **kwargs)
-            steps, wall = random_actions(venv, max(2, random_steps // n_envs))
-            rows.append(_row(task, path, "random", n_envs, steps, wall))
-            for name, overlap in SAC_RUNS[path]:
-                steps, wall = sac_training(venv, task, sac_steps, overlap)
-                note = "1 update per vector step" + ("" if overlap is None else ", fused Adam")
-                note += ", overlapped" if overlap else ""
-                rows.append(_row(task, name, "sac", n_envs, steps, wall, note=note))
+        venv = make_vec_env(task, n_envs=n_envs, seed=0, **PATHS["stock_soft"])
+        rows += _measure(task, "stock_soft", venv, SAC_RUNS["stock_soft"], n_envs, random_steps, sac_steps)
+        venv.close()
+        venvs = {path: make_vec_env(task, n_envs=n_envs, seed=0, **PATHS[path]) for path in ("stock", "project")}
+        for r in range(rounds):
+            for path, venv in venvs.items():
+                rows += _measure(task, path, venv, SAC_RUNS[path], n_envs, random_steps, sac_steps, round_=r)
+        for venv in venvs.values():
             venv.close()
-            if bar is not None:
-                bar.update()
+        if bar is not None:
+            bar.update()
     return pd.DataFrame(rows)
 
 
 def ratios(table: pd.DataFrame) -> pd.DataFrame:
-    """Per (task, workload): stock, project and raw env steps/s, project/stock and project/raw."""
-    rate = table.set_index(["task", "path", "workload"])["env_steps_per_s"]
+    """Per (task, workload): env steps/s of each path pooled over its rounds (all steps / all
+    seconds), project/stock, project/raw, project/physics-only, and project/stock per round."""
+    grouped = table.groupby(["task", "path", "workload"])
+    rate = (grouped["env_steps"].sum() / grouped["wall_s"].sum()).round(1)
+    raw_rate = table.set_index(["task", "path", "workload"])["env_steps_per_s"].sort_index()
+    per_round = table.set_index(["task", "path", "workload", "round"])["env_steps_per_s"].sort_index()
     out = []
     for task in table["task"].unique():
-        raw = rate[(task, "raw", "physics")]
+        raw = raw_rate[(task, "raw", "physics")]
         for workload, path in (("random", "project"), ("sac", "project_sequential"), ("sac", "project")):
             stock, soft = rate[(task, "stock", workload)], rate[(task, "stock_soft", workload)]
             project, ceiling = rate[(task, path, workload)], rate[(task, "physics_only", workload)]
+            rounds = sorted(table.loc[(table["task"] == task) & (table["path"] == path), "round"].unique())
+            each = [per_round[(task, path, workload, r)] / per_round[(task, "stock", workload, r)] for r in rounds]
             out.append({"task": task, "workload": workload, "project path": path, "stock (b)": stock,
                         "project (c)": project, "raw physics (a)": raw, "(c)/(b)": round(project / stock, 2),
+                        "(c)/(b) per round": " ".join(f"{x:.2f}" for x in each),
                         "(c)/(a)": round(project / raw, 2), "physics only (a')": ceiling,
                         "(a')/(b)": round(ceiling / stock, 2), "(c)/(a')": round(project / ceiling, 2),
                         "stock_soft": soft, "(c)/stock_soft": round(project / soft, 2)})
@@ -229,16 +250,21 @@ def main(argv: list[str] | None = None) -> None:
     # Defaults time two full 250-step episodes per env, so each path pays its resets.
     parser.add_argument("--random-steps", type=int, default=8000, help="env steps of random actions per path")
     parser.add_argument("--sac-steps", type=int, default=8000, help="env steps of SAC training timed per path")
+    parser.add_argument("--rounds", type=int, default=2, help="alternating stock/project rounds per task")
     parser.add_argument("--out", default="results/benchmarks")
     args = parser.parse_args(argv)
+    if min(args.n_envs, args.random_steps, args.sac_steps, args.rounds) < 1:
+        parser.error("--n-envs, --random-steps, --sac-steps and --rounds must be positive")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with tqdm(total=len(args.tasks) * len(PATHS), desc="benchmark") as bar:  # a tick per stepping path
-        table = run(args.tasks, args.n_envs, args.random_steps, args.sac_steps, bar)
+    with tqdm(total=len(args.tasks), desc="benchmark (tasks)") as bar:
+        table = run(args.tasks, args.n_envs, args.random_steps, args.sac_steps, args.rounds, bar)
     summary = ratios(table)
     table.to_csv(out / "throughput.csv", index=False)
     header = (f"# Training throughput ({os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
-              f"{args.n_envs} envs)\n\nGenerated by `python -m laser_lib.bench`; env steps per second.\n\n")
+              f"{args.n_envs} envs)\n\nGenerated by `python -m laser_lib.bench`; env steps per second. Stock (b) "
+              f"and project (c) ran {args.rounds} alternating rounds; the first table pools each path's rounds "
+              f"(all env steps / all seconds) and lists (c)/(b) of each round.\n\n")
     (out / "throughput.md").write_text(header + _markdown(summary) + "\n\n" + _markdown(table) + "\n")
     print(summary.to_string(index=False))
 

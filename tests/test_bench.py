@@ -17,11 +17,16 @@ def test_benchmark_writes_every_row_and_ratios_computed_from_them(tmp_path):
                     ("stock", "random"), ("stock", "sac"), ("stock_soft", "random"), ("stock_soft", "sac"),
                     ("project", "random"), ("project_sequential", "sac"), ("project", "sac")}
     assert (table["env_steps_per_s"] > 0).all() and (table["cpu_count"] >= 1).all()
+    counts = table.groupby("path")["round"].nunique()
+    assert counts["stock"] == counts["project"] == 2 and counts["stock_soft"] == 1  # alternating rounds
     summary = bench.ratios(table)
-    rate = table.set_index(["path", "workload"])["env_steps_per_s"]
+    sums = table.groupby(["path", "workload"])[["env_steps", "wall_s"]].sum()
+    rate = sums["env_steps"] / sums["wall_s"]  # pooled over rounds
     sac = summary[summary["project path"] == "project"].set_index("workload")
-    assert np.isclose(sac.loc["sac", "(c)/(b)"], round(rate[("project", "sac")] / rate[("stock", "sac")], 2))
-    assert np.isclose(sac.loc["sac", "(c)/(a')"], round(rate[("project", "sac")] / rate[("physics_only", "sac")], 2))
+    assert np.isclose(sac.loc["sac", "(c)/(b)"], rate[("project", "sac")] / rate[("stock", "sac")], atol=0.01)
+    assert np.isclose(sac.loc["sac", "(c)/(a')"], rate[("project", "sac")] / rate[("physics_only", "sac")],
+                      atol=0.01)
+    assert len(sac.loc["sac", "(c)/(b) per round"].split()) == 2
     assert "(c)/(b)" in (tmp_path / "throughput.md").read_text()
 
 
