@@ -250,7 +250,7 @@ class CheckedSAC(OverlappedUpdates, SAC):
     backpropagates through both critics, which also computes the critics' weight gradients;
     nothing reads them (the next critic ``zero_grad`` drops them). The critics' parameters stop
     requiring gradients from the critic's optimizer step to the actor's, so the actor's backward
-    computes only what reaches the actor (~7% of an update on this CPU, batch 128, [256, 256]).
+    computes only what reaches the actor (7-9% of an update on this CPU, batch 128, [256, 256]).
     """
 
     def _setup_model(self) -> None:

@@ -210,8 +210,8 @@ class LeanStep:
             elif kind == "position":  # robosuite's set_goal after the joint part of its update()
                 _joint_state_update(controller, self.model, self.data)
                 controller.set_goal(part_action)
-            else:
-                controller.set_goal(grippers[name].format_action(part_action))
+            else:  # as CompositeController.set_goal: a gripper model formats its part of the action
+                controller.set_goal(grippers[name].format_action(part_action) if name in grippers else part_action)
         ctrl = self.data.ctrl
         for idx, low, high, controller, kind, _ in self.parts:
             if kind == "torque":  # JointTorqueController.run_controller without its update()
