@@ -21,9 +21,10 @@ For each task it measures, in one process and one run, env steps per second of
     same with SB3's update order, to show what the overlap adds;
 
 each under uniform random actions and under SAC training (the project's SAC settings with one
-gradient update per vector step, timed only after ``learning_starts``). All paths build the same
-envs (no renderer, soft resets) and run in this process with the same torch settings, so the
-ratios (c)/(b) and (c)/(a) compare only the stepping path. Results go to
+gradient update per vector step, timed only after ``learning_starts``). All paths build the task's
+envs without a renderer (soft resets except (b)'s) and run from this process with the same torch
+settings and SAC hyperparameters. (b) and (c) are measured in alternating rounds with both vec
+envs alive (``run``), so a drift of the machine's speed falls on both. Results go to
 ``results/benchmarks/throughput.csv`` and ``throughput.md`` with the machine's core count.
 """
 
