@@ -154,8 +154,6 @@ def test_nan_loss_stops_the_run_without_a_poisoned_curve(tmp_path, monkeypatch):
 @pytest.mark.parametrize("fused", [False, True])
 def test_checked_sac_update_equals_sb3_update_bitwise(fused):
     """CheckedSAC skips the critics' weight gradients of the actor loss: the same update as SB3's."""
-    import copy
-
     import gymnasium as gym
     from stable_baselines3 import SAC
 
