@@ -68,22 +68,27 @@ def _joint_torque_command(controller: Any, data: Any) -> Callable[[], np.ndarray
 def _joint_position_command(controller: Any, model: Any, data: Any) -> Callable[[], np.ndarray]:
     """robosuite ``JointPositionController.run_controller`` (fixed impedance) without Jacobians."""
     qpos_index, qvel_index = _index(controller.qpos_index), _index(controller.qvel_index)
-    # robosuite's fancy-indexed (contiguous) copy: np.dot on a strided view may sum in another order
     rows = np.asarray(controller.qvel_index)
     goal = np.array(controller.goal_qpos)
     kp, kd = np.array(controller.kp), controller.kd
-    nv = model.nv
 
     def command() -> np.ndarray:
         joint_pos = np.array(data.qpos[qpos_index])
         joint_vel = np.array(data.qvel[qvel_index])
-        full = np.ndarray(shape=(nv, nv), dtype=np.float64, order="C")
-        mujoco.mj_fullM(model, full, data.qM)
-        mass_matrix = full[rows, :][:, rows]
+        mass_matrix = _mass_matrix(model, data, rows)
         desired_torque = np.multiply(np.array(goal - joint_pos), kp) + np.multiply(-joint_vel, kd)
         return np.dot(mass_matrix, desired_torque) + data.qfrc_bias[qvel_index]
 
     return command
+
+
+def _mass_matrix(model: Any, data: Any, rows: Any) -> np.ndarray:
+    """The joints' mass matrix as robosuite's ``Controller.update`` builds it: ``mj_fullM``, then a
+    fancy-indexed (contiguous) copy of rows and columns ``rows`` (qvel indexes); ``np.dot`` on a
+    strided view could sum in another order."""
+    full = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
+    mujoco.mj_fullM(model, full, data.qM)
+    return full[rows, :][:, rows]
 
 
 def _is_plain(controller: Any) -> bool:
@@ -249,10 +254,7 @@ def _joint_state_update(controller: Any, model: Any, data: Any) -> None:
     positions, velocities and the mass matrix, the same operations; marks the state as fresh."""
     controller.joint_pos = np.array(data.qpos[controller.qpos_index])
     controller.joint_vel = np.array(data.qvel[controller.qvel_index])
-    full = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
-    mujoco.mj_fullM(model, full, data.qM)
-    full = np.reshape(full, (len(data.qvel), len(data.qvel)))
-    controller.mass_matrix = full[controller.qvel_index, :][:, controller.qvel_index]
+    controller.mass_matrix = _mass_matrix(model, data, controller.qvel_index)
     controller.new_update = False
 
 
