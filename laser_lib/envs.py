@@ -383,8 +383,9 @@ def make_env(task: str, seed: int | None = None, lean: bool = True, **overrides:
     Args:
         task: one of ``sorted(TASKS)``.
         seed: seeds robosuite's RNG and the action space; ``None`` leaves them unseeded.
-        lean: step with ``laser_lib.fastsim.LeanStep`` (equal results; measured single-env steps/s
-            ~2.7x robosuite's on Door, ~1.4x on Wipe); ``False`` runs robosuite's own ``env.step``.
+        lean: step with ``laser_lib.fastsim.LeanStep`` (equal results; single-env steps/s 3.5x
+            robosuite's on Door, 1.8x on Wipe in ``results/benchmarks``); ``False`` runs robosuite's
+            own ``env.step``.
         **overrides: any key of ``task_defaults(task)``; also ``render_mode="rgb_array"``.
 
     Raises:
