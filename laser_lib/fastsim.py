@@ -40,7 +40,7 @@ these tasks, their wrappers or this project reads them.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -54,32 +54,48 @@ def _index(indexes: Any) -> slice | np.ndarray:
     return arr
 
 
-def _joint_torque_command(controller: Any, data: Any) -> Callable[[], np.ndarray]:
+class _TorqueCommand:
     """robosuite ``JointTorqueController.run_controller`` without its unused ``update()``."""
-    qvel_index = _index(controller.qvel_index)
-    goal = np.array(controller.goal_torque)  # what robosuite's run_controller copies as current_torque
 
-    def command() -> np.ndarray:
-        return goal + data.qfrc_bias[qvel_index]
+    def __init__(self, controller: Any, model: Any, data: Any):
+        self.controller, self.data = controller, data
+        self.qvel_index = _index(controller.qvel_index)
 
-    return command
+    def start(self) -> None:
+        """At the policy substep: the goal robosuite's run_controller copies as ``current_torque``."""
+        self.goal = np.array(self.controller.goal_torque)
+
+    def __call__(self) -> np.ndarray:
+        return self.goal + self.data.qfrc_bias[self.qvel_index]
 
 
-def _joint_position_command(controller: Any, model: Any, data: Any) -> Callable[[], np.ndarray]:
+class _PositionCommand:
     """robosuite ``JointPositionController.run_controller`` (fixed impedance) without Jacobians."""
-    qpos_index, qvel_index = _index(controller.qpos_index), _index(controller.qvel_index)
-    rows = np.asarray(controller.qvel_index)
-    goal = np.array(controller.goal_qpos)
-    kp, kd = np.array(controller.kp), controller.kd
 
-    def command() -> np.ndarray:
-        joint_pos = np.array(data.qpos[qpos_index])
-        joint_vel = np.array(data.qvel[qvel_index])
-        mass_matrix = _mass_matrix(model, data, rows)
-        desired_torque = np.multiply(np.array(goal - joint_pos), kp) + np.multiply(-joint_vel, kd)
-        return np.dot(mass_matrix, desired_torque) + data.qfrc_bias[qvel_index]
+    def __init__(self, controller: Any, model: Any, data: Any):
+        self.controller, self.model, self.data = controller, model, data
+        self.qpos_index, self.qvel_index = _index(controller.qpos_index), _index(controller.qvel_index)
+        self.rows = np.asarray(controller.qvel_index)
+        self.kp, self.kd = np.array(controller.kp), controller.kd  # fixed impedance: set at each reset
 
-    return command
+    def start(self) -> None:
+        """At the policy substep: the goal ``set_goal`` has just set."""
+        self.goal = np.array(self.controller.goal_qpos)
+
+    def __call__(self) -> np.ndarray:
+        data = self.data
+        joint_pos = np.array(data.qpos[self.qpos_index])
+        joint_vel = np.array(data.qvel[self.qvel_index])
+        mass_matrix = _mass_matrix(self.model, data, self.rows)
+        desired_torque = np.multiply(np.array(self.goal - joint_pos), self.kp) + np.multiply(-joint_vel, self.kd)
+        return np.dot(mass_matrix, desired_torque) + data.qfrc_bias[self.qvel_index]
+
+
+def sensor_slice(model: Any, name: str) -> slice:
+    """Where robosuite's ``robot.get_sensor_measurement(name)`` reads in ``data.sensordata``."""
+    i = model.sensor_name2id(name)
+    start = int(np.sum(model.sensor_dim[:i]))
+    return slice(start, start + int(model.sensor_dim[i]))
 
 
 def _mass_matrix(model: Any, data: Any, rows: Any) -> np.ndarray:
@@ -138,6 +154,23 @@ class LeanStep:
                             and len(self.parts) == len(composite.part_controllers)
                             and self.buffers_read is not None)
         self.splits = [composite._action_split_indexes[p[5]] for p in self.parts]
+        # Later substeps: (actuator indexes, ctrl low, high, command) for each part whose command
+        # changes between substeps; a gripper's ("constant") keeps the value set at the policy substep.
+        kinds = {"torque": _TorqueCommand, "position": _PositionCommand}
+        self.commands = [(idx, low, high, kinds[kind](controller, self.model, self.data))
+                         for idx, low, high, controller, kind, _ in self.parts if kind in kinds]
+        # The wrist force-torque sensors robosuite's robot.ee_force / ee_torque read, per arm.
+        self.wrist = {}
+        if self.lean_policy and "recent_ee_forcetorques" in self.buffers_read:
+            for arm in robot.arms:
+                names = robot.gripper[arm].important_sensors
+                self.wrist[arm] = (sensor_slice(env.sim.model, names["force_ee"]),
+                                   sensor_slice(env.sim.model, names["torque_ee"]))
+        # Wipe's reward, episode end and the observables the flat observation reads, from cached
+        # ids (laser_lib.fastwipe); sampled at robosuite's sampling substeps, so only with the clock.
+        from laser_lib import fastwipe
+
+        self.terms = fastwipe.WipeTerms(env) if self.lean_observables and fastwipe.supports(env) else None
 
     def _kind(self, controller: Any) -> str | None:
         """How LeanStep computes this controller's later substeps; None = robosuite's own code."""
@@ -167,27 +200,33 @@ class LeanStep:
             raise ValueError("executing action in terminated episode")
         env.timestep += 1
         clock = _Clock(self.observables, env.model_timestep) if self.lean_observables else None
-        commands: list = []
         for i in range(self.n_substeps):
             mujoco.mj_step1(self.model, self.data)
             if i == 0 and self.lean_policy:
                 self._policy_substep(action)
-                commands = self._commands()
+                self._start_commands()
             elif i == 0 or not self.lean_control:
                 env._pre_action(action, policy_step=i == 0)
                 if i == 0 and self.lean_control:
-                    commands = self._commands()
+                    self._start_commands()
             else:
-                self._apply(commands)
+                self._apply()
             mujoco.mj_step2(self.model, self.data)
             if clock is None:
                 env._update_observables()
-            elif clock.tick():  # a sample is due: robosuite's own update (sensors, corrupters, filters)
-                env._update_observables()
-                clock.read()
+            elif clock.tick():  # a sample is due
+                if self.terms is not None:
+                    self.terms.sample()
+                    clock.sampled_now()
+                else:  # robosuite's own update (sensors, corrupters, filters)
+                    env._update_observables()
+                    clock.read()
         if clock is not None:
             clock.write()
         env.cur_time += env.control_timestep  # robosuite adds the control timestep once per step
+        if self.terms is not None:
+            reward, done, info = self.terms.post_action()
+            return self.terms.observations(), reward, done, info
         reward, done, info = env._post_action(action)
         return env._get_observations(), reward, done, info
 
@@ -228,23 +267,17 @@ class LeanStep:
                 applied = controller.run_controller()
             ctrl[idx] = np.clip(applied, low, high)
         if "recent_ee_forcetorques" in self.buffers_read:  # as FixedBaseRobot.control pushes it
-            for arm in robot.arms:
-                robot.recent_ee_forcetorques[arm].push(np.concatenate((robot.ee_force[arm], robot.ee_torque[arm])))
+            sensordata = self.data.sensordata
+            for arm, (force, torque) in self.wrist.items():
+                robot.recent_ee_forcetorques[arm].push(np.concatenate((sensordata[force], sensordata[torque])))
 
-    def _commands(self) -> list:
-        """(indexes, low, high, command function) per part whose command changes between substeps;
-        a gripper's ("constant") keeps the actuator value robosuite set at the policy substep."""
-        out = []
-        for idx, low, high, controller, kind, _ in self.parts:
-            if kind == "torque":
-                out.append((idx, low, high, _joint_torque_command(controller, self.data)))
-            elif kind == "position":
-                out.append((idx, low, high, _joint_position_command(controller, self.model, self.data)))
-        return out
+    def _start_commands(self) -> None:
+        for *_, command in self.commands:
+            command.start()
 
-    def _apply(self, commands: list) -> None:
+    def _apply(self) -> None:
         ctrl = self.data.ctrl
-        for idx, low, high, command in commands:
+        for idx, low, high, command in self.commands:
             # robosuite's FixedBaseRobot.control clips with np.clip; max-then-min is the same values
             ctrl[idx] = np.minimum(np.maximum(command(), low), high)
 
@@ -315,6 +348,16 @@ class _Clock:
             for o in self.observables:
                 o._sampled = False
         return False
+
+    def sampled_now(self) -> None:
+        """The rest of robosuite's update after a sample taken elsewhere: every observable is
+        marked sampled, and the timer rolls over if this substep ends the period."""
+        self.sampled = True
+        if self.time >= self.period:
+            self.time %= self.period
+            self.sampled = False
+        for o in self.observables:
+            o._sampled = self.sampled
 
     def write(self) -> None:
         for o in self.observables:
