@@ -38,6 +38,7 @@ LEAN_CONTROL = {"door": True, "door_damped": True, "wipe": True, "wipe_circles":
 def test_lean_step_equals_robosuite_step_over_two_episodes(task):
     stock, lean = make_env(task, seed=5, lean=False), make_env(task, seed=5)
     assert lean._lean.lean_control == LEAN_CONTROL[task] and lean._lean.lean_observables
+    assert (lean._lean.terms is not None) == task.startswith("wipe")  # fastwipe.WipeTerms on every Wipe task
     a, b = two_episodes(stock, seed=5), two_episodes(lean, seed=5)
     assert len(a["reward"]) == len(b["reward"]) >= 2 * 40, "episodes ended at different steps"
     for key in ("obs", "reward"):
@@ -65,6 +66,87 @@ def test_lean_step_equals_robosuite_step_while_pressing_on_the_table():
         runs.append(np.array(rows))
         assert contacts >= 10 and force > 10, f"the tool touched the table at {contacts} steps, max force {force:.1f} N"
     np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-6)
+
+
+def _markers_under_tool(env, markers: range, at: list[tuple[float, float, float]]) -> None:
+    """Move Wipe's (visual-only) markers ``markers`` to ``at`` = (a, b, h): fractions a and b of the
+    tool's two edges from its corner 2, and h m above its bottom plane. robosuite counts a marker
+    as wiped when 0 < h < 0.02 and a, b lie in (0, 1)."""
+    sim, robot = env.sim_env.sim, env.sim_env.robots[0]
+    corners = [sim.model.geom_name2id(g) for g in robot.gripper["right"].important_geoms["corners"]]
+    c1, c2, _, c4 = np.array(sim.data.geom_xpos[corners])
+    normal = np.cross(c1 - c2, c4 - c2)
+    normal /= np.linalg.norm(normal)
+    table = sim.data.body_xpos[sim.model.body_name2id("table")]
+    arena_markers = env.sim_env.model.mujoco_arena.markers
+    for k, (a, b, h) in zip(markers, at):
+        body = sim.model.body_name2id(arena_markers[k].root_body)
+        sim.model.body_pos[body] = c2 + a * (c1 - c2) + b * (c4 - c2) + h * normal - table
+
+
+def test_lean_step_equals_robosuite_step_while_wiping_markers():
+    """Markers wiped, made transparent and rewarded, then the table wiped clean (completion reward,
+    success, termination). Once the pressing tool touches the table, 7 markers are moved under it
+    and 3 next to it (2.5 cm above it, 0.5 cm below its plane, beside it); 10 steps later those 3
+    go under it too. The same moves in both envs, decided from the stock env."""
+    press, sweep = np.array([0, 1, 0, 0, 0, -1, 0], dtype=float), np.array([0.2, 0.5, 0, 0, 0, -0.5, 0])
+    envs = [make_env("wipe", seed=0, lean=False), make_env("wipe", seed=0)]
+    assert envs[1]._lean.terms is not None
+    rows: list[list[np.ndarray]] = [[], []]
+    for env in envs:
+        env.reset(seed=0)
+    stock, first_move = envs[0].sim_env, None
+    for t in range(250):
+        steps = [env.step(press if first_move is None else sweep) for env in envs]
+        for row, env, (obs, reward, terminated, truncated, info) in zip(rows, envs, steps):
+            s = env.sim_env
+            row.append(np.concatenate([obs, [reward, terminated, truncated, info["is_success"], len(s.wiped_markers),
+                                             s.collisions, s.f_excess]]))
+        _, _, terminated, truncated, info = steps[0]
+        if terminated or truncated:
+            break
+        if first_move is None and stock.sim.data.ncon > 0:  # the tool touches the table
+            near = [(0.5, 0.5, 0.025), (0.5, 0.5, -0.005), (1.2, 0.5, 0.01)]
+            first_move, moves = t, (range(10), [(0.2 + 0.1 * k, 0.3 + 0.05 * k, 0.01) for k in range(7)] + near)
+        elif first_move is not None and t == first_move + 10:
+            assert len(stock.wiped_markers) == 7, "markers next to the tool were wiped, or those under it not"
+            moves = (range(7, 10), [(0.5, 0.5, 0.01)] * 3)
+        else:
+            continue
+        for env in envs:
+            _markers_under_tool(env, *moves)
+    assert terminated and info["is_success"] and len(stock.wiped_markers) == 10, "the table was not wiped clean"
+    np.testing.assert_allclose(np.array(rows[1]), np.array(rows[0]), rtol=0, atol=1e-6)
+    alpha = [[env.sim_env.sim.model.geom_rgba[env.sim_env.sim.model.geom_name2id(m.visual_geoms[0]), 3]
+              for m in env.sim_env.model.mujoco_arena.markers] for env in envs]
+    assert alpha[0] == alpha[1] == [0] * 10
+
+
+def test_wipe_terms_helpers_equal_robosuite_on_random_arm_poses():
+    """WipeTerms' arm-contact, joint-limit, active-marker and dirt-centroid helpers against
+    robosuite's, on arm poses drawn across the joint ranges (many touch the table or reach a
+    limit), after ``mj_forward``."""
+    import mujoco
+
+    env = make_env("wipe", seed=0)
+    env.reset(seed=0)
+    s, terms = env.sim_env, env._lean.terms
+    robot, rng = s.robots[0], np.random.default_rng(0)
+    low, high = terms.joint_range.T
+    seen = {"contact": set(), "limits": set()}
+    for _ in range(200):
+        s.sim.data.qpos[terms.qpos_index] = rng.uniform(low, high)
+        mujoco.mj_forward(s.sim.model._model, s.sim.data._data)
+        contact, limits = s.check_contact(robot.robot_model), robot.check_q_limits()
+        assert terms.arm_contact() == contact and terms.q_limits() == limits
+        seen["contact"].add(contact)
+        seen["limits"].add(limits)
+        active = s._get_active_markers(robot.gripper["right"].important_geoms["corners"])
+        assert list(terms.active_markers()) == [m in active for m in terms.markers]
+        radius, centroid, to_centroid = s._get_wipe_information()
+        mine = terms.wipe_information()
+        np.testing.assert_array_equal(np.hstack(mine), np.hstack([radius, centroid, to_centroid]))
+    assert seen == {"contact": {True, False}, "limits": {True, False}}, seen
 
 
 def test_lean_step_equals_robosuite_step_with_hard_resets():
