@@ -27,15 +27,20 @@ observables as the semantics:
   rolls over (2 of 20 on Door), by robosuite's own ``_update_observables``; between those, only
   the clock advances, with the same float additions robosuite makes;
 - rewards, terminations and the returned observations are robosuite's ``_post_action`` and
-  ``_get_observations``, unchanged.
+  ``_get_observations``, unchanged, except on Wipe: there ``fastwipe.WipeTerms`` computes Wipe's
+  reward, episode end and the observables the flat observation reads with the same formulas from
+  ids cached at each reset (robosuite's own code looks every marker and geom up by name, walks
+  the markers in Python, and samples 15 observables where the flat observation reads 10).
 
 Any controller it does not know (OSC_POSE, interpolators, variable impedance), observables with
 delays, or an env without ``lite_physics`` fall back to robosuite's per-substep code for that part,
 so the result equals robosuite's in every case; ``tests/test_fast.py`` checks observations, rewards
-and ends against the stock step to 1e-6 over two full episodes of every task, and over an episode
-of Wipe's tool pressing on the table (contact, force and pressure terms). After a lean step the
-robot's unread buffers and the controllers' end-effector reference data are stale; nothing in
-these tasks, their wrappers or this project reads them.
+and ends against the stock step to 1e-6 over two full episodes of every task, over an episode
+of Wipe's tool pressing on the table (contact, force and pressure terms) and over one that wipes
+the table clean (wiped markers, completion, success). After a lean step the
+robot's unread buffers and the controllers' end-effector reference data are stale, and on Wipe
+so are robosuite's observables (``env._get_observations()``); nothing in these tasks, their
+wrappers or this project reads them.
 """
 
 from __future__ import annotations
@@ -192,7 +197,8 @@ class LeanStep:
     # ------------------------------------------------------------------ the step
 
     def step(self, action: np.ndarray):
-        """robosuite's ``MujocoEnv.step``: returns ``(obs_dict, reward, done, info)``."""
+        """robosuite's ``MujocoEnv.step``: returns ``(obs_dict, reward, done, info)``. On Wipe
+        ``obs_dict`` holds the keys the flat observation reads (``fastwipe.WipeTerms.sample``)."""
         env = self.env
         if not (self.lean_control or self.lean_observables):
             return env.step(action)

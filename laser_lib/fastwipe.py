@@ -12,10 +12,12 @@ joint-limit penalty, newly wiped markers, distance to the dirt centroid, table c
 penalty and pressure, task completion, reward scaling), the episode end of ``Wipe._post_action``
 and ``_check_terminated``, the markers' wiped state (robosuite's ``wiped_markers`` list and the
 wiped markers' transparency) and the counters ``collisions`` and ``f_excess``. Its observation
-holds the observables the flat observation reads (``OBS_KEYS``), sampled at the substep where
-robosuite samples them. ``supports`` lists what it covers; any other Wipe configuration keeps
-robosuite's code. ``tests/test_fast.py`` compares observations, rewards and ends with robosuite's
-over full episodes, one of them with the tool pressing on the table.
+holds the observables the flat observation reads (``envs.ROBOT_STATE_KEYS["Wipe"]``, the contact
+flag and ``object-state``), sampled at the substep where robosuite samples them. ``supports``
+lists what it covers; any other Wipe configuration keeps robosuite's code. ``tests/test_fast.py``
+compares observations, rewards and ends with robosuite's over full episodes (random actions, the
+tool pressing on the table, the table wiped clean) and its helpers with robosuite's on random
+arm poses.
 
 Values can differ from robosuite's in the last bits only: a marker's distance to the tool's plane
 is one matrix-vector product over all markers instead of a 3-element ``np.dot`` per marker. The
@@ -30,13 +32,11 @@ import numpy as np
 
 from laser_lib.fastsim import sensor_slice
 
-# The observables the flat observation reads (envs.ROBOT_STATE_KEYS["Wipe"], EXTRA_KEYS and
-# "object-state"), named without the robot's prefix, in robosuite's observable order.
-OBS_KEYS = ("joint_pos_cos", "joint_pos_sin", "joint_vel", "eef_pos", "eef_quat", "contact")
-OBJECT_KEYS = ("proportion_wiped", "wipe_radius", "wipe_centroid", "gripper_to_wipe_centroid")
-# Every observable robosuite's Wipe enables with a Panda and its wiping gripper (prefix removed).
+# Every observable robosuite's Wipe enables with a Panda and its wiping gripper (robot prefix
+# removed), in robosuite's order; the last four make up "object-state".
 WIPE_OBSERVABLES = ("joint_pos", "joint_pos_cos", "joint_pos_sin", "joint_vel", "joint_acc", "eef_pos",
-                    "eef_quat", "eef_quat_site", "gripper_qpos", "gripper_qvel", "contact", *OBJECT_KEYS)
+                    "eef_quat", "eef_quat_site", "gripper_qpos", "gripper_qvel", "contact",
+                    "proportion_wiped", "wipe_radius", "wipe_centroid", "gripper_to_wipe_centroid")
 
 
 def supports(env: Any) -> bool:
@@ -171,7 +171,9 @@ class WipeTerms:
         }
 
     def observations(self) -> dict[str, np.ndarray]:
-        """The last sample: ``OBS_KEYS`` (with the robot's prefix) and ``object-state``."""
+        """The last sample: the robot's joint sin/cos and velocities, end-effector position and
+        quaternion, the contact flag, and ``object-state`` (proportion wiped, dirt radius (m),
+        centroid (3,) m, centroid minus end-effector position (3,) m)."""
         return dict(self.obs)
 
     def post_action(self) -> tuple[float, bool, dict]:

@@ -130,7 +130,7 @@ def test_wipe_circles_default_markers_fit_and_move_between_episodes():
 
 @pytest.mark.parametrize("task", sorted(TASKS))
 def test_robot_state_slice_equals_robosuite_proprio(task):
-    env = make_env(task, seed=0)
+    env = make_env(task, seed=0, lean=False)  # a lean Wipe step leaves robosuite's observables unsampled
     obs, _ = env.reset(seed=0)
     obs, *_ = env.step(env.action_space.sample())
     raw = env.sim_env._get_observations()  # robosuite's named observables at this step
