@@ -80,7 +80,8 @@ class _PositionCommand:
     def __init__(self, controller: Any, model: Any, data: Any):
         self.controller, self.model, self.data = controller, model, data
         self.qpos_index, self.qvel_index = _index(controller.qpos_index), _index(controller.qvel_index)
-        self.rows = np.asarray(controller.qvel_index)
+        rows = np.asarray(controller.qvel_index)
+        self.block, self.full = np.ix_(rows, rows), np.zeros((model.nv, model.nv))  # reused every substep
         self.kp, self.kd = np.array(controller.kp), controller.kd  # fixed impedance: set at each reset
 
     def start(self) -> None:
@@ -91,7 +92,7 @@ class _PositionCommand:
         data = self.data
         joint_pos = np.array(data.qpos[self.qpos_index])
         joint_vel = np.array(data.qvel[self.qvel_index])
-        mass_matrix = _mass_matrix(self.model, data, self.rows)
+        mass_matrix = _mass_matrix(self.model, data, self.block, self.full)
         desired_torque = np.multiply(np.array(self.goal - joint_pos), self.kp) + np.multiply(-joint_vel, self.kd)
         return np.dot(mass_matrix, desired_torque) + data.qfrc_bias[self.qvel_index]
 
@@ -103,13 +104,15 @@ def sensor_slice(model: Any, name: str) -> slice:
     return slice(start, start + int(model.sensor_dim[i]))
 
 
-def _mass_matrix(model: Any, data: Any, rows: Any) -> np.ndarray:
+def _mass_matrix(model: Any, data: Any, block: tuple, full: np.ndarray | None = None) -> np.ndarray:
     """The joints' mass matrix as robosuite's ``Controller.update`` builds it: ``mj_fullM``, then a
-    fancy-indexed (contiguous) copy of rows and columns ``rows`` (qvel indexes); ``np.dot`` on a
-    strided view could sum in another order."""
-    full = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
+    contiguous copy of the joints' rows and columns (``block = np.ix_(qvel_index, qvel_index)``);
+    ``np.dot`` on a strided view could sum in another order. ``full``: an (nv, nv) buffer to reuse
+    (``mj_fullM`` overwrites all of it)."""
+    if full is None:
+        full = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
     mujoco.mj_fullM(model, full, data.qM)
-    return full[rows, :][:, rows]
+    return full[block]
 
 
 def _is_plain(controller: Any) -> bool:
@@ -293,7 +296,8 @@ def _joint_state_update(controller: Any, model: Any, data: Any) -> None:
     positions, velocities and the mass matrix, the same operations; marks the state as fresh."""
     controller.joint_pos = np.array(data.qpos[controller.qpos_index])
     controller.joint_vel = np.array(data.qvel[controller.qvel_index])
-    controller.mass_matrix = _mass_matrix(model, data, controller.qvel_index)
+    rows = np.asarray(controller.qvel_index)
+    controller.mass_matrix = _mass_matrix(model, data, np.ix_(rows, rows))
     controller.new_update = False
 
 

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import math
+
 import numpy as np
 
 from laser_lib.fastsim import sensor_slice
@@ -37,6 +39,11 @@ from laser_lib.fastsim import sensor_slice
 WIPE_OBSERVABLES = ("joint_pos", "joint_pos_cos", "joint_pos_sin", "joint_vel", "joint_acc", "eef_pos",
                     "eef_quat", "eef_quat_site", "gripper_qpos", "gripper_qvel", "contact",
                     "proportion_wiped", "wipe_radius", "wipe_centroid", "gripper_to_wipe_centroid")
+
+
+def _norm(x: np.ndarray) -> float:
+    """``np.linalg.norm`` of a 1-D float vector, which is ``sqrt(x.dot(x))``, without its dispatch."""
+    return math.sqrt(x.dot(x))
 
 
 def supports(env: Any) -> bool:
@@ -99,7 +106,7 @@ class WipeTerms:
     def gripper_contact(self) -> bool:
         """``Wipe._has_gripper_contact``: wrist force minus its bias above ``contact_threshold``."""
         env = self.env
-        return bool(np.linalg.norm(self.ee_force() - env.ee_force_bias[self.arm]) > env.contact_threshold)
+        return bool(_norm(self.ee_force() - env.ee_force_bias[self.arm]) > env.contact_threshold)
 
     def arm_contact(self) -> bool:
         """``check_contact(robot_model)``: any contact with one of the arm's contact geoms."""
@@ -122,9 +129,7 @@ class WipeTerms:
         remaining = self.data.xpos[self.marker_bodies[~self._wiped]]
         if len(remaining) == 0:
             return 0, np.zeros(3), np.zeros(3)
-        centroid = np.zeros(3)
-        for pos in remaining:  # robosuite's running sum, in marker order
-            centroid += pos
+        centroid = np.add.reduce(remaining, axis=0)  # along axis 0: robosuite's running sum, in marker order
         centroid /= len(remaining)
         to_centroid = centroid - self.data.site_xpos[self.eef_site]
         radius = np.max(np.linalg.norm(remaining - centroid, axis=1))
@@ -137,12 +142,12 @@ class WipeTerms:
             return np.zeros(len(self.markers), dtype=bool)
         c1, c2, c3, c4 = (np.array(p) for p in self.data.geom_xpos[self.corners])
         v1 = c1 - c2
-        v1 /= np.linalg.norm(v1)
+        v1 /= _norm(v1)
         v2 = c4 - c2
-        v2 /= np.linalg.norm(v2)
+        v2 /= _norm(v2)
         corners = [np.array([np.dot(c - c2, v1), np.dot(c - c2, v2)]) for c in (c1, c2, c4, c3)]
         n = np.cross(v1, v2)
-        n /= np.linalg.norm(n)
+        n /= _norm(n)
         marker_pos = self.data.xpos[self.marker_bodies]
         dist = (marker_pos - c2) @ n  # signed distance of each marker's centre above the tool's plane
         projected = marker_pos - dist[:, None] * n - c2  # its projection onto the plane, from corner 2
@@ -183,7 +188,7 @@ class WipeTerms:
         reward = self._reward(contact, limits)
         env.done = (env.timestep >= env.horizon) and not env.ignore_done
         done, info = env.done, {}
-        if np.linalg.norm(env.ee_force_bias[arm]) == 0:  # bias: the wrist wrench at an episode's first step
+        if _norm(env.ee_force_bias[arm]) == 0:  # bias: the wrist wrench at an episode's first step
             env.ee_force_bias = {arm: self.ee_force()}
             env.ee_torque_bias = {arm: np.array(self.data.sensordata[self.torque_adr])}
         if env.get_info:
@@ -198,7 +203,7 @@ class WipeTerms:
         """``Wipe.reward`` with this step's arm-contact and joint-limit checks."""
         env, shaping = self.env, self.env.reward_shaping
         reward = 0
-        total_force_ee = np.linalg.norm(np.array(self.robot.recent_ee_forcetorques[self.arm].current[:3]))
+        total_force_ee = _norm(np.array(self.robot.recent_ee_forcetorques[self.arm].current[:3]))
         if contact or limits:  # robosuite: no other term while the arm collides or is at a limit
             if shaping:
                 reward = env.arm_limit_collision_penalty
@@ -223,7 +228,7 @@ class WipeTerms:
         env, ncon = self.env, self.data.ncon
         if len(env.wiped_markers) < env.num_markers:
             _, _, to_centroid = self.wipe_information()
-            reward += env.distance_multiplier * (1 - np.tanh(env.distance_th_multiplier * np.linalg.norm(to_centroid)))
+            reward += env.distance_multiplier * (1 - np.tanh(env.distance_th_multiplier * _norm(to_centroid)))
         if ncon != 0 and self.gripper_contact():
             reward += env.wipe_contact_reward
         if total_force_ee > env.pressure_threshold_max:
