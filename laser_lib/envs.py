@@ -383,8 +383,8 @@ def make_env(task: str, seed: int | None = None, lean: bool = True, **overrides:
     Args:
         task: one of ``sorted(TASKS)``.
         seed: seeds robosuite's RNG and the action space; ``None`` leaves them unseeded.
-        lean: step with ``laser_lib.fastsim.LeanStep`` (equal results; single-env steps/s 3.5x
-            robosuite's on Door, 1.8x on Wipe in ``results/benchmarks``); ``False`` runs robosuite's
+        lean: step with ``laser_lib.fastsim.LeanStep`` (equal results; single-env steps/s 4.7x
+            robosuite's on Door, 3.8x on Wipe in ``results/benchmarks``); ``False`` runs robosuite's
             own ``env.step``.
         **overrides: any key of ``task_defaults(task)``; also ``render_mode="rgb_array"``.
 
