@@ -62,7 +62,7 @@ def _index(indexes: Any) -> slice | np.ndarray:
 class _TorqueCommand:
     """robosuite ``JointTorqueController.run_controller`` without its unused ``update()``."""
 
-    def __init__(self, controller: Any, model: Any, data: Any):
+    def __init__(self, controller: Any, model: Any, data: Any):  # model: the signature of _PositionCommand
         self.controller, self.data = controller, data
         self.qvel_index = _index(controller.qvel_index)
 

@@ -26,9 +26,8 @@ reward and observation do not feed back into the physics.
 
 from __future__ import annotations
 
-from typing import Any
-
 import math
+from typing import Any
 
 import numpy as np
 

@@ -149,9 +149,10 @@ def test_wipe_terms_helpers_equal_robosuite_on_random_arm_poses():
     assert seen == {"contact": {True, False}, "limits": {True, False}}, seen
 
 
-def test_lean_step_equals_robosuite_step_with_hard_resets():
-    """A hard reset rebuilds the MuJoCo model: LeanStep must follow it to the new one."""
-    stock, lean = make_env("door", seed=1, lean=False, hard_reset=True), make_env("door", seed=1, hard_reset=True)
+@pytest.mark.parametrize("task", ["door", "wipe"])
+def test_lean_step_equals_robosuite_step_with_hard_resets(task):
+    """A hard reset rebuilds the MuJoCo model (and Wipe's markers): LeanStep must follow it."""
+    stock, lean = make_env(task, seed=1, lean=False, hard_reset=True), make_env(task, seed=1, hard_reset=True)
     a, b = two_episodes(stock, seed=1), two_episodes(lean, seed=1)
     np.testing.assert_allclose(b["obs"], a["obs"], rtol=0, atol=1e-6)
     np.testing.assert_allclose(b["reward"], a["reward"], rtol=0, atol=1e-6)
