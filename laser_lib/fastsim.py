@@ -167,7 +167,8 @@ class LeanStep:
         kinds = {"torque": _TorqueCommand, "position": _PositionCommand}
         self.commands = [(idx, low, high, kinds[kind](controller, self.model, self.data))
                          for idx, low, high, controller, kind, _ in self.parts if kind in kinds]
-        # The wrist force-torque sensors robosuite's robot.ee_force / ee_torque read, per arm.
+        # The wrist force-torque sensors robosuite's robot.ee_force / ee_torque read, per arm; empty
+        # unless the task reads recent_ee_forcetorques, so the policy substep pushes it only then.
         self.wrist = {}
         if self.lean_policy and "recent_ee_forcetorques" in self.buffers_read:
             for arm in robot.arms:
@@ -176,7 +177,7 @@ class LeanStep:
                                    sensor_slice(env.sim.model, names["torque_ee"]))
         # Wipe's reward, episode end and the observables the flat observation reads, from cached
         # ids (laser_lib.fastwipe); sampled at robosuite's sampling substeps, so only with the clock.
-        from laser_lib import fastwipe
+        from laser_lib import fastwipe  # here, not at the top: fastwipe imports sensor_slice from this module
 
         self.terms = fastwipe.WipeTerms(env) if self.lean_observables and fastwipe.supports(env) else None
 
@@ -275,10 +276,9 @@ class LeanStep:
             else:  # robosuite's run_controller; a position controller's update() is a no-op now
                 applied = controller.run_controller()
             ctrl[idx] = np.clip(applied, low, high)
-        if "recent_ee_forcetorques" in self.buffers_read:  # as FixedBaseRobot.control pushes it
-            sensordata = self.data.sensordata
-            for arm, (force, torque) in self.wrist.items():
-                robot.recent_ee_forcetorques[arm].push(np.concatenate((sensordata[force], sensordata[torque])))
+        sensordata = self.data.sensordata
+        for arm, (force, torque) in self.wrist.items():  # as FixedBaseRobot.control pushes them
+            robot.recent_ee_forcetorques[arm].push(np.concatenate((sensordata[force], sensordata[torque])))
 
     def _start_commands(self) -> None:
         for *_, command in self.commands:

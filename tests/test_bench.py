@@ -13,7 +13,8 @@ def test_benchmark_writes_every_row_and_ratios_computed_from_them(tmp_path):
                 "--out", str(tmp_path)])
     table = pd.read_csv(tmp_path / "throughput.csv")
     rows = set(zip(table["path"], table["workload"]))
-    assert rows == {("raw", "physics"), ("single_stock", "random"), ("single_project", "random"), ("physics_only", "random"), ("physics_only", "sac"),
+    assert rows == {("raw", "physics"), ("single_stock", "random"), ("single_project", "random"),
+                    ("physics_only", "random"), ("physics_only", "sac"),
                     ("stock", "random"), ("stock", "sac"), ("stock_soft", "random"), ("stock_soft", "sac"),
                     ("project", "random"), ("project_sequential", "sac"), ("project", "sac")}
     assert (table["env_steps_per_s"] > 0).all() and (table["cpu_count"] >= 1).all()
