@@ -1,40 +1,54 @@
 """The paper's robosuite task family as gymnasium environments.
 
-Tasks (all with the Panda robot and robosuite's shaped rewards):
+The study's tasks are the paper's own (Panda robot): its authors' Door and Wipe definitions
+(``laser_lib.paper_tasks``, from ``../shared/PAPER_SUITE.md``) on robosuite 1.5. robosuite 1.5's stock
+Door and Wipe stay available with the suffix ``_rs`` (earlier results and the stock-path benchmark).
 
-==============  ======  ======================  =============================================
-task            env     original action space   what differs
-==============  ======  ======================  =============================================
-door            Door    JOINT_TORQUE + gripper  base task of Exp1 (paper Sec. V-A)
-door_damped     Door    JOINT_TORQUE + gripper  hinge damping x5: the paper's Door transfer (Exp2)
-door_osc        Door    OSC_POSE + gripper      analytical action space (prior work, not run in the paper)
-wipe            Wipe    JOINT_POSITION          base task of Exp1
-wipe_circles    Wipe    JOINT_POSITION          dirt on random circles: the paper's Wipe transfer (Exp2)
-wipe_osc        Wipe    OSC_POSE                analytical action space (prior work, not run in the paper)
-==============  ======  ======================  =============================================
+================  ======================  ================================================
+task              original action space   what it is
+================  ======================  ================================================
+door              JOINT_TORQUE + gripper  the suite's Door: base task of Exp1 (paper Sec. V-A)
+door_damped       JOINT_TORQUE + gripper  hinge damping 50 (x5): the paper's Door transfer (Exp2)
+door_osc          OSC_POSE + gripper      the suite's Door with robosuite's OSC_POSE (prior work, not in the paper)
+wipe              JOINT_POSITION          the suite's Wipe: base task of Exp1
+wipe_circles      JOINT_POSITION          dirt on random circles: the paper's Wipe transfer (Exp2)
+wipe_osc          OSC_POSE                the suite's Wipe with robosuite's OSC_POSE
+door_rs, ...      as above                robosuite 1.5's stock tasks: door_rs, door_damped_rs, door_osc_rs,
+                                          wipe_rs, wipe_circles_rs, wipe_osc_rs
+================  ======================  ================================================
+
+Paper tasks (``laser_lib.paper_tasks`` documents every fact and how it was carried over): Door starts
+with the gripper on the handle, hinge damping 10 and frictionloss 10, joint-torque actions of +-1 Nm
+on top of gravity compensation (``torque_limit``), 25 Hz; Wipe starts with the tool 8 cm above the
+table, joint-position actions of +-0.05 rad per step with kp 50, 100 Hz, 10 markers. Both use the
+suite's reward (scale 1: the paper's 100 and 300 are on it) and end early on arm contact or a joint
+within 0.1 rad of its limit (Wipe also when every marker is wiped).
 
 Observation: one flat float32 vector ``[s_r, s_nr]``. The robot state ``s_r`` (the paper's SR(s),
 Sec. IV-A) is its leading slice, robosuite's named proprioceptive observables in this order:
 
     robot0_joint_pos_sin (7), robot0_joint_pos_cos (7), robot0_joint_vel (7, rad/s),
     robot0_eef_pos (3, m, world frame), robot0_eef_quat (4, xyzw),
-    robot0_gripper_qpos (2, m), robot0_gripper_qvel (2, m/s)      [Door only: Wipe's tool has no joints]
+    robot0_gripper_qpos (2, m)                                    [Door tasks only]
+    robot0_gripper_qvel (2, m/s)                                  [stock Door tasks only]
 
-so ``robot_state_dim`` is 32 on Door tasks and 28 on Wipe tasks. The rest ``s_nr`` is
-``robot0_contact`` (Wipe only) followed by robosuite's ``object-state`` vector.
-``robot_state(obs, task)`` returns the slice for one observation ``(d,)`` or a batch ``(..., d)``;
-``observation_layout(task)`` names every slice.
+so ``robot_state_dim`` is 30 on the paper's Door tasks (the suite's robot state has no gripper
+velocity), 28 on Wipe tasks and 32 on stock Door tasks. The rest ``s_nr`` is the suite's task state on
+paper tasks (``task_state``: Door, gripper-contact flag, hinge qpos and qvel, eef position; Wipe, each
+marker's position and wiped flag, then the eef position) and on stock tasks ``robot0_contact`` (Wipe
+only) followed by robosuite's ``object-state`` vector. ``robot_state(obs, task)`` returns the slice for
+one observation ``(d,)`` or a batch ``(..., d)``; ``observation_layout(task)`` names every slice.
 
 Episode ends: reaching the horizon is reported as ``truncated`` (a time limit, so SAC keeps
-bootstrapping; robosuite's GymWrapper reports it as termination). Wipe's early terminations
-(arm collision, joint limit, all dirt wiped) are ``terminated``.
+bootstrapping; robosuite's GymWrapper reports it as termination). Early terminations (arm contact,
+joint limit, all dirt wiped) are ``terminated``.
 
 Training-speed choices (REFERENCE.md, measured): each step runs ``laser_lib.fastsim.LeanStep``
 (robosuite's step with its per-substep Python cut to what the result depends on; ``lean=False``
 for robosuite's own); no offscreen renderer unless ``render=True``;
 ``hard_reset=False`` so a reset does not rebuild the MuJoCo model (~3 ms instead of ~207 ms).
-No task needs a rebuild: Wipe re-places its markers in place in ``reset_arena`` and the damped
-door's damping is re-applied at every reset.
+No task needs a rebuild: Wipe re-places its markers in place in ``reset_arena`` and the door's
+damping, frictionloss and hinge range are re-applied at every reset.
 
 Every default below is an overridable keyword of ``make_env``; unknown keywords raise.
 """
@@ -53,43 +67,68 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 
+# task -> robosuite env family, controller of the original action space, and which definition:
+# "paper" (laser_lib.paper_tasks, the authors' suite) or "robosuite" (robosuite 1.5's stock task).
 TASKS: dict[str, dict[str, str]] = {
-    "door": {"env": "Door", "controller": "JOINT_TORQUE"},
-    "door_damped": {"env": "Door", "controller": "JOINT_TORQUE"},
-    "door_osc": {"env": "Door", "controller": "OSC_POSE"},
-    "wipe": {"env": "Wipe", "controller": "JOINT_POSITION"},
-    "wipe_circles": {"env": "Wipe", "controller": "JOINT_POSITION"},
-    "wipe_osc": {"env": "Wipe", "controller": "OSC_POSE"},
+    "door": {"env": "Door", "controller": "JOINT_TORQUE", "suite": "paper"},
+    "door_damped": {"env": "Door", "controller": "JOINT_TORQUE", "suite": "paper"},
+    "door_osc": {"env": "Door", "controller": "OSC_POSE", "suite": "paper"},
+    "wipe": {"env": "Wipe", "controller": "JOINT_POSITION", "suite": "paper"},
+    "wipe_circles": {"env": "Wipe", "controller": "JOINT_POSITION", "suite": "paper"},
+    "wipe_osc": {"env": "Wipe", "controller": "OSC_POSE", "suite": "paper"},
+    "door_rs": {"env": "Door", "controller": "JOINT_TORQUE", "suite": "robosuite"},
+    "door_damped_rs": {"env": "Door", "controller": "JOINT_TORQUE", "suite": "robosuite"},
+    "door_osc_rs": {"env": "Door", "controller": "OSC_POSE", "suite": "robosuite"},
+    "wipe_rs": {"env": "Wipe", "controller": "JOINT_POSITION", "suite": "robosuite"},
+    "wipe_circles_rs": {"env": "Wipe", "controller": "JOINT_POSITION", "suite": "robosuite"},
+    "wipe_osc_rs": {"env": "Wipe", "controller": "OSC_POSE", "suite": "robosuite"},
 }
+PAPER_TASKS = tuple(t for t, spec in TASKS.items() if spec["suite"] == "paper")
 
-# Panda actuator torque limits (Nm), from robosuite's Panda model; used to scale the torque range.
+# Panda actuator torque limits (Nm), from robosuite's Panda model; used to scale the stock torque range.
 PANDA_TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
 
 # Overridable parameters per environment, with their defaults. Comments say where each comes from.
 COMMON_DEFAULTS: dict[str, Any] = {
-    "horizon": 250,  # env steps per episode; the paper's suite used 250 on both tasks (REFERENCE.md)
-    "reward_shaping": True,  # dense shaped reward, as in the paper
-    "reward_scale": 1.0,  # robosuite's reward normalisation factor (1.0 = robosuite default)
+    "horizon": 250,  # env steps per episode; the paper's suite used 250 on both tasks (PAPER_SUITE.md)
     "hard_reset": False,  # rebuild the MuJoCo model at every reset (slow; no task here needs it)
-    "initialization_noise": "default",  # robosuite's joint-position noise at reset ("default" = N(0, 0.02) rad)
+    "initialization_noise": "default",  # robosuite's joint-position noise at reset ("default" = N(0, 0.02) rad; None = none)
     "render": False,  # create the offscreen renderer (needed only for rollout clips)
 }
+# The paper's tasks (laser_lib.paper_tasks): the suite fixes their reward (scale 1) and terminations.
+PAPER_DOOR_DEFAULTS: dict[str, Any] = {
+    "control_freq": 25,  # Hz; door_open.py
+    "initialization_noise": None,  # door_open.py overwrites the noisy start pose with the exact one
+    "torque_limit": 1.0,  # Nm at action 1.0 on every joint, plus gravity compensation (joint_tor.py applies the action unscaled)
+    "hinge_damping": 10.0,  # N m s/rad; door_small.xml (robosuite 1.5: 0.1)
+    "hinge_frictionloss": 10.0,  # N m; door_small.xml (robosuite 1.5: 0)
+}
+PAPER_WIPE_DEFAULTS: dict[str, Any] = {
+    "control_freq": 100,  # Hz; surface_wipe.py
+    "num_markers": 10,  # dirt markers; surface_wipe.py
+    "joint_delta": 0.05,  # rad per step at action 1.0 (joint_imp.json output range)
+    "kp": 50.0,  # joint-position stiffness, damping ratio 1 (joint_imp.json)
+    "early_terminations": True,  # the suite's: arm contact, joint limit, all wiped (off only for traversals)
+}
+# robosuite 1.5's stock tasks (suffix _rs), as the study ran them before the paper's tasks.
+STOCK_DEFAULTS: dict[str, Any] = {
+    "reward_shaping": True,  # dense shaped reward
+    "reward_scale": 1.0,  # robosuite's reward normalisation factor (1.0 = robosuite default)
+}
 DOOR_DEFAULTS: dict[str, Any] = {
-    "control_freq": 25,  # Hz; the paper's suite ran Door at 25 Hz (REFERENCE.md)
+    "control_freq": 25,  # Hz, as the paper's suite
     # Joint-torque range as a fraction of the Panda actuator limits: action 1.0 on joint j commands
-    # torque_scale * PANDA_TORQUE_LIMITS[j] on top of gravity compensation (the paper's suite
-    # applied the action as torque plus gravity compensation). robosuite's default of +-0.1 Nm
-    # does not move the arm at all (0 mm in an episode); 0.05 (4.35 Nm on the shoulder, 0.6 Nm on the wrist) lets uniform random
-    # actions move the end effector by 30-40 cm within one 250-step episode, about the 27 cm from the start pose
-    # to the handle, while 0.2 and more fling it about 1 m to its joint limits (measured; see
-    # tests/test_envs.py::test_random_torques_move_the_arm) without flinging it into its limits.
+    # torque_scale * PANDA_TORQUE_LIMITS[j] on top of gravity compensation. robosuite's default of
+    # +-0.1 Nm does not move the arm at all (0 mm in an episode); 0.05 (4.35 Nm on the shoulder,
+    # 0.6 Nm on the wrist) lets uniform random actions move the end effector by 30-40 cm within one
+    # 250-step episode, about the 27 cm from robosuite's start pose to the handle (measured).
     "torque_scale": 0.05,
-    "hinge_damping_scale": 1.0,  # multiplier on robosuite's door hinge damping (0.1); door_damped uses 5
+    "hinge_damping_scale": 1.0,  # multiplier on robosuite's door hinge damping (0.1); door_damped_rs uses 5
     "use_latch": False,  # robosuite's latch (the handle must be turned first); off as in robosuite's default
 }
 WIPE_DEFAULTS: dict[str, Any] = {
-    "control_freq": 100,  # Hz; the paper's suite ran Wipe at 100 Hz (REFERENCE.md)
-    "num_markers": 10,  # dirt markers; the paper's suite used 10 (robosuite's default is 100)
+    "control_freq": 100,  # Hz, as the paper's suite
+    "num_markers": 10,  # dirt markers, as the paper's suite (robosuite's default is 100)
     "joint_delta": 0.05,  # rad per step at action 1.0 (JOINT_POSITION output range; paper's suite)
     "kp": 50.0,  # joint-position controller stiffness (paper's suite), damping ratio 1
     "early_terminations": True,  # robosuite's Wipe default: stop on collision / joint limit / success
@@ -98,35 +137,58 @@ CIRCLE_DEFAULTS: dict[str, Any] = {
     "n_circles": 1,  # number of dirt circles; markers are split evenly among them
     "radius_range": (0.04, 0.08),  # m; each circle's radius is drawn uniformly from this range
 }
-_CONTROLLER_KEYS = {"JOINT_TORQUE": {"torque_scale"}, "JOINT_POSITION": {"joint_delta", "kp"}, "OSC_POSE": set()}
+# Parameters that only apply with one controller: a task with another controller refuses them.
+_CONTROLLER_KEYS = {"JOINT_TORQUE": {"torque_scale", "torque_limit"}, "JOINT_POSITION": {"joint_delta", "kp"},
+                    "OSC_POSE": set()}
 
-ROBOT_STATE_KEYS: dict[str, list[tuple[str, int]]] = {
-    "Door": [
-        ("robot0_joint_pos_sin", 7), ("robot0_joint_pos_cos", 7), ("robot0_joint_vel", 7),
-        ("robot0_eef_pos", 3), ("robot0_eef_quat", 4), ("robot0_gripper_qpos", 2), ("robot0_gripper_qvel", 2),
-    ],
-    "Wipe": [
-        ("robot0_joint_pos_sin", 7), ("robot0_joint_pos_cos", 7), ("robot0_joint_vel", 7),
-        ("robot0_eef_pos", 3), ("robot0_eef_quat", 4),
-    ],
+_PROPRIO = [("robot0_joint_pos_sin", 7), ("robot0_joint_pos_cos", 7), ("robot0_joint_vel", 7),
+            ("robot0_eef_pos", 3), ("robot0_eef_quat", 4)]
+# Robot-state observables per family (env, suite).
+ROBOT_STATE_KEYS: dict[tuple[str, str], list[tuple[str, int]]] = {
+    ("Door", "paper"): [*_PROPRIO, ("robot0_gripper_qpos", 2)],  # the suite's: no gripper velocity
+    ("Wipe", "paper"): list(_PROPRIO),
+    ("Door", "robosuite"): [*_PROPRIO, ("robot0_gripper_qpos", 2), ("robot0_gripper_qvel", 2)],
+    ("Wipe", "robosuite"): list(_PROPRIO),
 }
-# Non-robot keys that precede robosuite's "object-state" vector in the flat observation.
-EXTRA_KEYS: dict[str, list[str]] = {"Door": [], "Wipe": ["robot0_contact"]}
+# The keys after the robot state in the flat observation, per family.
+TASK_KEYS: dict[tuple[str, str], list[str]] = {
+    ("Door", "paper"): ["task_state"], ("Wipe", "paper"): ["task_state"],
+    ("Door", "robosuite"): ["object-state"], ("Wipe", "robosuite"): ["robot0_contact", "object-state"],
+}
+
+
+def family(task: str) -> tuple[str, str]:
+    """(robosuite env family, suite) of ``task``, e.g. ("Door", "paper")."""
+    spec = _task_spec(task)
+    return spec["env"], spec["suite"]
+
+
+def robot_state_keys(task: str) -> list[tuple[str, int]]:
+    """The robot-state observables of ``task`` with their lengths, in the observation's order."""
+    return ROBOT_STATE_KEYS[family(task)]
 
 
 def task_defaults(task: str) -> dict[str, Any]:
     """All overridable parameters of ``task`` with their defaults (a fresh dict)."""
     spec = _task_spec(task)
-    env_defaults = DOOR_DEFAULTS if spec["env"] == "Door" else WIPE_DEFAULTS
-    out = {**COMMON_DEFAULTS, **env_defaults}
-    allowed_controller = set().union(*_CONTROLLER_KEYS.values()) - _CONTROLLER_KEYS[spec["controller"]]
-    for key in allowed_controller:
+    if spec["suite"] == "paper":
+        out = {**COMMON_DEFAULTS, **(PAPER_DOOR_DEFAULTS if spec["env"] == "Door" else PAPER_WIPE_DEFAULTS)}
+    else:
+        out = {**COMMON_DEFAULTS, **STOCK_DEFAULTS, **(DOOR_DEFAULTS if spec["env"] == "Door" else WIPE_DEFAULTS)}
+    for key in set().union(*_CONTROLLER_KEYS.values()) - _CONTROLLER_KEYS[spec["controller"]]:
         out.pop(key, None)
     if task == "door_damped":
-        out["hinge_damping_scale"] = 5.0  # the paper's Door transfer: damping x5 (Sec. V-B, Exp2)
-    if task == "wipe_circles":
+        out["hinge_damping"] = 50.0  # the paper's Door transfer: damping x5 (the suite's door_damping 50)
+    if task == "door_damped_rs":
+        out["hinge_damping_scale"] = 5.0  # x5 on robosuite's 0.1
+    if task in ("wipe_circles", "wipe_circles_rs"):
         out.update(CIRCLE_DEFAULTS)
     return out
+
+
+def _parameter_owners(key: str) -> list[str]:
+    """The tasks that take ``key`` as a parameter (for error messages)."""
+    return [t for t in TASKS if key in task_defaults(t)]
 
 
 def _task_spec(task: str) -> dict[str, str]:
@@ -139,10 +201,18 @@ def resolve_params(task: str, overrides: dict[str, Any]) -> dict[str, Any]:
     """Defaults of ``task`` updated with ``overrides``; unknown keys raise ValueError naming the valid ones."""
     params = task_defaults(task)
     unknown = sorted(set(overrides) - set(params))
+    for key in unknown:  # a parameter of other tasks conflicts with this task's definition: say so
+        owners = _parameter_owners(key)
+        if owners:
+            raise ValueError(f"parameter {key!r} does not apply to task {task!r} ({TASKS[task]['controller']}, "
+                             f"{TASKS[task]['suite']} definition); it is a parameter of {owners}. "
+                             f"Valid for {task!r}: {sorted(params)}")
     if unknown:
         raise ValueError(f"unknown parameter(s) {unknown} for task {task!r}; valid: {sorted(params)}")
     params.update(overrides)
-    if task == "wipe_circles":
+    if "torque_limit" in params and not params["torque_limit"] > 0:
+        raise ValueError(f"torque_limit must be positive (Nm), got {params['torque_limit']}")
+    if task in ("wipe_circles", "wipe_circles_rs"):
         lo, hi = params["radius_range"]
         if not 0 < lo <= hi:
             raise ValueError(f"radius_range must satisfy 0 < low <= high, got {params['radius_range']}")
@@ -179,8 +249,8 @@ def observation_layout(task: str) -> ObsLayout:
 
 
 def robot_state_dim(task: str) -> int:
-    """Length of the robot state s_r of ``task`` (32 on Door tasks, 28 on Wipe tasks)."""
-    return sum(n for _, n in ROBOT_STATE_KEYS[_task_spec(task)["env"]])
+    """Length of the robot state s_r of ``task`` (30 on paper Door tasks, 28 on Wipe, 32 on stock Door)."""
+    return sum(n for _, n in robot_state_keys(task))
 
 
 def robot_state(obs: np.ndarray, task: str) -> np.ndarray:
@@ -219,7 +289,13 @@ def _controller_config(controller: str, params: dict[str, Any]) -> dict[str, Any
 
     cfg = load_composite_controller_config(controller="BASIC")
     part = load_part_controller_config(default_controller=controller)
-    if controller == "JOINT_TORQUE":
+    if controller == "JOINT_TORQUE" and "torque_limit" in params:
+        # The suite's joint_tor.py takes the action as the goal torque in Nm, unscaled: action 1.0 is
+        # torque_limit (1 Nm) on every joint; gravity compensation is added and the sum clipped to
+        # the actuator limits, as robosuite's controller and robot do.
+        limit = float(params["torque_limit"])
+        part.update(input_max=1, input_min=-1, output_max=limit, output_min=-limit)
+    elif controller == "JOINT_TORQUE":
         limit = params["torque_scale"] * PANDA_TORQUE_LIMITS
         part.update(output_max=limit.tolist(), output_min=(-limit).tolist())
     elif controller == "JOINT_POSITION":
@@ -231,49 +307,59 @@ def _controller_config(controller: str, params: dict[str, Any]) -> dict[str, Any
     return cfg
 
 
-def _robosuite_classes() -> dict[str, type]:
-    """robosuite env classes keyed by name, including the two transfer variants defined here."""
-    from robosuite.environments.manipulation.door import Door
-    from robosuite.environments.manipulation.wipe import Wipe
+def _robosuite_class(task: str) -> type:
+    """The robosuite env class that defines ``task``."""
+    from laser_lib import paper_tasks, tasks
 
-    from laser_lib.tasks import CirclesWipe, DampedDoor
+    env, suite = family(task)
+    if suite == "paper":
+        if env == "Door":
+            return paper_tasks.PaperDoor
+        return paper_tasks.PaperCirclesWipe if task == "wipe_circles" else paper_tasks.PaperWipe
+    if env == "Door":
+        return tasks.DampedDoor
+    return tasks.CirclesWipe if task == "wipe_circles_rs" else tasks.Wipe
 
-    return {"Door": Door, "Wipe": Wipe, "DampedDoor": DampedDoor, "CirclesWipe": CirclesWipe}
+
+def _task_kwargs(task: str, params: dict[str, Any]) -> dict[str, Any]:
+    """Constructor keywords of ``task``'s class beyond those every robosuite env takes."""
+    env, suite = family(task)
+    kwargs: dict[str, Any] = {}
+    if suite == "robosuite":
+        kwargs.update(reward_shaping=params["reward_shaping"], reward_scale=params["reward_scale"])
+    if env == "Door" and suite == "paper":
+        kwargs.update(hinge_damping=params["hinge_damping"], hinge_frictionloss=params["hinge_frictionloss"])
+    elif env == "Door":
+        kwargs.update(use_latch=params["use_latch"], hinge_damping_scale=params["hinge_damping_scale"])
+    else:
+        from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG
+
+        base = {} if suite == "paper" else DEFAULT_WIPE_CONFIG  # PaperWipe starts from PAPER_WIPE_CONFIG
+        kwargs["task_config"] = dict(base, num_markers=params["num_markers"],
+                                     early_terminations=params["early_terminations"])
+    if "n_circles" in params:
+        kwargs.update(n_circles=params["n_circles"], radius_range=tuple(params["radius_range"]))
+    return kwargs
 
 
 def _make_robosuite(task: str, params: dict[str, Any], seed: int | None):
     _import_robosuite()
     spec = _task_spec(task)
-    classes = _robosuite_classes()
     kwargs: dict[str, Any] = dict(
         robots="Panda",
         controller_configs=_controller_config(spec["controller"], params),
         has_renderer=False,
         has_offscreen_renderer=params["render"],
         use_camera_obs=False,
-        reward_shaping=params["reward_shaping"],
-        reward_scale=params["reward_scale"],
         control_freq=params["control_freq"],
         horizon=params["horizon"],
         hard_reset=params["hard_reset"],
         initialization_noise=params["initialization_noise"],
         seed=seed,
+        **_task_kwargs(task, params),
     )
-    if spec["env"] == "Door":
-        cls = classes["DampedDoor"]
-        kwargs.update(use_latch=params["use_latch"], hinge_damping_scale=params["hinge_damping_scale"])
-    else:
-        from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG
-
-        task_config = dict(DEFAULT_WIPE_CONFIG, num_markers=params["num_markers"],
-                           early_terminations=params["early_terminations"])
-        kwargs["task_config"] = task_config
-        cls = classes["Wipe"]
-        if task == "wipe_circles":
-            cls = classes["CirclesWipe"]
-            kwargs.update(n_circles=params["n_circles"], radius_range=tuple(params["radius_range"]))
     with contextlib.redirect_stdout(io.StringIO()):
-        return cls(**kwargs)
+        return _robosuite_class(task)(**kwargs)
 
 
 class TaskEnv(gym.Env):
@@ -298,7 +384,7 @@ class TaskEnv(gym.Env):
             self.params["render"] = True
         self.render_mode = render_mode
         self.sim_env = _make_robosuite(task, self.params, seed)
-        self._env_name = TASKS[task]["env"]
+        self._env_name, self._suite = family(task)
         self.metadata = {**self.metadata, "render_fps": self.params["control_freq"]}
         obs_dict = self.sim_env.reset()
         # robosuite's step with less per-substep Python and equal results (laser_lib.fastsim);
@@ -316,8 +402,7 @@ class TaskEnv(gym.Env):
         self._needs_reset = False  # the constructor's reset above starts a valid episode
 
     def _keys(self) -> list[tuple[str, int | None]]:
-        return [*ROBOT_STATE_KEYS[self._env_name], *[(k, None) for k in EXTRA_KEYS[self._env_name]],
-                ("object-state", None)]
+        return [*robot_state_keys(self.task), *[(k, None) for k in TASK_KEYS[family(self.task)]]]
 
     def _build_layout(self, obs_dict: dict[str, np.ndarray]) -> ObsLayout:
         slices, start = {}, 0
@@ -364,6 +449,8 @@ class TaskEnv(gym.Env):
         return self._flatten(obs_dict), float(reward), terminated, truncated, info
 
     def _early_termination(self) -> bool:
+        if self._suite == "paper":  # set by the task's _post_action (laser_lib.paper_tasks)
+            return bool(self.sim_env.terminated_early)
         return self._env_name == "Wipe" and self.params["early_terminations"] and bool(self.sim_env._check_terminated())
 
     def render(self):

@@ -308,8 +308,13 @@ def _buffers_read(env: Any) -> tuple[str, ...] | None:
     robosuite's Door reads none: its reward and success come from handle, hinge and gripper
     positions, its observables from ``sim.data``. Wipe's reward reads ``recent_ee_forcetorques``
     (the force penalty and pressure terms) and ``recent_ee_acc``, the latter only multiplied by
-    ``ee_accel_penalty``, which is 0 in robosuite's default Wipe config and in ours.
+    ``ee_accel_penalty``, which is 0 in robosuite's default Wipe config and in ours. The paper's
+    tasks (``laser_lib.paper_tasks``) declare theirs in ``LEAN_BUFFERS_READ``: none, since their
+    rewards read the wrist sensors from ``sim.data`` directly.
     """
+    declared = getattr(type(env), "LEAN_BUFFERS_READ", None)
+    if declared is not None:
+        return tuple(declared)
     from robosuite.environments.manipulation.door import Door
     from robosuite.environments.manipulation.wipe import Wipe
 

@@ -12,7 +12,7 @@ joint-limit penalty, newly wiped markers, distance to the dirt centroid, table c
 penalty and pressure, task completion, reward scaling), the episode end of ``Wipe._post_action``
 and ``_check_terminated``, the markers' wiped state (robosuite's ``wiped_markers`` list and the
 wiped markers' transparency) and the counters ``collisions`` and ``f_excess``. Its observation
-holds the observables the flat observation reads (``envs.ROBOT_STATE_KEYS["Wipe"]``, the contact
+holds the observables the flat observation reads (``envs.ROBOT_STATE_KEYS[("Wipe", "robosuite")]``, the contact
 flag and ``object-state``), sampled at the substep where robosuite samples them. ``supports``
 lists what it covers; any other Wipe configuration keeps robosuite's code. ``tests/test_fast.py``
 compares observations, rewards and ends with robosuite's over full episodes (random actions, the

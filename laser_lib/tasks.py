@@ -1,4 +1,6 @@
-"""robosuite environment subclasses for the paper's transfer tasks (Sec. V-B, Exp2).
+"""robosuite 1.5 stock-task subclasses for the transfer tasks ``door_damped_rs`` and ``wipe_circles_rs``.
+
+The paper's own tasks are in ``laser_lib.paper_tasks``; ``place_markers_on_circles`` serves both.
 
 - ``DampedDoor``: robosuite's Door whose hinge damping is multiplied by ``hinge_damping_scale``
   (the paper's Door transfer uses 5). With scale 1 it is robosuite's Door unchanged, so all Door

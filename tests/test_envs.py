@@ -7,16 +7,20 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from laser_lib.envs import (
-    ROBOT_STATE_KEYS,
-    TASKS,
+    PAPER_TASKS,
     make_env,
     make_vec_env,
     robot_state,
     robot_state_dim,
+    robot_state_keys,
     task_defaults,
 )
 from laser_lib.seeding import seed_everything
 from laser_lib.tasks import circle_assignment
+
+
+# The paper's tasks, and the two stock base tasks (their transfer and OSC twins share their code).
+ENV_TASKS = sorted(PAPER_TASKS) + ["door_rs", "wipe_rs"]
 
 
 def rollout(env, seed: int, n_steps: int = 50, action_seed: int = 0):
@@ -35,7 +39,7 @@ def rollout(env, seed: int, n_steps: int = 50, action_seed: int = 0):
 
 
 @pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value is")  # unbounded by design
-@pytest.mark.parametrize("task", sorted(TASKS))
+@pytest.mark.parametrize("task", ENV_TASKS)
 def test_env_checker(task):
     env = make_env(task, seed=0)
     check_env(env, skip_render_check=True)
@@ -44,9 +48,12 @@ def test_env_checker(task):
     env.close()
 
 
-@pytest.mark.parametrize("task", sorted(TASKS))
+@pytest.mark.parametrize("task", ENV_TASKS)
 def test_same_seed_same_rollout_different_seed_differs(task):
-    env_a, env_b = make_env(task, seed=7), make_env(task, seed=7)
+    # The paper's Door starts without noise at one door placement (door_open.py), so only the
+    # robosuite noise override makes its seeds matter.
+    kw = {"initialization_noise": "default"} if task.startswith("door") and task in PAPER_TASKS else {}
+    env_a, env_b = make_env(task, seed=7, **kw), make_env(task, seed=7, **kw)
     obs_a, rew_a = rollout(env_a, seed=7)
     obs_b, rew_b = rollout(env_b, seed=7)
     np.testing.assert_array_equal(obs_a, obs_b)
@@ -57,7 +64,7 @@ def test_same_seed_same_rollout_different_seed_differs(task):
 
 def test_reset_seed_controls_robosuite_rng():
     """Same env object: reset(seed=s) twice replays the same episode start; the seeds are not ignored."""
-    env = make_env("door")
+    env = make_env("wipe")
     first = env.reset(seed=3)[0]
     env.reset(seed=4)
     np.testing.assert_array_equal(env.reset(seed=3)[0], first)
@@ -70,8 +77,8 @@ def _hinge_damping(env) -> float:
 
 
 @pytest.mark.parametrize("hard_reset", [False, True])
-def test_door_damped_has_five_times_the_hinge_damping(hard_reset):
-    door, damped = make_env("door", hard_reset=hard_reset), make_env("door_damped", hard_reset=hard_reset)
+def test_door_damped_rs_has_five_times_the_hinge_damping(hard_reset):
+    door, damped = make_env("door_rs", hard_reset=hard_reset), make_env("door_damped_rs", hard_reset=hard_reset)
     for _ in range(2):  # holds after resets too (no accumulation, survives a model rebuild)
         door.reset()
         damped.reset()
@@ -128,13 +135,13 @@ def test_wipe_circles_default_markers_fit_and_move_between_episodes():
     assert not np.allclose(first, _marker_xy(env)), "markers did not move at reset"
 
 
-@pytest.mark.parametrize("task", sorted(TASKS))
+@pytest.mark.parametrize("task", ENV_TASKS)
 def test_robot_state_slice_equals_robosuite_proprio(task):
     env = make_env(task, seed=0, lean=False)  # a lean Wipe step leaves robosuite's observables unsampled
     obs, _ = env.reset(seed=0)
     obs, *_ = env.step(env.action_space.sample())
     raw = env.sim_env._get_observations()  # robosuite's named observables at this step
-    keys = ROBOT_STATE_KEYS[TASKS[task]["env"]]
+    keys = robot_state_keys(task)
     expected = np.concatenate([np.asarray(raw[k], dtype=np.float32).ravel() for k, _ in keys])
     np.testing.assert_array_equal(robot_state(obs, task), expected)
     assert robot_state(obs, task).shape == (robot_state_dim(task),)
@@ -145,8 +152,8 @@ def test_robot_state_slice_equals_robosuite_proprio(task):
 
 
 def test_random_torques_move_the_arm():
-    """Uniform random joint torques on `door` move the end effector within one episode."""
-    env = make_env("door", seed=0)
+    """Uniform random joint torques on `door_rs` move the end effector within one episode."""
+    env = make_env("door_rs", seed=0)
     eef = env.layout.slices["robot0_eef_pos"]
     displacements = []
     for seed in range(2):
@@ -176,7 +183,7 @@ def test_unknown_task_and_override_raise_naming_the_valid_ones():
         make_env("door", horizn=10)
     with pytest.raises(ValueError, match="n_circles"):
         make_env("wipe", n_circles=2)  # circles exist only on wipe_circles
-    with pytest.raises(ValueError, match="unknown parameter"):
+    with pytest.raises(ValueError, match="torque_scale"):
         make_vec_env("wipe", n_envs=2, torque_scale=0.1)  # fails before any worker starts
 
 
@@ -189,13 +196,14 @@ def test_action_shape_is_checked():
 
 def test_vec_env_seeds_each_env_differently_and_reproducibly():
     def first_obs():
-        venv = make_vec_env("door", n_envs=2, seed=11, vec_env="subproc", start_method="fork")
+        # wipe: the paper's Door starts every episode in the same state (door_open.py)
+        venv = make_vec_env("wipe", n_envs=2, seed=11, vec_env="subproc", start_method="fork")
         obs = venv.reset()
         venv.close()
         return obs
 
     a, b = first_obs(), first_obs()
-    assert a.shape == (2, make_env("door").observation_space.shape[0])
+    assert a.shape == (2, make_env("wipe").observation_space.shape[0])
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a[0], a[1])
 

@@ -9,7 +9,7 @@ import torch
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from laser_lib.agents import CheckedSAC
-from laser_lib.envs import TASKS, make_env, make_vec_env
+from laser_lib.envs import PAPER_TASKS, make_env, make_vec_env
 
 torch.set_num_threads(1)
 
@@ -30,15 +30,19 @@ def two_episodes(env, seed: int) -> dict[str, np.ndarray]:
     return {key: np.array(value) for key, value in out.items()}
 
 
-LEAN_CONTROL = {"door": True, "door_damped": True, "wipe": True, "wipe_circles": True,
-                "door_osc": False, "wipe_osc": False}  # OSC falls back to robosuite's controller code
+# The paper's tasks and the stock ones whose code differs (the stock OSC twins share door_rs's and
+# wipe_rs's, with robosuite's controller code as on door_osc / wipe_osc).
+FAST_TASKS = sorted(PAPER_TASKS) + ["door_rs", "door_damped_rs", "wipe_rs", "wipe_circles_rs"]
 
 
-@pytest.mark.parametrize("task", sorted(TASKS))
+@pytest.mark.parametrize("task", FAST_TASKS)
 def test_lean_step_equals_robosuite_step_over_two_episodes(task):
     stock, lean = make_env(task, seed=5, lean=False), make_env(task, seed=5)
-    assert lean._lean.lean_control == LEAN_CONTROL[task] and lean._lean.lean_observables
-    assert (lean._lean.terms is not None) == task.startswith("wipe")  # fastwipe.WipeTerms on every Wipe task
+    # OSC falls back to robosuite's controller code
+    assert lean._lean.lean_control == ("osc" not in task) and lean._lean.lean_observables
+    # fastwipe.WipeTerms on every stock Wipe task; the paper's Wipe computes its own terms from cached ids
+    assert (lean._lean.terms is not None) == (task.startswith("wipe") and task.endswith("_rs"))
+    assert lean._lean.lean_policy == ("osc" not in task)
     a, b = two_episodes(stock, seed=5), two_episodes(lean, seed=5)
     assert len(a["reward"]) == len(b["reward"]) >= 2 * 40, "episodes ended at different steps"
     for key in ("obs", "reward"):
@@ -53,7 +57,7 @@ def test_lean_step_equals_robosuite_step_while_pressing_on_the_table():
     LeanStep keeps, are compared too."""
     action = np.array([0, 1, 0, 0, 0, -1, 0], dtype=float)
     runs = []
-    for env in (make_env("wipe", seed=0, lean=False), make_env("wipe", seed=0)):
+    for env in (make_env("wipe_rs", seed=0, lean=False), make_env("wipe_rs", seed=0)):
         env.reset(seed=0)
         rows, contacts, force = [], 0, 0.0
         for _ in range(250):
@@ -90,7 +94,7 @@ def test_lean_step_equals_robosuite_step_while_wiping_markers():
     and 3 next to it (2.5 cm above it, 0.5 cm below its plane, beside it); 10 steps later those 3
     go under it too. The same moves in both envs, decided from the stock env."""
     press, sweep = np.array([0, 1, 0, 0, 0, -1, 0], dtype=float), np.array([0.2, 0.5, 0, 0, 0, -0.5, 0])
-    envs = [make_env("wipe", seed=0, lean=False), make_env("wipe", seed=0)]
+    envs = [make_env("wipe_rs", seed=0, lean=False), make_env("wipe_rs", seed=0)]
     assert envs[1]._lean.terms is not None
     rows: list[list[np.ndarray]] = [[], []]
     for env in envs:
@@ -128,7 +132,7 @@ def test_wipe_terms_helpers_equal_robosuite_on_random_arm_poses():
     limit), after ``mj_forward``."""
     import mujoco
 
-    env = make_env("wipe", seed=0)
+    env = make_env("wipe_rs", seed=0)
     env.reset(seed=0)
     s, terms = env.sim_env, env._lean.terms
     robot, rng = s.robots[0], np.random.default_rng(0)
@@ -149,7 +153,7 @@ def test_wipe_terms_helpers_equal_robosuite_on_random_arm_poses():
     assert seen == {"contact": {True, False}, "limits": {True, False}}, seen
 
 
-@pytest.mark.parametrize("task", ["door", "wipe"])
+@pytest.mark.parametrize("task", ["door", "wipe", "wipe_rs"])
 def test_lean_step_equals_robosuite_step_with_hard_resets(task):
     """A hard reset rebuilds the MuJoCo model (and Wipe's markers): LeanStep must follow it."""
     stock, lean = make_env(task, seed=1, lean=False, hard_reset=True), make_env(task, seed=1, hard_reset=True)
@@ -158,7 +162,7 @@ def test_lean_step_equals_robosuite_step_with_hard_resets(task):
     np.testing.assert_allclose(b["reward"], a["reward"], rtol=0, atol=1e-6)
 
 
-@pytest.mark.parametrize("task, control_calls", [("wipe", 0), ("door", 0), ("wipe_osc", 5)])
+@pytest.mark.parametrize("task, control_calls", [("wipe", 0), ("door", 0), ("wipe_rs", 0), ("wipe_osc", 5)])
 def test_lean_step_skips_robosuite_controller_bookkeeping(monkeypatch, task, control_calls):
     """The point of LeanStep: with joint controllers robosuite's controller stack (``robot.control``,
     the end-effector Jacobians of ``update_reference_data``) does not run at all; OSC needs it
