@@ -31,27 +31,35 @@ import numpy as np
 from robosuite.environments.manipulation.door import Door
 from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG, Wipe
 from robosuite.utils.observables import Observable, sensor
-from robosuite.utils.placement_samplers import UniformRandomSampler
 
 from laser_lib.tasks import place_markers_on_circles
 
 # door_open.py / surface_wipe.py ``_check_q_limits``: a joint closer than this to a limit ends the episode.
 Q_LIMIT_TOLERANCE = 0.1  # rad
 
-# The start pose of the Door, solved by ``tools/solve_start_poses.py`` for robosuite 1.5's door at the
-# fixed placement below: the gripper's grip site on the handle site, the gripper pointing down with its
-# fingers closing across the lever's thickness (a top grasp; the arm clear of door and table). The suite's own pose
-# ``[-0.0107, -0.0560, 0.2239, -1.8200, -1.5491, 2.7222, 2.2877]`` holds the suite's door, which stands
-# elsewhere relative to the robot, so it cannot be reused as it is.
-DOOR_START_QPOS = (-1.71985, 0.30121, 1.16123, -2.41263, -0.46093, 2.4832, -2.43292)
-# Finger joint positions (m) at which the pads, closing from open, first touch robosuite 1.5's 3 cm-thick
-# lever (same tool). The suite starts its fingers at (0.001, -0.001), closed on its thinner handle; on
-# this lever fully closed fingers would sit inside it and MuJoCo expels the hand in the first step.
-DOOR_START_FINGERS = (0.0155, -0.0155)
+# robosuite 1.5's door placed as the suite's door stands relative to the robot (``tools/solve_start_poses.py``,
+# ``door_placement``): its hinge axis at the suite's (0.775, -0.30) m from the robot base, its handle in the
+# suite's direction from the hinge and at the suite's 0.61 m above the base. World frame of robosuite 1.5's
+# Door (robot base at (-0.56, 0, 0.912) m); position (m) and quaternion (wxyz) of the door's root body. Like
+# the suite's door it stands above the table (fixed to the world), and it is the same at every reset.
+# robosuite 1.5's own placement (0.44 m in front of the base, 0.16 m above it) puts the handle 0.23 m from
+# the base at the hinge goal, where the arm reaches its joint limits holding it (measured).
+DOOR_BODY_POS = (0.21536, 0.035, 1.549)
+DOOR_BODY_QUAT = (0.999999, 0.0, 0.0, -0.001203)
+# The Door start pose (same tool): the grip site on the handle site in a front grasp like the suite's start
+# pose (approach into the door, pitched down by 40 deg, which keeps every joint >= 1.1 rad from its limits;
+# the fingers close across the lever). The suite's own pose ``[-0.0107, -0.0560, 0.2239, -1.8200, -1.5491,
+# 2.7222, 2.2877]`` grips its vertical handle bar; robosuite 1.5's lever is horizontal.
+DOOR_START_QPOS = (0.02128, -0.03621, -0.01275, -1.75843, -0.01552, 2.59481, -0.76548)
+# Finger joint positions (m) at which the pads, closing from open, first touch the lever (same tool). The
+# suite starts its fingers at (0.001, -0.001), closed on its thin bar; on this lever closed fingers would
+# sit inside it and MuJoCo would expel the hand in the first step.
+DOOR_START_FINGERS = (0.025, -0.025)
 # The Wipe start pose, solved by the same tool: the end effector at the suite's (0.6, 0, 0.88) m
 # (``surface_wipe.py`` solves it by inverse kinematics at construction), carried over as 0.6 m in front
-# of the robot base and 0.88 m above the floor, i.e. 8 cm above the 0.8 m table top, tool face down.
-WIPE_START_QPOS = (0.0, 0.98037, -0.0, -1.82799, 1e-05, 2.80836, 0.78589)
+# of the robot base and 0.88 m above the floor, i.e. 8 cm above the 0.8 m table top, tool face down, the
+# redundant joint kept away from the limits (every joint >= 0.77 rad from them).
+WIPE_START_QPOS = (0.17816, 0.99386, -0.14858, -1.81557, 0.3613, 2.78296, 0.54249)
 
 
 class _SuiteChecks:
@@ -120,9 +128,8 @@ class PaperDoor(_SuiteChecks, Door):
     """The suite's ``DoorOpen`` (``door_open.py``) on robosuite 1.5's door.
 
     Carried over:
-    - the door stands at one fixed placement (the suite places its door at the same pose at every
-      reset): the centre of robosuite 1.5's own placement ranges, x 0.08 m and y 0 m from the table
-      offset, rotated -pi/2 - 0.125 about z; robosuite 1.5 samples it at each reset;
+    - the door stands where the suite's stands relative to the robot, the same at every reset
+      (``DOOR_BODY_POS``, ``DOOR_BODY_QUAT``; robosuite 1.5 samples its placement at each reset);
     - hinge ``damping`` and ``frictionloss`` 10 (``door_small.xml``; robosuite 1.5: 0.1 and 0) and range
       0-3.14 rad (robosuite 1.5: 0-0.4, which the hinge goal of 1.04 rad would lie outside); the latch
       is off (the suite's door has no latch joint);
@@ -136,7 +143,6 @@ class PaperDoor(_SuiteChecks, Door):
     """
 
     HINGE_GOAL = 1.04  # rad; door_open.py ``hinge_goal``
-    SUITE_PLACEMENT = (0.08, 0.0, -np.pi / 2.0 - 0.125)  # x, y (m) from the table offset, z rotation (rad)
     # LeanStep: this task's reward and observables read no robot ``recent_*`` buffer (sensordata only).
     LEAN_BUFFERS_READ: tuple[str, ...] = ()
 
@@ -144,11 +150,6 @@ class PaperDoor(_SuiteChecks, Door):
         if hinge_damping < 0 or hinge_frictionloss < 0:
             raise ValueError(f"hinge damping and frictionloss must be >= 0, got {hinge_damping}, {hinge_frictionloss}")
         self.hinge_damping, self.hinge_frictionloss = float(hinge_damping), float(hinge_frictionloss)
-        x, y, rot = self.SUITE_PLACEMENT
-        reference = (-0.2, -0.35, 0.8)  # robosuite 1.5 Door's table_offset, the sampler's reference
-        kwargs.setdefault("placement_initializer", UniformRandomSampler(
-            name="ObjectSampler", x_range=[x, x], y_range=[y, y], rotation=rot, rotation_axis="z",
-            ensure_object_boundary_in_range=False, ensure_valid_placement=True, reference_pos=reference))
         self.terminated_early = False
         super().__init__(*args, use_latch=False, **kwargs)
 
@@ -157,8 +158,10 @@ class PaperDoor(_SuiteChecks, Door):
         self.robots[0].init_qpos = np.array(DOOR_START_QPOS)  # robosuite adds its init noise to this
 
     def _reset_internal(self):
-        super()._reset_internal()
+        super()._reset_internal()  # robosuite samples a door placement: replaced by the suite's below
         model, data = self.sim.model, self.sim.data
+        door_body = model.body_name2id(self.door.root_body)
+        model.body_pos[door_body], model.body_quat[door_body] = DOOR_BODY_POS, DOOR_BODY_QUAT
         hinge = model.joint_name2id(self.door.hinge_joint)
         dof = int(model.jnt_dofadr[hinge])
         # Set on the compiled model at every reset, so they hold after hard and soft resets alike.

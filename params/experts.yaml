@@ -21,13 +21,15 @@ profiles:
     sac_buffer_size: 5000
     expert_episodes: 3
   quick:
-    # Training an expert to convergence costs hours on 2 cores, so quick reuses the committed
-    # experts (results/experts-committed/, with their curves and provenance) unless retrain: true.
+    # Training an expert to convergence costs hours on 2 cores. The committed experts
+    # (results/experts-committed/) are of the stock tasks door_rs / wipe_rs and do not fit the
+    # paper's tasks, so until the study's experts on door / wipe are committed, quick trains a
+    # short expert (20k env steps: a pipeline check, not an expert; the report says so).
     # 100 episodes (25k transitions) instead of the paper's 1,000 keep collection to ~2 min a task.
     seeds: [0]
-    reuse_expert: "results/experts-committed/{task}-s0/model_final.zip"
-    retrain: false
-    total_steps: 300000
+    total_steps: 20000
+    eval_every: 5000
+    checkpoint_every: 5000
     expert_episodes: 100
   paper:
     seeds: [0]

@@ -269,3 +269,27 @@ def test_an_override_that_conflicts_with_the_task_definition_names_it():
         make_env("wipe", reward_scale=2.0)  # the suite fixes the reward scale
     with pytest.raises(ValueError, match="torque_limit must be positive"):
         make_vec_env("door", n_envs=2, torque_limit=0.0)  # before any worker starts
+
+
+def test_door_goal_is_reachable_holding_the_handle():
+    """Kinematic check of the door placement: keeping the start grasp (rotated with the door), the
+    arm follows the handle from 0 to past the hinge goal (1.04 rad) without an arm contact and with
+    every joint further than the termination tolerance from its limit."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    from solve_start_poses import solve_site
+
+    env, s = _door()
+    model, data = s.sim.model._model, s.sim.data._data
+    start_rot, q = data.site_xmat[s._grip_site].reshape(3, 3).copy(), np.array(data.qpos[s._q_index])
+    for angle in np.linspace(0.0, 1.1, 12):
+        data.qpos[s.hinge_qpos_addr] = angle
+        mujoco.mj_kinematics(model, data)
+        yaw = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+        q = solve_site(model, data, s._grip_site, np.array(data.site_xpos[s._handle_site]), yaw @ start_rot,
+                       s._q_index, q, q_range=np.array(s._q_range))
+        data.qpos[s._q_index] = q
+        mujoco.mj_forward(model, data)
+        assert not s._check_arm_contact() and not s._check_q_limits(), angle
