@@ -48,7 +48,8 @@ CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps
 # original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")
-OSC_TWINS = {"door": "door_osc", "wipe": "wipe_osc"}  # the analytical baseline of each base task
+# the analytical baseline of each base task
+OSC_TWINS = {"door": "door_osc", "wipe": "wipe_osc", "door_rs": "door_osc_rs", "wipe_rs": "wipe_osc_rs"}
 
 
 @dataclass

@@ -189,12 +189,14 @@ def plot_online_losses(curve: pd.DataFrame, path: str | Path | None = None):
 # The study's tables and figures from the results folder: ``python -m laser_lib.analysis``
 # --------------------------------------------------------------------------------------------
 
-# The paper's absolute thresholds (its reward scale; Sec. V-B): Door 100, Wipe 300.
+# The paper's absolute thresholds (its reward scale, which the paper's tasks here have; Sec. V-B):
+# Door 100, Wipe 300. Not for the stock *_rs tasks, whose rewards are on robosuite 1.5's scale.
 PAPER_THRESHOLDS = {"door": 100.0, "door_damped": 100.0, "wipe": 300.0, "wipe_circles": 300.0}
 EXPERT_FRACTION = 0.5  # relative threshold: half the expert's final return (survives reward changes)
 BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of the longest run
 FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "online": "fig4_online.png"}
-BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe"}
+BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe",
+        "door_rs": "door_rs", "door_damped_rs": "door_rs", "wipe_rs": "wipe_rs", "wipe_circles_rs": "wipe_rs"}
 
 
 def expert_final_returns(results: Path) -> dict[str, float]:

@@ -27,7 +27,9 @@ from laser_lib.agents import SACConfig, TrainConfig, collect, train
 from laser_lib.laser import VARIANTS, Laser, LaserConfig
 
 BASE_TASK = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe",
-             "door_osc": "door", "wipe_osc": "wipe"}
+             "door_osc": "door", "wipe_osc": "wipe",
+             "door_rs": "door_rs", "door_damped_rs": "door_rs", "wipe_rs": "wipe_rs", "wipe_circles_rs": "wipe_rs",
+             "door_osc_rs": "door_rs", "wipe_osc_rs": "wipe_rs"}
 
 
 class NotebookConfig:

@@ -1,11 +1,13 @@
 """results/REPORT.md, generated from the summary tables: the paper's claims against ours.
 
 Each claim compares a LASER action space with a baseline on one task, with a rule fixed here
-before any quick-profile result existed (so nothing is tuned after seeing results):
+before any quick-profile result existed (so nothing is tuned after seeing results). The tasks are the
+paper's own (``laser_lib.paper_tasks``), whose rewards are on the paper's scale, so every claim is also
+set against the paper's absolute threshold (Door 100, Wipe 300; ``judge_absolute``):
 
 - ``zero_shot`` (Exp1/Exp2 Door): the step-0 return. *reproduced*: LASER's 95% CI lies above the
-  baseline's and LASER's IQM reaches the relative threshold (half the expert's final return, our
-  stand-in for the paper's absolute 100, whose reward scale robosuite 1.5 no longer has);
+  baseline's and LASER's IQM reaches the paper's absolute threshold (100; see ``RULES_ADDED_LATER``:
+  on robosuite 1.5's stock tasks, which lack the paper's reward scale, it was the relative one);
   *direction only*: LASER's IQM is higher; else *not reproduced*.
 - ``steps`` (Exp1/Exp2 Wipe): env steps to reach the relative threshold. Seeds that never reach
   it count with their last step (censored). *not measurable at this budget*: neither side reached
@@ -35,6 +37,10 @@ RULES_ADDED_LATER = [
     "after the first quick run (2026-12-12): a steps-to-threshold claim whose baseline meets the "
     "threshold at step 0 in every seed is *not measurable at this budget* (it read *not reproduced* "
     "before): an untrained policy already reaches the threshold, so no speed-up can show.",
+    "when the study moved to the paper's own tasks (2026-12-13), before any run on them: the zero-shot "
+    "claims need LASER's IQM to reach the paper's absolute threshold (100), the number the claim names; "
+    "on robosuite 1.5's stock tasks, which lack the paper's reward scale, half the expert's final "
+    "return stood in for it.",
 ]
 
 
@@ -101,8 +107,29 @@ def _compare(laser: pd.Series, base: pd.Series, higher_is_better: bool) -> tuple
     return "not reproduced", f"the baseline's IQM is as good or better: {base['iqm']:.3g} vs LASER {laser['iqm']:.3g}"
 
 
-def judge(claim: Claim, summary: pd.DataFrame, expert_threshold: float | None) -> tuple[str, str, str, str, str]:
-    """(statistic, ours for LASER, ours for the baseline, verdict, reason) of one claim."""
+def judge_absolute(claim: Claim, summary: pd.DataFrame) -> str:
+    """One claim against the paper's absolute threshold (``analysis.PAPER_THRESHOLDS``): LASER's and the
+    baseline's env steps to reach it (IQM, CI, seeds that reached it), and for zero-shot claims
+    LASER's step-0 IQM against it."""
+    from laser_lib.analysis import PAPER_THRESHOLDS
+
+    threshold = PAPER_THRESHOLDS.get(claim.task)
+    if threshold is None:
+        return "n/a (no paper threshold for this task)"
+    stat = "steps_to[paper]"
+    laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
+    text = f"steps to {threshold:g}: LASER {_fmt(laser)}, baseline {_fmt(base)}"
+    if claim.kind == "zero_shot":
+        zero = _row(summary, claim.task, claim.laser, "zero_shot")
+        if zero is not None:
+            text = (f"LASER zero-shot {zero['iqm']:.3g} {'>=' if zero['iqm'] >= threshold else '<'} "
+                    f"{threshold:g}; " + text)
+    return text
+
+
+def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None) -> tuple[str, str, str, str, str]:
+    """(statistic, ours for LASER, ours for the baseline, verdict, reason) of one claim; zero-shot
+    claims need LASER's IQM at or above ``paper_threshold`` (the paper's absolute one) to be reproduced."""
     if claim.kind == "zero_shot":
         stat = "zero_shot"
     elif claim.kind == "steps":
@@ -124,12 +151,12 @@ def judge(claim: Claim, summary: pd.DataFrame, expert_threshold: float | None) -
         verdict, reason = _compare(laser, base, higher_is_better=False)
     else:
         verdict, reason = _compare(laser, base, higher_is_better=True)
-        if claim.kind == "zero_shot" and verdict == "reproduced" and expert_threshold is not None \
-                and laser["iqm"] < expert_threshold:
+        if claim.kind == "zero_shot" and verdict == "reproduced" and paper_threshold is not None \
+                and laser["iqm"] < paper_threshold:
             # better, but below the threshold the paper's claim names
             verdict = "reproduced in direction only"
             reason = (f"LASER's CI lies above the baseline's, but its IQM {laser['iqm']:.3g} is below the "
-                      f"threshold {expert_threshold:.3g} (half the expert's final return)")
+                      f"paper's threshold {paper_threshold:g}")
     return stat, ours, theirs, verdict, reason
 
 
@@ -159,13 +186,15 @@ def _provenance(results: Path) -> tuple[set[str], float, int]:
 
 def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
     """Write results/REPORT.md from the summary tables and Exp4's tables; return its path."""
-    from laser_lib.analysis import BASE, EXPERT_FRACTION, iqm_ci
+    from laser_lib.analysis import EXPERT_FRACTION, PAPER_THRESHOLDS, iqm_ci
 
     results = Path(results)
     commits, wall, n_runs = _provenance(results)
     lines = ["# LASER reproduction: report", "",
              "Generated by `python -m laser_lib.analysis` from the tables under `results/`; do not edit by hand.", "",
              f"- runs: {n_runs}, summed run wall time {wall / 3600:.2f} h, code commit(s): {', '.join(sorted(commits)) or 'n/a'}",
+             "- tasks: the paper's own Door and Wipe (`laser_lib.paper_tasks`), rewards on the paper's scale;",
+             "  absolute thresholds (the paper's): " + ", ".join(f"{t} {v:g}" for t, v in PAPER_THRESHOLDS.items()),
              f"- relative threshold: {EXPERT_FRACTION:g} x the expert's final return per base task: "
              + ", ".join(f"{t} {EXPERT_FRACTION * r:.3g}" for t, r in sorted(expert_returns.items())),
              "- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state).",
@@ -173,20 +202,19 @@ def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
              "  the online schedule, the Door torque range, the latent box; see `params/` and `laser_lib/`.",
              "- verdict rules are fixed in `laser_lib/report.py`, written before any result existed, except:",
              *[f"  - rule added {rule}" for rule in RULES_ADDED_LATER], "",
-             "| claim | paper | statistic | LASER (ours) | baseline (ours) | budget (env steps) | verdict | reason |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| claim | paper | statistic | LASER (ours) | baseline (ours) | budget (env steps) | verdict | reason "
+             "| against the paper's threshold |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for claim in CLAIMS:
         path = results / claim.experiment / "summary.csv"
         if not path.is_file():
-            lines.append(f"| {claim.name} | {claim.paper} | | | | | not measured | no {claim.experiment} runs |")
+            lines.append(f"| {claim.name} | {claim.paper} | | | | | not measured | no {claim.experiment} runs | |")
             continue
         summary = pd.read_csv(path)
         budget = max((int(s.split("@")[1]) for s in summary["statistic"] if s.startswith("return@")), default=0)
-        base_task = BASE.get(claim.task)
-        threshold = EXPERT_FRACTION * expert_returns[base_task] if base_task in expert_returns else None
-        stat, ours, theirs, verdict, reason = judge(claim, summary, threshold)
+        stat, ours, theirs, verdict, reason = judge(claim, summary, PAPER_THRESHOLDS.get(claim.task))
         lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
-                     f"({claim.baseline}) | {budget:,} | {verdict} | {reason} |")
+                     f"({claim.baseline}) | {budget:,} | {verdict} | {reason} | {judge_absolute(claim, summary)} |")
     lines += ["", "## Exp4: the latent space on Wipe", ""]
     for qual in sorted((results / "qualitative").glob("*/")):
         activity, alignment = qual / "latent_activity.csv", qual / "plane_alignment.csv"

@@ -20,11 +20,12 @@ import numpy as np
 from laser_lib.envs import TASKS, robot_state, robot_state_dim
 
 
-def action_family(task: str) -> tuple[str, str]:
-    """(robosuite env, controller) of ``task``: tasks sharing it share an action space."""
+def action_family(task: str) -> tuple[str, str, str]:
+    """(robosuite env, controller, suite) of ``task``: tasks sharing it share an action space (the
+    paper's Door takes torques in Nm, the stock Door in fractions of the actuator limits)."""
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid tasks: {sorted(TASKS)}")
-    return TASKS[task]["env"], TASKS[task]["controller"]
+    return TASKS[task]["env"], TASKS[task]["controller"], TASKS[task]["suite"]
 
 
 def check_laser_fits_task(laser: Any, task: str) -> None:

@@ -79,8 +79,8 @@ def test_zero_shot_below_the_threshold_is_direction_only():
         {"task": "door", "variant": "original", "statistic": "zero_shot", "iqm": 1.0, "ci_low": 0.5, "ci_high": 1.5,
          "seeds": 2, "reached": None, "values": ""}])
     claim = next(c for c in report.CLAIMS if c.name == "Exp1 Door")
-    assert report.judge(claim, summary, expert_threshold=50.0)[3] == "reproduced in direction only"
-    assert report.judge(claim, summary, expert_threshold=3.0)[3] == "reproduced"
+    assert report.judge(claim, summary, paper_threshold=50.0)[3] == "reproduced in direction only"
+    assert report.judge(claim, summary, paper_threshold=3.0)[3] == "reproduced"
 
 
 def test_exp4_verdicts():

@@ -10,6 +10,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from laser_lib.agents import CheckedSAC
 from laser_lib.envs import PAPER_TASKS, make_env, make_vec_env
+from laser_lib.fastsim import sensor_slice
 
 torch.set_num_threads(1)
 
@@ -51,20 +52,22 @@ def test_lean_step_equals_robosuite_step_over_two_episodes(task):
         np.testing.assert_array_equal(b[key], a[key], err_msg=key)
 
 
-def test_lean_step_equals_robosuite_step_while_pressing_on_the_table():
+@pytest.mark.parametrize("task", ["wipe_rs", "wipe"])
+def test_lean_step_equals_robosuite_step_while_pressing_on_the_table(task):
     """Random actions never reach Wipe's table; this constant action (shoulder down, wrist up) does,
     so the contact, force and pressure terms of Wipe's reward, which read the one robot buffer
     LeanStep keeps, are compared too."""
     action = np.array([0, 1, 0, 0, 0, -1, 0], dtype=float)
     runs = []
-    for env in (make_env("wipe_rs", seed=0, lean=False), make_env("wipe_rs", seed=0)):
+    for env in (make_env(task, seed=0, lean=False), make_env(task, seed=0)):
         env.reset(seed=0)
         rows, contacts, force = [], 0, 0.0
         for _ in range(250):
             obs, reward, terminated, truncated, _ = env.step(action)
             rows.append(np.concatenate([obs, [reward, terminated, truncated]]))
             contacts += env.sim_env.sim.data.ncon > 0
-            force = max(force, np.linalg.norm(env.sim_env.robots[0].recent_ee_forcetorques["right"].current[:3]))
+            sensor = sensor_slice(env.sim_env.sim.model, env.sim_env.robots[0].gripper["right"].important_sensors["force_ee"])
+            force = max(force, np.linalg.norm(env.sim_env.sim.data.sensordata[sensor]))  # the raw wrist force
             if terminated or truncated:
                 break
         runs.append(np.array(rows))
@@ -88,14 +91,15 @@ def _markers_under_tool(env, markers: range, at: list[tuple[float, float, float]
         sim.model.body_pos[body] = c2 + a * (c1 - c2) + b * (c4 - c2) + h * normal - table
 
 
-def test_lean_step_equals_robosuite_step_while_wiping_markers():
+@pytest.mark.parametrize("task", ["wipe_rs", "wipe"])
+def test_lean_step_equals_robosuite_step_while_wiping_markers(task):
     """Markers wiped, made transparent and rewarded, then the table wiped clean (completion reward,
     success, termination). Once the pressing tool touches the table, 7 markers are moved under it
     and 3 next to it (2.5 cm above it, 0.5 cm below its plane, beside it); 10 steps later those 3
     go under it too. The same moves in both envs, decided from the stock env."""
     press, sweep = np.array([0, 1, 0, 0, 0, -1, 0], dtype=float), np.array([0.2, 0.5, 0, 0, 0, -0.5, 0])
-    envs = [make_env("wipe_rs", seed=0, lean=False), make_env("wipe_rs", seed=0)]
-    assert envs[1]._lean.terms is not None
+    envs = [make_env(task, seed=0, lean=False), make_env(task, seed=0)]
+    assert (envs[1]._lean.terms is not None) == (task == "wipe_rs") and envs[1]._lean.lean_policy
     rows: list[list[np.ndarray]] = [[], []]
     for env in envs:
         env.reset(seed=0)
