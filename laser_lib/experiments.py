@@ -26,20 +26,47 @@ import pandas as pd
 from laser_lib.agents import SACConfig, TrainConfig, collect, train
 from laser_lib.laser import VARIANTS, Laser, LaserConfig
 
-BASE_TASK = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe",
-             "door_osc": "door", "wipe_osc": "wipe"}
+# Python types of the annotations the configs use (annotations are strings under PEP 563).
+_TYPES = {"int": int, "float": float, "str": str, "bool": bool, "list": list}
+# Names a notebook defines after its config cell; not parameters, so never "unknown" when rerun by hand.
+NOTEBOOK_OUTPUT_NAMES = frozenset({"cfg", "result", "clip"})
+
+
+def base_task(task: str) -> str:
+    """The base task whose expert data and LASER a task uses: the task of the same robosuite env
+    (door_damped -> door, wipe_circles -> wipe; paper Exp2 transfers a base task's LASER)."""
+    from laser_lib.envs import TASKS
+
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid tasks: {sorted(TASKS)}")
+    base = TASKS[task]["env"].lower()
+    if base not in TASKS:
+        raise ValueError(f"task {task!r} has no base task ({base!r} is not in envs.TASKS)")
+    return base
 
 
 class NotebookConfig:
-    """A config whose fields are a notebook's parameters."""
+    """A config whose fields are a notebook's parameters, checked when it is built: every value
+    has its field's type (an int is taken for a float; a string is never taken for a bool or a
+    number: YAML's '200' and papermill's ``-p retrain false`` are strings)."""
 
     @classmethod
-    def from_namespace(cls, namespace: dict[str, Any]):
-        """Build from a notebook's globals: every field is read from the parameter of its name."""
-        missing = [f.name for f in dataclasses.fields(cls) if f.name not in namespace]
+    def from_namespace(cls, namespace: dict[str, Any], before: set[str] | None = None):
+        """Build from a notebook's globals: every field is read from the parameter of its name.
+
+        ``before``: the global names defined before the parameters cell; any other public name
+        that is no field came from papermill's injected cell (a misspelt ``-p``) and raises.
+        """
+        names = {f.name for f in dataclasses.fields(cls)}
+        if before is not None:
+            unknown = sorted(n for n in set(namespace) - set(before) - names - NOTEBOOK_OUTPUT_NAMES
+                             if not n.startswith("_"))
+            if unknown:
+                raise NameError(f"unknown {cls.__name__} parameter(s) {unknown}; valid: {sorted(names)}")
+        missing = sorted(names - set(namespace))
         if missing:
             raise NameError(f"{cls.__name__}: the notebook defines no parameter(s) {missing}")
-        return cls(**{f.name: namespace[f.name] for f in dataclasses.fields(cls)})
+        return cls(**{n: namespace[n] for n in names})
 
     @classmethod
     def from_params(cls, params: dict[str, Any]):
@@ -49,6 +76,35 @@ class NotebookConfig:
         if unknown:
             raise ValueError(f"unknown {cls.__name__} parameter(s) {unknown}; valid: {sorted(names)}")
         return cls(**params)
+
+    def __post_init__(self) -> None:
+        self._check_types()
+
+    def _check_types(self) -> None:
+        """Raise TypeError naming the first field whose value is not of the field's type."""
+        for f in dataclasses.fields(self):
+            want = _TYPES[f.type if isinstance(f.type, str) else f.type.__name__]
+            value = getattr(self, f.name)
+            if want is float and isinstance(value, int) and not isinstance(value, bool):
+                setattr(self, f.name, float(value))
+            elif not isinstance(value, want) or (want is int and isinstance(value, bool)):
+                hint = ""
+                if isinstance(value, str) and want is bool:
+                    hint = " (a string: write true/false unquoted in YAML; papermill's -p reads only True/False as booleans)"
+                elif isinstance(value, str) and want in (int, float):
+                    hint = " (a string: unquote it in YAML; YAML reads 5e-4 as a string, 5.0e-4 as a float)"
+                raise TypeError(f"{type(self).__name__}.{f.name} must be {want.__name__}, "
+                                f"got {type(value).__name__} {value!r}{hint}")
+
+    def dependencies(self) -> list[Path]:
+        """What this run reads that other runs or the repository made: run folders (their
+        identity in status.json) and files (their checksum). They enter the run's identity."""
+        return []
+
+    def artefacts(self) -> list[str]:
+        """Files (relative to run_dir) that later runs or the analysis read: a run is done only
+        when each exists and matches the checksum recorded when the run finished."""
+        return []
 
 
 @dataclass
@@ -82,6 +138,16 @@ class RunConfig(NotebookConfig):
                            eval_episodes=self.eval_episodes, checkpoint_every=self.checkpoint_every,
                            run_id=Path(self.run_dir).name, env_overrides=overrides, sac=sac, **kw)
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        base_task(self.task)  # raises for a task not in envs.TASKS
+        if self.vec_env not in ("workers", "subproc", "dummy"):
+            raise ValueError(f"unknown vec_env {self.vec_env!r}; valid: workers, subproc, dummy")
+
+    def artefacts(self) -> list[str]:
+        return ["curve.csv", "model_final.zip"]  # the analysis reads the curve; rollout clips the policy
+
+
 @dataclass
 class ExpertConfig(RunConfig):
     """A SAC expert in the original action space and its episodes (paper Sec. IV-C, Exp1)."""
@@ -89,6 +155,22 @@ class ExpertConfig(RunConfig):
     expert_episodes: int = 1_000  # episodes rolled out into expert.npz (paper: 1,000)
     reuse_expert: str = ""  # a committed model_final.zip to use instead of training (empty: train one)
     retrain: bool = False  # train even when reuse_expert exists
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.expert_episodes < 1:
+            raise ValueError(f"expert_episodes must be >= 1, got {self.expert_episodes}")
+
+    @property
+    def reuses(self) -> bool:
+        """Whether this run copies a committed policy instead of training one."""
+        return bool(self.reuse_expert) and not self.retrain
+
+    def dependencies(self) -> list[Path]:
+        return [Path(self.reuse_expert)] if self.reuses else []
+
+    def artefacts(self) -> list[str]:
+        return ["model_final.zip", "expert.npz"]  # expert.npz: the data LASER is fitted on (Exp1)
 
 
 @dataclass
@@ -106,22 +188,35 @@ class OfflineConfig(RunConfig):
     laser_learning_rate: float = 1e-3  # LASER Adam lr (ours)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.variant not in ("original", "osc", *VARIANTS):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, osc, {list(VARIANTS)}")
-        if self.task not in BASE_TASK:
-            raise ValueError(f"unknown task {self.task!r}; valid: {sorted(BASE_TASK)}")
+
+    @property
+    def uses_laser(self) -> bool:
+        """Whether SAC acts in a LASER space (else original or OSC: no expert data needed)."""
+        return self.variant not in ("original", "osc")
 
     @property
     def expert_dir(self) -> Path:
         """The base task's expert run (a transfer task uses its base task's expert, Exp2)."""
-        return Path(self.experts_root) / f"{BASE_TASK[self.task]}-s{self.expert_seed}"
+        return Path(self.experts_root) / f"{base_task(self.task)}-s{self.expert_seed}"
 
     @property
     def laser_path(self) -> Path:
         """Where this run's LASER is: reused from <laser_from>/<base>-<variant>-s<seed>, or fitted here."""
         if self.laser_from:
-            return Path(self.laser_from) / f"{BASE_TASK[self.task]}-{self.variant}-s{self.seed}" / "laser.pt"
+            return Path(self.laser_from) / f"{base_task(self.task)}-{self.variant}-s{self.seed}" / "laser.pt"
         return Path(self.run_dir) / "laser.pt"
+
+    def dependencies(self) -> list[Path]:
+        if not self.uses_laser:
+            return []
+        return [self.laser_path.parent] if self.laser_from else [self.expert_dir]
+
+    def artefacts(self) -> list[str]:
+        fitted = ["laser.pt"] if self.uses_laser and not self.laser_from else []
+        return super().artefacts() + fitted  # transfer runs and Exp4 read laser.pt
 
 
 @dataclass
@@ -135,8 +230,12 @@ class OnlineConfig(RunConfig):
     laser_steps: int = 1  # LASER gradient steps per phase
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.variant not in ("original", "online", "online_nograd"):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, online, online_nograd")
+
+    def artefacts(self) -> list[str]:
+        return super().artefacts() + (["laser_final.pt"] if self.variant != "original" else [])
 
 
 def expert_files(expert_dir: str | Path) -> tuple[Path, Path]:
@@ -149,8 +248,10 @@ def run_expert(cfg: ExpertConfig) -> dict[str, Any]:
     model_path, data_path = expert_files(cfg.run_dir)
     Path(cfg.run_dir).mkdir(parents=True, exist_ok=True)
     curve = None
-    reuse = Path(cfg.reuse_expert) if cfg.reuse_expert else None
-    if reuse is not None and reuse.is_file() and not cfg.retrain:
+    reuse = Path(cfg.reuse_expert) if cfg.reuses else None
+    if reuse is not None and not reuse.is_file():
+        raise FileNotFoundError(f"reuse_expert {reuse} not found (set retrain=True to train an expert instead)")
+    if reuse is not None:
         shutil.copy2(reuse, model_path)
         (Path(cfg.run_dir) / "expert_source.json").write_text(json.dumps({"reused": str(reuse)}))
         reused_curve = reuse.parent / "curve.csv"
@@ -171,7 +272,12 @@ def fit_offline_laser(cfg: OfflineConfig) -> tuple[Laser, pd.DataFrame | None]:
 
     if cfg.laser_from:
         return Laser.load(cfg.laser_path), None
-    data = TransitionDataset.load(expert_files(cfg.expert_dir)[1])
+    data_path = expert_files(cfg.expert_dir)[1]
+    if not data_path.is_file():  # expert.npz is git-ignored: a fresh clone makes it first
+        raise FileNotFoundError(f"expert data {data_path} not found; make it with "
+                                "`python -m laser_lib.sweep params/experts.yaml --profile quick` (minutes: it "
+                                "rolls out the committed experts) or point experts_root at expert runs")
+    data = TransitionDataset.load(data_path)
     laser = Laser(LaserConfig(variant=cfg.variant, latent_dim=cfg.latent_dim, epochs=cfg.laser_epochs,
                               hidden_sizes=(cfg.laser_hidden, cfg.laser_hidden), batch_size=cfg.laser_batch_size,
                               learning_rate=cfg.laser_learning_rate, seed=cfg.seed, progress=False),
@@ -220,6 +326,24 @@ class QualitativeConfig(NotebookConfig):
     clip_runs: list = dataclasses.field(default_factory=list)  # run folders whose final policy is rendered
     clip_steps: int = 100  # env steps per rollout clip
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        base_task(self.task)  # raises for a task not in envs.TASKS
+        bad = [r for r in self.clip_runs if not isinstance(r, str)]
+        if bad:
+            raise TypeError(f"QualitativeConfig.clip_runs must be a list of run folders (str), got {bad!r}")
+
+    def dependencies(self) -> list[Path]:
+        return [Path(self.laser_path).parent, Path(self.expert_dir), *(Path(r) for r in self.clip_runs)]
+
+    def clip_files(self) -> list[str]:
+        """Clip file names in run_dir, one per clip run."""
+        return [f"clip_{Path(r).name}.gif" for r in self.clip_runs]
+
+    def artefacts(self) -> list[str]:
+        return ["encoder_means.csv", "latent_activity.csv", "plane_alignment.csv", "fig6_latent_dims.png",
+                "fig7_traversals.png", "plane_alignment.png", *self.clip_files()]
+
 
 def run_qualitative(cfg: QualitativeConfig) -> dict[str, Any]:
     """Compute and save Exp4's tables and figures under cfg.run_dir; return the tables and paths."""
@@ -244,8 +368,23 @@ def run_qualitative(cfg: QualitativeConfig) -> dict[str, Any]:
     from laser_lib.envs import make_env
 
     table_z = float(make_env(cfg.task).sim_env.table_offset[2])
-    figs = {"fig6": q.plot_encoder_means(means, out / "fig6_latent_dims.png"),
-            "fig7": q.plot_traversals(lat, table_z, out / "fig7_traversals.png"),
-            "alignment": q.plot_plane_share(shares, out / "plane_alignment.png")}
-    clips = [q.render_clip(r, out / f"clip_{Path(r).name}.gif", cfg.clip_steps, cfg.seed) for r in cfg.clip_runs]
+    import matplotlib.pyplot as plt
+
+    figs = {"fig6": (q.plot_encoder_means, (means,), "fig6_latent_dims.png"),
+            "fig7": (q.plot_traversals, (lat, table_z), "fig7_traversals.png"),
+            "alignment": (q.plot_plane_share, (shares,), "plane_alignment.png")}
+    for key, (plot, args, name) in figs.items():
+        plt.close(plot(*args, out / name))  # saved, then closed: the notebook shows each file once
+        figs[key] = out / name
+    clips = [q.render_clip(r, out / name, cfg.clip_steps, cfg.seed) for r, name in zip(cfg.clip_runs, cfg.clip_files())]
     return {"encoder_means": means, "activity": activity, "alignment": alignment, "figures": figs, "clips": clips}
+
+
+# The config each notebook's parameters cell mirrors (tools/make_notebooks.py writes the cell from it).
+NOTEBOOK_CONFIGS: dict[str, type[NotebookConfig]] = {
+    "00_experts.ipynb": ExpertConfig,
+    "01_offline.ipynb": OfflineConfig,
+    "02_transfer.ipynb": OfflineConfig,
+    "03_online.ipynb": OnlineConfig,
+    "04_qualitative.ipynb": QualitativeConfig,
+}

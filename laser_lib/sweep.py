@@ -1,7 +1,7 @@
 """Seeded sweeps of a notebook through papermill: ``python -m laser_lib.sweep params/<exp>.yaml``.
 
 ``python -m laser_lib.sweep status [results]`` lists every run: done / failed / running /
-interrupted / pending, and its env steps done of its budget.
+interrupted / pending, its env steps done of its budget, and a failed run's error.
 
 A params file (flat YAML, RL-Zoo style)::
 
@@ -14,20 +14,30 @@ A params file (flat YAML, RL-Zoo style)::
       quick: {...}
       paper: {...}
 
-Every key of ``defaults`` and of each profile (but ``seeds``) must be a parameter of the notebook,
-checked with papermill's ``inspect_notebook`` before any run starts. String values may name other
-parameters and the results root as ``{results}``, ``{task}``, ``{seed}``...: they are formatted per run.
+Before any run starts, every file of the command is checked: each key of ``defaults`` and of
+each profile (but ``seeds``) must be a parameter of the notebook (papermill's
+``inspect_notebook``), and every run's resolved parameters must build the notebook's typed config
+(``experiments.NOTEBOOK_CONFIGS``: types, tasks of ``envs.TASKS``, variants); what a run reads
+from other runs must be done or made by an earlier file of the same command. String values may
+name other parameters and the results root as ``{results}``, ``{task}``, ``{seed}``...: they are
+formatted per run. Relative paths are relative to the repository root (papermill runs there).
 
 Each run folder holds the executed notebook, ``params.json`` (resolved parameters),
-``provenance.json`` (git commit, package versions, seed, wall time, command) and ``status.json``
-(done / failed with the traceback) written last and atomically. Runs with status done are skipped;
-a failed run does not stop the others; the exit status is non-zero when any run failed.
-Long runs resume from their own checkpoints (the notebooks train with ``resume=True``).
+``request.json`` (parameters + the identities of what the run reads, hashed into its identity:
+``laser_lib.runrecord``), ``provenance.json`` (git commit, package versions, seed, wall time,
+command) and ``status.json`` (done with the identity and artefact checksums / failed with the
+error and traceback), written last and atomically. A run is skipped only when it is done: its
+identity is the one asked for and every artefact later runs read is there with its checksum (a
+fresh clone lacks the git-ignored ones, so their runs are rebuilt). A folder that recorded other
+parameters is refused before any run starts, naming what differs; ``--replace`` moves it to
+``<results>/.replaced/`` and reruns. A failed run does not stop the others; the exit status is
+non-zero when any run failed. Long runs resume from their own checkpoints (``resume=True``).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import os
@@ -44,6 +54,8 @@ from typing import Any
 
 import yaml
 
+from laser_lib import runrecord as rr
+
 REPO = Path(__file__).resolve().parents[1]
 RESERVED = {"seeds"}
 PACKAGES = ("laser_lib", "torch", "robosuite", "mujoco", "stable_baselines3", "gymnasium", "numpy",
@@ -55,9 +67,19 @@ class Run:
     """One notebook execution of a sweep."""
 
     run_id: str  # e.g. "door-CDVAE-s0": swept values and seed
-    params: dict[str, Any]  # resolved notebook parameters (run_dir included)
-    run_dir: Path  # <results>/<experiment>/<run_id>
+    params: dict[str, Any]  # resolved notebook parameters (run_dir included, as given: relative to REPO)
+    run_dir: Path  # <results>/<experiment>/<run_id>, absolute
     notebook: Path  # the notebook to execute
+    config: dict[str, Any] = field(default_factory=dict)  # every config field, defaults included (identity)
+    dependencies: list[str] = field(default_factory=list)  # run folders / files it reads (config.dependencies())
+    artefacts: list[str] = field(default_factory=list)  # files later runs read (config.artefacts())
+    depends: dict[str, str] = field(default_factory=dict)  # dependency -> its identity; set at the run's turn
+    identity: str | None = None  # runrecord.identity of the request; set with depends
+    warnings: list[str] = field(default_factory=list)  # e.g. skipped corrupt checkpoints, recorded in status
+
+    def request(self) -> dict[str, Any]:
+        """What this run is asked to do (hashed into its identity)."""
+        return {"notebook": str(self.notebook.relative_to(REPO)), "config": self.config, "depends": self.depends}
 
 
 @dataclass
@@ -77,6 +99,26 @@ def notebook_parameters(notebook: Path) -> dict[str, Any]:
     if not notebook.is_file():
         raise FileNotFoundError(f"notebook not found: {notebook}")
     return pm.inspect_notebook(str(notebook))
+
+
+def _abs(path: str | Path) -> Path:
+    """A path as the notebooks see it: relative paths are relative to the repository root."""
+    path = Path(path)
+    return path if path.is_absolute() else REPO / path
+
+
+def _typed_config(notebook: Path, params: dict[str, Any], where: str):
+    """The notebook's typed config built from ``params`` (None for a notebook without one);
+    raises the config's error prefixed with ``where``."""
+    from laser_lib.experiments import NOTEBOOK_CONFIGS
+
+    cls = NOTEBOOK_CONFIGS.get(notebook.name)
+    if cls is None:
+        return None
+    try:
+        return cls.from_params(params)
+    except (TypeError, ValueError) as err:
+        raise type(err)(f"{where}: {err}") from None
 
 
 def load_sweep(path: str | Path, profile: str, results: str | Path = "results") -> Sweep:
@@ -104,6 +146,8 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
         if not isinstance(params.get(key), list):
             raise ValueError(f"{path}: profile {profile}: swept key {key!r} must be a list")
     seeds = params.pop("seeds", [0])
+    if not isinstance(seeds, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in seeds):
+        raise TypeError(f"{path}: profile {profile}: seeds must be a list of ints, got {seeds!r}")
     sweep = Sweep(experiment=spec["experiment"], notebook=notebook, profile=profile)
     root = Path(results) / spec["experiment"]
     for values in itertools.product(*(params[k] for k in swept), seeds):
@@ -113,7 +157,11 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
         run_params["run_dir"] = str(run_dir)
         fmt = {**run_params, "results": str(results)}
         run_params = {k: _format(v, fmt) for k, v in run_params.items()}
-        sweep.runs.append(Run(run_id=run_id, params=run_params, run_dir=run_dir, notebook=notebook))
+        cfg = _typed_config(notebook, run_params, f"{path}: profile {profile}: run {run_id}")
+        sweep.runs.append(Run(run_id=run_id, params=run_params, run_dir=_abs(run_dir), notebook=notebook,
+                              config=dataclasses.asdict(cfg) if cfg else dict(run_params),
+                              dependencies=[str(d) for d in cfg.dependencies()] if cfg else [],
+                              artefacts=cfg.artefacts() if cfg else []))
     return sweep
 
 
@@ -166,29 +214,55 @@ def provenance(run: Run, wall_s: float) -> dict[str, Any]:
             "command": " ".join(sys.argv)}
 
 
+def error_line(err: BaseException) -> str:
+    """``Type: message`` of what failed, on one line: for a failed notebook (papermill's
+    PapermillExecutionError) the exception raised in the notebook, not papermill's banner."""
+    name, message = getattr(err, "ename", None), getattr(err, "evalue", None)
+    if name is None:
+        name, message = type(err).__name__, str(err)
+    return " ".join(f"{name}: {message}".split())[:2000]
+
+
 def execute_run(run: Run) -> dict[str, Any]:
     """Execute one run's notebook; never raises: the status says done or failed (with traceback)."""
     import papermill as pm
 
     run.run_dir.mkdir(parents=True, exist_ok=True)
-    (run.run_dir / "status.json").unlink(missing_ok=True)
+    (run.run_dir / rr.STATUS).unlink(missing_ok=True)
     _write_json_atomic(run.run_dir / "params.json", run.params)
+    _write_json_atomic(run.run_dir / rr.REQUEST, {"identity": run.identity, **run.request()})
     _write_json_atomic(run.run_dir / "running.json", {"pid": os.getpid(), "host": platform.node(),
                                                       "started": time.strftime("%Y-%m-%dT%H:%M:%S")})
     t0 = time.perf_counter()
     try:
         pm.execute_notebook(str(run.notebook), str(run.run_dir / run.notebook.name), parameters=run.params,
                             cwd=str(REPO), progress_bar=False, kernel_name="python3")
-        status = {"status": "done"}
+        recorded, missing = rr.checksums(run.run_dir, run.artefacts)
+        status = {"status": "done", "identity": run.identity, "artefacts": recorded}
+        if missing:
+            status = {"status": "failed", "error": f"MissingArtefact: the notebook finished without writing {missing}"}
     except Exception as err:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
-        status = {"status": "failed", "error": f"{type(err).__name__}: {str(err)[-2000:]}",
-                  "traceback": traceback.format_exc()[-8000:]}
+        status = {"status": "failed", "error": error_line(err), "traceback": traceback.format_exc()[-8000:]}
     wall = time.perf_counter() - t0
     _write_json_atomic(run.run_dir / "provenance.json", provenance(run, wall))
-    status.update(run_id=run.run_id, wall_s=round(wall, 2), finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
-    _write_json_atomic(run.run_dir / "status.json", status)  # last: marks the run complete
+    status.update(run_id=run.run_id, wall_s=round(wall, 2), finished=time.strftime("%Y-%m-%dT%H:%M:%S"),
+                  warnings=run.warnings)
+    _write_json_atomic(run.run_dir / rr.STATUS, status)  # last: marks the run complete
     (run.run_dir / "running.json").unlink(missing_ok=True)
     return status
+
+
+def checkpoint_warnings(run: Run) -> list[str]:
+    """One line per checkpoint the run's resume will skip (newer than its newest intact one)."""
+    from laser_lib.agents import checkpoint_problem
+
+    out = []
+    for folder in sorted((run.run_dir / "checkpoints").glob("step_*"), reverse=True):
+        problem = checkpoint_problem(folder)
+        if problem is None:
+            break
+        out.append(f"{run.run_id}: skipping checkpoint {folder.name}: {problem}")
+    return out
 
 
 def _pid_alive(pid: int) -> bool:
@@ -208,18 +282,25 @@ def _pid_alive(pid: int) -> bool:
 def describe_runs(results: str | Path) -> "pd.DataFrame":
     """Every run folder under ``results/<experiment>/``: state and env steps done / budget.
 
-    state: done, failed, running (its process is alive on this host), interrupted (started, its
-    process is gone: the next sweep resumes it from its checkpoint) or pending (not started).
+    state: done (its artefacts match their checksums), incomplete (finished, but an artefact is
+    missing or changed: the next sweep rebuilds it), legacy (finished before run identities: the
+    next sweep reruns it), failed, running (its process is alive on this host), interrupted
+    (started, its process is gone: the next sweep resumes it from its checkpoint) or pending.
     """
     import pandas as pd
 
     rows = []
-    for params_file in sorted(Path(results).glob("*/*/params.json")):
+    for params_file in sorted(_abs(results).glob("*/*/params.json")):
         run_dir = params_file.parent
         params = json.loads(params_file.read_text())
         status = run_status(run_dir)
         running = run_dir / "running.json"
-        if status is not None:
+        if status is not None and status["status"] == "done":
+            ident, why = rr.done_identity(run_dir)
+            legacy = not (run_dir / rr.REQUEST).is_file()
+            state = "done" if ident else "legacy" if legacy else "incomplete"
+            status = status if ident or legacy else {**status, "error": why}
+        elif status is not None:
             state = status["status"]
         elif running.is_file():
             info = json.loads(running.read_text())
@@ -231,7 +312,7 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
         steps = int(pd.read_csv(curve)["env_steps"].max()) if curve.is_file() and curve.stat().st_size else 0
         rows.append({"experiment": run_dir.parent.name, "run_id": run_dir.name, "state": state,
                      "env_steps": steps, "budget": params.get("total_steps"),
-                     "error": (status or {}).get("error", "")[:120]})
+                     "error": (status or {}).get("error", "")[:200]})
     return pd.DataFrame(rows, columns=["experiment", "run_id", "state", "env_steps", "budget", "error"])
 
 
@@ -283,9 +364,109 @@ def _run_ray(todo: list[Run], address: str | None, jobs: int, bar) -> list[dict[
     return results
 
 
+class ChangedRunError(RuntimeError):
+    """A run folder recorded another request than the one asked for now."""
+
+
+def check_requests(sweeps: list[Sweep], replace: bool = False) -> None:
+    """Before any run: refuse the command when a run folder recorded other parameters (a legacy
+    folder included), listing every such run and what differs. With ``replace`` they are moved
+    aside at their turn instead."""
+    conflicts = []
+    for sw in sweeps:
+        for run in sw.runs:
+            state, why = rr.record_state(run.run_dir, run.params, run.config, None, run.artefacts)
+            if state == "conflict":
+                conflicts.append(f"  {sw.experiment}/{run.run_id} ({run.run_dir}): {why}")
+    if conflicts and not replace:
+        raise ChangedRunError("these run folders hold runs asked to do something else; nothing was run. "
+                              "Use another --results root, or --replace to move them to <results>/.replaced/ "
+                              "and rerun:\n" + "\n".join(conflicts))
+
+
+def check_dependencies(sweeps: list[Sweep]) -> None:
+    """Before any run: everything a run reads is a file that exists, a done run folder, or a run
+    of an earlier params file of this command."""
+    made: set[Path] = set()
+    problems = []
+    for sw in sweeps:
+        for run in sw.runs:
+            for dep in run.dependencies:
+                full = _abs(dep)
+                if full in made or full.is_file():
+                    continue
+                ident, why = rr.done_identity(full)
+                if ident is None:
+                    problems.append(f"  {dep} (read by {sw.experiment}/{run.run_id}): {why}")
+        made |= {run.run_dir for run in sw.runs}
+    if problems:
+        raise FileNotFoundError("runs read what is neither there nor made by an earlier params file of this "
+                                "command (list e.g. params/experts.yaml before params/offline.yaml); nothing was "
+                                "run:\n" + "\n".join(problems))
+
+
+def dependency_identity(dep: str) -> str:
+    """A file's ``sha256:<checksum>``, or a done run folder's identity; raises when not done."""
+    full = _abs(dep)
+    if full.is_file():
+        return "sha256:" + rr.sha256(full)
+    ident, why = rr.done_identity(full)
+    if ident is None:
+        raise FileNotFoundError(f"{dep} is not done: {why}")
+    return ident
+
+
+def _move_aside(run: Run) -> Path:
+    """Move a conflicting run folder to <results>/.replaced/<experiment>/<run_id>-<time>; nothing is deleted."""
+    dest = run.run_dir.parents[1] / ".replaced" / run.run_dir.parent.name / f"{run.run_id}-{time.strftime('%Y%m%dT%H%M%S')}"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(run.run_dir, dest)
+    return dest
+
+
+def plan(sweep: Sweep, replace: bool = False, say=print) -> tuple[list[Run], list[dict[str, Any]]]:
+    """(runs to execute, statuses of runs not executed: done, or failed for want of a dependency).
+    Sets each run's ``depends`` and ``identity`` from what it reads as of now."""
+    todo, settled = [], []
+    for run in sweep.runs:
+        try:
+            run.depends = {d: dependency_identity(d) for d in run.dependencies}
+        except FileNotFoundError as err:
+            settled.append({"status": "failed", "run_id": run.run_id, "error": f"DependencyError: {err}"})
+            say(f"[{sweep.experiment}] {run.run_id}: not run: {err}")
+            continue
+        run.identity = rr.identity(run.request())
+        state, why = rr.record_state(run.run_dir, run.params, run.config, run.identity, run.artefacts, run.depends)
+        if state == "conflict" and not replace:
+            raise ChangedRunError(f"{sweep.experiment}/{run.run_id} ({run.run_dir}): {why}; nothing more was run "
+                                  "(use --replace to move it aside and rerun)")
+        if state == "conflict":
+            say(f"[{sweep.experiment}] {run.run_id}: {why}; moved to {_move_aside(run)}")
+            why = "replaced"
+        if state == "done":
+            settled.append(rr.read_json(run.run_dir / rr.STATUS))
+            say(f"[{sweep.experiment}] {run.run_id}: done (identity {run.identity[:12]}), skipped")
+            continue
+        run.warnings = checkpoint_warnings(run)
+        for line in run.warnings:
+            say(f"WARNING {line}")
+        say(f"[{sweep.experiment}] {run.run_id}: {why}")
+        todo.append(run)
+    return todo, settled
+
+
+def _report(sweep: Sweep, status: dict[str, Any], say) -> None:
+    """One console line per finished run: done, or failed with the error."""
+    if status.get("status") == "done":
+        say(f"[{sweep.experiment}] {status['run_id']}: done in {status.get('wall_s', 0):.0f} s")
+    else:
+        say(f"[{sweep.experiment}] {status['run_id']}: FAILED after {status.get('wall_s', 0):.0f} s: "
+            f"{status.get('error', '')[:500]}")
+
+
 def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True, executor: str = "local",
-              address: str | None = None) -> list[dict[str, Any]]:
-    """Execute the pending runs of ``sweep``; returns every run's status.
+              address: str | None = None, replace: bool = False) -> list[dict[str, Any]]:
+    """Execute the runs of ``sweep`` that are not done; returns every run's status.
 
     ``executor="local"`` runs ``jobs`` at a time in a process pool (1: in this process);
     ``executor="ray"`` submits each run as a Ray task, to a new local instance with ``jobs`` CPUs
@@ -293,22 +474,28 @@ def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True, executor: str 
     """
     from tqdm import tqdm
 
-    todo = [r for r in sweep.runs if (run_status(r.run_dir) or {}).get("status") != "done"]
-    done = [run_status(r.run_dir) for r in sweep.runs if r not in todo]
-    bar = tqdm(total=len(sweep.runs), initial=len(done), desc=f"{sweep.experiment}/{sweep.profile}",
+    def say(line: str) -> None:
+        tqdm.write(line, file=sys.stderr)
+
+    todo, results = plan(sweep, replace, say)
+    bar = tqdm(total=len(sweep.runs), initial=len(results), desc=f"{sweep.experiment}/{sweep.profile}",
                disable=not progress)
-    results = list(done)
     if executor == "ray":
-        results += _run_ray(todo, address, max(jobs, 1), bar)
+        statuses = _run_ray(todo, address, max(jobs, 1), bar)
+        for status in statuses:
+            _report(sweep, status, say)
+        results += statuses
     elif jobs <= 1:
         for run in todo:
             bar.set_postfix_str(run.run_id)
             results.append(execute_run(run))
+            _report(sweep, results[-1], say)
             bar.update(1)
     else:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             for fut in as_completed([pool.submit(execute_run, r) for r in todo]):
                 results.append(fut.result())
+                _report(sweep, results[-1], say)
                 bar.update(1)
     bar.close()
     return results
@@ -340,12 +527,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (local) / CPUs of a new Ray instance")
     parser.add_argument("--executor", choices=("local", "ray"), default="local")
     parser.add_argument("--address", default=None, help="Ray cluster address (e.g. auto); default: a new local instance")
+    parser.add_argument("--replace", action="store_true",
+                        help="move run folders that recorded other parameters to <results>/.replaced/ and rerun them")
     args = parser.parse_args(argv)
     sweeps = [load_sweep(p, args.profile, args.results) for p in args.params]  # all validated first
-    check_writable(Path(args.results))
+    check_writable(_abs(args.results))
+    check_requests(sweeps, args.replace)
+    check_dependencies(sweeps)
     failures = []
     for sweep in sweeps:
-        statuses = run_sweep(sweep, jobs=args.jobs, executor=args.executor, address=args.address)
+        statuses = run_sweep(sweep, jobs=args.jobs, executor=args.executor, address=args.address,
+                             replace=args.replace)
         failures += [s for s in statuses if s.get("status") != "done"]
     for f in failures:
         print(f"FAILED {f['run_id']}: {f.get('error', '')[:300]}", file=sys.stderr)
@@ -354,4 +546,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except (ChangedRunError, FileNotFoundError, PermissionError, TypeError, ValueError) as err:
+        # refused before any run: the message is the whole story, no traceback
+        print(f"error: {type(err).__name__}: {err}", file=sys.stderr)
+        sys.exit(2)

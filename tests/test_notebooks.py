@@ -19,15 +19,10 @@ import pytest
 import yaml
 
 from laser_lib import analysis, experiments, sweep
+from laser_lib import runrecord as rr
 
 REPO = Path(__file__).resolve().parents[1]
-NOTEBOOK_CONFIGS = {
-    "00_experts.ipynb": experiments.ExpertConfig,
-    "01_offline.ipynb": experiments.OfflineConfig,
-    "02_transfer.ipynb": experiments.OfflineConfig,
-    "03_online.ipynb": experiments.OnlineConfig,
-    "04_qualitative.ipynb": experiments.QualitativeConfig,
-}
+NOTEBOOK_CONFIGS = experiments.NOTEBOOK_CONFIGS
 PARAMS = sorted((REPO / "params").glob("*.yaml"))
 ORDER = ["experts", "offline", "transfer", "online", "qualitative"]  # each builds on the previous
 
@@ -93,21 +88,27 @@ def test_unwritable_results_folder_or_bad_yaml_fails_before_any_run(tmp_path, ex
     assert not (tmp_path / "r").exists()
 
 
-def test_status_lists_done_failed_interrupted_and_pending_runs(tmp_path):
+def test_status_lists_done_failed_interrupted_pending_legacy_and_incomplete_runs(tmp_path):
     results = tmp_path / "results"
-    for run_id, status, running in [("a-s0", {"status": "done"}, None), ("b-s0", {"status": "failed", "error": "boom"}, None),
-                                    ("c-s0", None, {"pid": 2**22 + 7, "host": __import__("platform").node()}),
-                                    ("d-s0", None, None)]:
+    done = {"identity": "abc"}
+    records = [("a-s0", done, {"status": "done", "identity": "abc", "artefacts": {}}, None),
+               ("b-s0", done, {"status": "failed", "error": "ValueError: boom"}, None),
+               ("c-s0", done, None, {"pid": 2**22 + 7, "host": __import__("platform").node()}),
+               ("d-s0", None, None, None),
+               ("e-s0", None, {"status": "done"}, None),  # finished before run identities
+               ("f-s0", done, {"status": "done", "identity": "abc", "artefacts": {"expert.npz": "0" * 64}}, None)]
+    for run_id, request, status, running in records:
         run_dir = results / "exp" / run_id
         run_dir.mkdir(parents=True)
         (run_dir / "params.json").write_text(json.dumps({"total_steps": 100}))
-        if status:
-            (run_dir / "status.json").write_text(json.dumps(status))
-        if running:
-            (run_dir / "running.json").write_text(json.dumps(running))
-    table = sweep.describe_runs(results)
-    assert table.set_index("run_id")["state"].to_dict() == {"a-s0": "done", "b-s0": "failed", "c-s0": "interrupted",
-                                                           "d-s0": "pending"}
+        for name, content in [("request.json", request), ("status.json", status), ("running.json", running)]:
+            if content:
+                (run_dir / name).write_text(json.dumps(content))
+    table = sweep.describe_runs(results).set_index("run_id")
+    assert table["state"].to_dict() == {"a-s0": "done", "b-s0": "failed", "c-s0": "interrupted", "d-s0": "pending",
+                                        "e-s0": "legacy", "f-s0": "incomplete"}
+    assert table.loc["b-s0", "error"] == "ValueError: boom"
+    assert table.loc["f-s0", "error"] == "expert.npz is missing"
 
 
 def _sweep_cmd(exp: str, results: Path) -> list[str]:
@@ -156,6 +157,10 @@ def test_every_run_has_its_artefacts_and_provenance(smoke_results):
             prov = json.loads((run.run_dir / "provenance.json").read_text())
             assert prov["seed"] == run.params["seed"] and prov["git_commit"] and prov["packages"]["torch"]
             assert json.loads((run.run_dir / "params.json").read_text()) == run.params
+            request = json.loads((run.run_dir / "request.json").read_text())
+            assert request["identity"] == sweep.run_status(run.run_dir)["identity"] == rr.identity(
+                {k: request[k] for k in ("notebook", "config", "depends")})
+            assert set(sweep.run_status(run.run_dir)["artefacts"]) == set(run.artefacts)
             if exp != "qualitative":
                 assert list(pd.read_csv(run.run_dir / "curve.csv").columns) == analysis_columns()
 
@@ -200,9 +205,42 @@ def test_ray_executor_gives_the_local_executors_curves(smoke_results, tmp_path):
         pd.testing.assert_frame_equal(local, remote)
 
 
+HOLD_HOOK = """# IPython startup file (tests only): the first checkpoint any kernel saves holds the run there.
+import os, pathlib, time
+from laser_lib import agents
+
+_marker = pathlib.Path(os.environ["LASER_TEST_HOLD_MARKER"])
+_save = agents._save_checkpoint
+
+
+def _save_then_hold(*args, **kwargs):
+    path = _save(*args, **kwargs)
+    if not _marker.exists():  # once: the resumed run (marker written) goes on
+        _marker.write_text(str(path))
+        while True:  # held at a known point until the test kills the run
+            time.sleep(1)
+    return path
+
+
+agents._save_checkpoint = _save_then_hold
+"""
+
+
+def held_env(tmp_path: Path) -> tuple[dict[str, str], Path]:
+    """(environment whose notebook kernels hold at their first saved checkpoint, the marker file
+    that says a run is held there). The hook is an IPython startup file: no project code changes."""
+    startup = tmp_path / "ipython" / "profile_default" / "startup"
+    startup.mkdir(parents=True)
+    (startup / "00-hold.py").write_text(HOLD_HOOK)
+    marker = tmp_path / "held"
+    return dict(os.environ, OMP_NUM_THREADS="1", IPYTHONDIR=str(tmp_path / "ipython"),
+                LASER_TEST_HOLD_MARKER=str(marker), PYTHONPATH=str(REPO)), marker
+
+
 @pytest.mark.parametrize("executor", ["local", "ray"])
 def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_curve(tmp_path, executor):
-    """kill -9 of the sweep (and with Ray, of the local Ray instance it started: machine loss)."""
+    """kill -9 of the sweep (and with Ray, of the local Ray instance it started: machine loss)
+    while its run is held just after its first checkpoint, so the kill cannot come too late."""
     spec = yaml.safe_load((REPO / "params/experts.yaml").read_text())
     spec["defaults"]["task"] = ["door"]
     spec["profiles"]["smoke"].update(total_steps=1200, checkpoint_every=400, eval_every=200, expert_episodes=1)
@@ -211,27 +249,29 @@ def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_cu
     results = tmp_path / "results"
     cmd = [sys.executable, "-m", "laser_lib.sweep", str(params), "--profile", "smoke", "--results", str(results),
            "--executor", executor, "--jobs", "2"]
-    env = dict(os.environ, OMP_NUM_THREADS="1")
+    env, held = held_env(tmp_path)
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     run_dir = results / "experts" / "door-s0"
     deadline = time.time() + 300
-    while not list(run_dir.glob("checkpoints/step_*/state.json")) and time.time() < deadline:
+    while not held.exists() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.2)
+    assert held.exists(), "the run never reached its first checkpoint"
     os.killpg(proc.pid, signal.SIGKILL)  # kill -9 the sweep, its kernel and the training inside it
     proc.wait()
     deadline = time.time() + 20  # the run's own process (a pool or Ray worker) dies a moment later
     while sweep.describe_runs(results)["state"].tolist() == ["running"] and time.time() < deadline:
         time.sleep(0.2)
     assert sweep.describe_runs(results)["state"].tolist() == ["interrupted"]
-    killed = pd.read_csv(run_dir / "curve.csv")
-    assert killed["env_steps"].max() < 1200, "the run finished before it could be killed"
-    checkpoint = pd.read_csv(sorted(run_dir.glob("checkpoints/step_*"))[-1] / "curve.csv")
+    checkpoint = Path(held.read_text())
+    assert checkpoint.name == "step_0000000400"
+    killed = pd.read_csv(checkpoint / "curve.csv")
+    assert killed["env_steps"].max() == 400
     assert subprocess.run(cmd, cwd=REPO, env=env, capture_output=True).returncode == 0
     curve = pd.read_csv(run_dir / "curve.csv")
     assert curve["env_steps"].tolist() == list(range(0, 1201, 200))  # complete, no gap, no duplicate
     # Resumed, not retrained: the rows up to the checkpoint are the killed run's, wall clock included.
-    pd.testing.assert_frame_equal(curve.iloc[: len(checkpoint)], checkpoint)
+    pd.testing.assert_frame_equal(curve.iloc[: len(killed)], killed)
     assert sweep.run_status(run_dir)["status"] == "done"
 
 
@@ -248,12 +288,16 @@ def test_a_run_that_raises_is_recorded_and_the_others_finish(tmp_path, executor,
     results = tmp_path / "results"
     argv = [str(params), "--profile", "smoke", "--results", str(results), "--executor", executor, "--jobs", "2"]
     assert sweep.main(argv) == 1
-    assert "FAILED door-0-s0: " in capsys.readouterr().err
+    err = capsys.readouterr().err
     failed, done = sweep.run_status(results / "experts" / "door-0-s0"), sweep.run_status(results / "experts" / "door-16-s0")
-    assert failed["status"] == "failed" and "batch_size" in failed["error"]
+    # the notebook's exception (type and message), not papermill's banner, on the console and in the status
+    assert failed["status"] == "failed" and failed["error"].startswith("ValueError: ") and "batch_size" in failed["error"]
+    assert f"FAILED door-0-s0: {failed['error'][:100]}" in err
+    assert f"door-0-s0: FAILED after" in err and "PapermillExecutionError" not in err
     assert "Traceback" in failed["traceback"] or "PapermillExecutionError" in failed["traceback"]
     assert done["status"] == "done" and (results / "experts" / "door-16-s0" / "model_final.zip").is_file()
-    table = sweep.describe_runs(results).set_index("run_id")["state"].to_dict()
-    assert table == {"door-0-s0": "failed", "door-16-s0": "done"}
+    table = sweep.describe_runs(results).set_index("run_id")
+    assert table["state"].to_dict() == {"door-0-s0": "failed", "door-16-s0": "done"}
+    assert table.loc["door-0-s0", "error"] == failed["error"][:200]
     assert sweep.main(argv) == 1  # the failed run is retried (and fails again); the done one is skipped
     assert sweep.run_status(results / "experts" / "door-16-s0")["finished"] == done["finished"]

@@ -55,18 +55,27 @@ def notebook(title: str, intro: str, cls, overrides: dict, body: list[tuple[str,
     nb.metadata["language_info"] = {"name": "python"}
     params = nbformat.v4.new_code_cell(parameters_cell(cls, overrides))
     params.metadata["tags"] = ["parameters"]
-    nb.cells = [nbformat.v4.new_markdown_cell(f"# {title}\n\n{intro}"), params]
+    nb.cells = [nbformat.v4.new_markdown_cell(f"# {title}\n\n{intro}"), nbformat.v4.new_code_cell(SETUP), params]
     for kind, src in body:
         nb.cells.append(nbformat.v4.new_markdown_cell(src) if kind == "md" else nbformat.v4.new_code_cell(src))
     return nb
 
 
+# Runs before the parameters cell: what is defined here is not a parameter; any other name that
+# papermill's injected cell defines is one the config lacks, and the config cell raises naming it.
 SETUP = """import pandas as pd
-from IPython.display import Image, display
+from IPython.display import Image, Markdown, display
 
 from laser_lib import analysis
 from laser_lib import experiments as ex
+
+_before_parameters = set(globals())
 """
+
+
+def config_cell(cls) -> str:
+    """The cell after the parameters: the typed config, checked (unknown names, types, values)."""
+    return f"cfg = ex.{cls.__name__}.from_namespace(globals(), before=_before_parameters)\ncfg"
 
 NOTEBOOKS = {
     "00_experts.ipynb": notebook(
@@ -75,7 +84,7 @@ NOTEBOOKS = {
         "task, then rolled out for 1,000 episodes; LASER is fitted on these (s, a, s') tuples. "
         "`reuse_expert` takes a committed expert policy instead of training one (`retrain=True` trains anyway).",
         ex.ExpertConfig, {"run_dir": "results/experts/door-s0"},
-        [("code", SETUP + "\ncfg = ex.ExpertConfig.from_namespace(globals())\ncfg"),
+        [("code", config_cell(ex.ExpertConfig)),
          ("code", "result = ex.run_expert(cfg)"),
          ("md", "## Expert training curve"),
          ("code", "if result['curve'] is not None:\n"
@@ -89,7 +98,7 @@ NOTEBOOKS = {
         "original space. One run = one task x variant x seed; `variant` is `original`, `osc` (the analytical "
         "action space, not in the paper) or a LASER variant (CDVAE = LASER, and its ablations).",
         ex.OfflineConfig, {"run_dir": "results/offline/door-CDVAE-s0"},
-        [("code", SETUP + "\ncfg = ex.OfflineConfig.from_namespace(globals())\ncfg"),
+        [("code", config_cell(ex.OfflineConfig)),
          ("code", "result = ex.run_offline(cfg)"),
          ("md", "## Reward curve"),
          ("code", "analysis.plot_curves(result['curve'], title=f'{cfg.task}: SAC in {cfg.variant} space')\n"
@@ -104,7 +113,7 @@ NOTEBOOKS = {
         "original space of the transfer task. The paper reads the zero-shot return at step 0.",
         ex.OfflineConfig, {"task": "door_damped", "run_dir": "results/transfer/door_damped-CDVAE-s0",
                           "laser_from": "results/offline"},
-        [("code", SETUP + "\ncfg = ex.OfflineConfig.from_namespace(globals())\ncfg"),
+        [("code", config_cell(ex.OfflineConfig)),
          ("code", "result = ex.run_offline(cfg)"),
          ("md", "## Reward curve"),
          ("code", "analysis.plot_curves(result['curve'], title=f'{cfg.task}: SAC in {cfg.variant} space')\n"
@@ -115,7 +124,7 @@ NOTEBOOKS = {
         "buffer alternate with SAC updates, and actor gradients flow into the decoder (`online`; "
         "`online_nograd` is the ablation without them).",
         ex.OnlineConfig, {"run_dir": "results/online/door-online-s0"},
-        [("code", SETUP + "\ncfg = ex.OnlineConfig.from_namespace(globals())\ncfg"),
+        [("code", config_cell(ex.OnlineConfig)),
          ("code", "result = ex.run_online(cfg)"),
          ("md", "## Reward curve and LASER losses on replay batches"),
          ("code", "analysis.plot_curves(result['curve'], title=f'{cfg.task}: SAC, {cfg.variant}')\n"
@@ -128,15 +137,18 @@ NOTEBOOKS = {
         "motion parallel to the table). We add a measured alignment: the share of end-effector displacement "
         "in the table plane, LASER vs the original action space, and rollout clips of final policies.",
         ex.QualitativeConfig, {},
-        [("code", SETUP + "\ncfg = ex.QualitativeConfig.from_namespace(globals())\ncfg"),
+        [("code", config_cell(ex.QualitativeConfig)),
          ("code", "result = ex.run_qualitative(cfg)"),
          ("md", "## Exp4a: latent dimensions"),
-         ("code", "display(result['activity'])\nresult['figures']['fig6']"),
+         ("code", "display(result['activity'])\ndisplay(Image(filename=str(result['figures']['fig6'])))"),
          ("md", "## Exp4b: latent traversals and their alignment with the table plane"),
          ("code", "display(result['alignment'].groupby('action_space')['plane_share'].describe())\n"
-                  "display(result['figures']['fig7'])\nresult['figures']['alignment']"),
-         ("md", "## Rollout clips of final policies"),
-         ("code", "for clip in result['clips']:\n    print(clip)\n    display(Image(filename=str(clip)))")]),
+                  "display(Image(filename=str(result['figures']['fig7'])))\n"
+                  "display(Image(filename=str(result['figures']['alignment'])))"),
+         ("md", "## Rollout clips of final policies\n\nGIF files beside this notebook (in its run folder), shown "
+                "from the file, not embedded."),
+         ("code", "display(Markdown('\\n'.join(f'- [{clip.name}]({clip.name}): ![{clip.name}]({clip.name})' "
+                  "for clip in result['clips'])))")]),
 }
 
 if __name__ == "__main__":

@@ -1,0 +1,129 @@
+"""What a run folder records about itself, and whether that makes the run done.
+
+A run's *request* is what it was asked to do: the notebook, its typed config (every field,
+defaults included, so a changed default changes it too) and the
+identity of everything it reads that another run or the repository made (``depends``: a run
+folder -> that run's identity, a file -> ``sha256:<checksum>``). Its *identity* is the SHA-256 of
+the request (canonical JSON). ``request.json`` is written when the run starts, ``status.json``
+when it ends; a done status carries the identity and the checksum of each artefact that later
+runs read (the config's ``artefacts()``).
+
+A run is **done** when its status is done, its recorded identity is the one asked for now, and
+every artefact exists with its recorded checksum. A folder whose recorded request differs from
+the one asked for is a **conflict**: the sweep refuses it, saying what differs (or, with
+``--replace``, moves it aside and reruns). Folders written before identities existed (a
+``params.json`` and no ``request.json``: the committed quick results of 2026-12-12) are **legacy**:
+never done; rerun in place when their params equal the ones asked for, a conflict otherwise.
+Code is not part of the identity: a code change alone does not rerun finished runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+REQUEST = "request.json"  # written when a run starts
+STATUS = "status.json"  # written last, when it ends
+
+
+def sha256(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def identity(request: dict[str, Any]) -> str:
+    """SHA-256 of a request's canonical JSON (sorted keys)."""
+    return hashlib.sha256(json.dumps(request, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def read_json(path: Path) -> dict[str, Any] | None:
+    """A JSON file's content, or None when it is missing or unreadable (a half-written file)."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def artefact_problem(run_dir: Path, recorded: dict[str, str], needed: list[str]) -> str | None:
+    """Why the artefacts of a done run are not usable (missing, or not the recorded bytes), or None."""
+    for name in needed:
+        path = run_dir / name
+        if name not in recorded:
+            return f"{name} has no recorded checksum"
+        if not path.is_file():
+            return f"{name} is missing"
+        if sha256(path) != recorded[name]:
+            return f"{name} does not match its recorded checksum"
+    return None
+
+
+def checksums(run_dir: Path, names: list[str]) -> tuple[dict[str, str], list[str]]:
+    """({name: sha256} of the artefacts present, [names missing])."""
+    present = {n: sha256(run_dir / n) for n in names if (run_dir / n).is_file()}
+    return present, [n for n in names if n not in present]
+
+
+def diff(recorded: dict[str, Any], asked: dict[str, Any]) -> list[str]:
+    """Lines ``key: recorded -> asked`` for every key whose value differs."""
+    out = []
+    for key in sorted(set(recorded) | set(asked)):
+        old, new = recorded.get(key, "<unset>"), asked.get(key, "<unset>")
+        if old != new:
+            out.append(f"{key}: {old!r} -> {new!r}")
+    return out
+
+
+def record_state(run_dir: Path, params: dict[str, Any], config: dict[str, Any], ident: str | None,
+                 artefacts: list[str], depends: dict[str, str] | None = None) -> tuple[str, str]:
+    """(state, why) of a run folder for the run asked with ``params`` (``config``: its config with
+    every field, defaults included; once its dependencies are known, ``ident`` and ``depends``).
+    state: "done", "todo" or "conflict"."""
+    request = read_json(run_dir / REQUEST)
+    if request is None:
+        old = read_json(run_dir / "params.json")
+        if old is None:
+            return "todo", "not started"
+        changes = diff(old, params)
+        if changes:
+            return "conflict", "legacy record (no identity) asked other parameters: " + "; ".join(changes)
+        return "todo", "legacy record without an identity: run again"
+    changes = diff(request.get("config", {}), config)
+    if changes:
+        return "conflict", "parameters changed: " + "; ".join(changes)
+    if ident is not None and request.get("identity") != ident:
+        changes = diff(request.get("depends", {}), depends or {})
+        return "conflict", "dependencies changed: " + ("; ".join(changes) or "notebook")
+    status = read_json(run_dir / STATUS)
+    if status is None:
+        return "todo", "started, not finished (resumes from its checkpoint)"
+    if status.get("status") != "done":
+        return "todo", f"{status.get('status')} before: {status.get('error', '')[:200]}"
+    if ident is not None and status.get("identity") != ident:
+        return "todo", "status.json is of another request"
+    problem = artefact_problem(run_dir, status.get("artefacts", {}), artefacts)
+    if problem:
+        return "todo", f"rebuilding: {problem}"
+    return "done", ""
+
+
+def done_identity(run_dir: Path, artefacts: list[str] | None = None) -> tuple[str | None, str]:
+    """(identity, "") of a done run folder whose recorded artefacts all match, else (None, why).
+    ``artefacts``: names to check; None checks every artefact the status recorded."""
+    request, status = read_json(run_dir / REQUEST), read_json(run_dir / STATUS)
+    if request is None:
+        return None, "no request.json (not run with run identities)" if run_dir.is_dir() else "no such run folder"
+    if status is None or status.get("status") != "done":
+        return None, f"not done ({(status or {}).get('status', 'not finished')})"
+    if status.get("identity") != request.get("identity"):
+        return None, "status.json is of another request"
+    recorded = status.get("artefacts", {})
+    problem = artefact_problem(run_dir, recorded, list(recorded) if artefacts is None else artefacts)
+    if problem:
+        return None, problem
+    return status["identity"], ""

@@ -1,0 +1,202 @@
+"""Run identity, "done", and bad input: the sweep machinery with papermill replaced by a fake that
+writes each run's artefacts (milliseconds a run), and papermill itself where a notebook must refuse."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from laser_lib import experiments, sweep
+from laser_lib import runrecord as rr
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def fake_papermill(monkeypatch):
+    """papermill.execute_notebook replaced: writes the run's artefacts (fresh bytes each call) and
+    the output notebook; returns the list of run folders it executed, in order."""
+    import papermill
+
+    calls = []
+
+    def execute_notebook(input_path, output_path, parameters, **_):
+        cfg = experiments.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
+        run_dir = sweep._abs(cfg.run_dir)
+        for name in cfg.artefacts():
+            (run_dir / name).write_text(f"{name} of call {len(calls)}")
+        Path(output_path).write_text("{}")
+        calls.append(run_dir.name)
+
+    monkeypatch.setattr(papermill, "execute_notebook", execute_notebook)
+    return calls
+
+
+def write_params(tmp_path: Path, experiment: str, name: str = None, text_edit=None, **profile) -> Path:
+    """params/<experiment>.yaml with its smoke profile updated by ``profile`` (door only)."""
+    spec = yaml.safe_load((REPO / f"params/{experiment}.yaml").read_text())
+    spec["defaults"]["task"] = ["door"]
+    spec["profiles"]["smoke"].update(profile)
+    path = tmp_path / f"{name or experiment}.yaml"
+    text = yaml.safe_dump(spec)
+    path.write_text(text_edit(text) if text_edit else text)
+    return path
+
+
+def snapshot(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` -> its bytes (to show nothing computed was touched)."""
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def main(*params: Path, results: Path, extra: tuple[str, ...] = ()) -> int:
+    return sweep.main([*map(str, params), "--profile", "smoke", "--results", str(results), *extra])
+
+
+def test_done_runs_are_skipped_and_a_missing_or_changed_artefact_is_rebuilt(tmp_path, fake_papermill):
+    experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
+    assert main(experts, results=results) == 0
+    assert fake_papermill == ["door-s0"]
+    assert main(experts, results=results) == 0 and fake_papermill == ["door-s0"]  # done: skipped
+    (results / "experts/door-s0/expert.npz").unlink()  # as in a fresh clone: git-ignored
+    assert sweep.describe_runs(results)["state"].tolist() == ["incomplete"]
+    assert main(experts, results=results) == 0 and fake_papermill == ["door-s0"] * 2
+    (results / "experts/door-s0/model_final.zip").write_text("truncated")
+    run = sweep.load_sweep(experts, "smoke", results).runs[0]
+    todo, _ = sweep.plan(sweep.load_sweep(experts, "smoke", results), say=lambda line: None)
+    assert [r.run_id for r in todo] == ["door-s0"]
+    assert rr.record_state(run.run_dir, run.params, run.config, todo[0].identity, run.artefacts)[1] == \
+        "rebuilding: model_final.zip does not match its recorded checksum"
+
+
+def test_a_changed_parameter_is_refused_naming_what_differs_and_nothing_is_lost(tmp_path, fake_papermill):
+    results = tmp_path / "results"
+    assert main(write_params(tmp_path, "experts"), results=results) == 0
+    before = snapshot(results)
+    with pytest.raises(sweep.ChangedRunError, match=r"door-s0 .*: parameters changed: total_steps: 200 -> 400"):
+        main(write_params(tmp_path, "experts", "longer", total_steps=400), results=results)
+    # a default no profile sets is part of the identity too (here: retrain, set to its default)
+    with pytest.raises(sweep.ChangedRunError, match="expert_episodes: 3 -> 4"):
+        main(write_params(tmp_path, "experts", "more", expert_episodes=4, retrain=False), results=results)
+    assert snapshot(results) == before and fake_papermill == ["door-s0"]
+
+
+def test_profiles_share_a_folder_only_when_their_parameters_are_equal(tmp_path, fake_papermill):
+    results = tmp_path / "results"
+    assert main(write_params(tmp_path, "experts"), results=results) == 0
+    quick = write_params(tmp_path, "experts", "quick")
+    with pytest.raises(sweep.ChangedRunError, match="reuse_expert: '' -> 'results/experts-committed/door-s0"):
+        sweep.main([str(quick), "--profile", "quick", "--results", str(results)])
+    same = write_params(tmp_path, "experts", "same")  # another file, equal parameters: same run
+    assert main(same, results=results) == 0 and fake_papermill == ["door-s0"]
+
+
+def test_replace_moves_the_changed_run_aside_and_reruns_it(tmp_path, fake_papermill):
+    results = tmp_path / "results"
+    assert main(write_params(tmp_path, "experts"), results=results) == 0
+    before = snapshot(results / "experts/door-s0")
+    assert main(write_params(tmp_path, "experts", "longer", total_steps=400), results=results, extra=("--replace",)) == 0
+    (moved,) = (results / ".replaced/experts").iterdir()
+    assert moved.name.startswith("door-s0-") and snapshot(moved) == before
+    assert json.loads((results / "experts/door-s0/request.json").read_text())["config"]["total_steps"] == 400
+    assert fake_papermill == ["door-s0", "door-s0"]
+
+
+def test_a_dependency_that_changed_makes_its_dependants_conflict(tmp_path, fake_papermill):
+    results = tmp_path / "results"
+    experts = write_params(tmp_path, "experts")
+    offline = write_params(tmp_path, "offline", variant=["CDVAE"])
+    assert main(experts, offline, results=results) == 0
+    request = json.loads((results / "offline/door-CDVAE-s0/request.json").read_text())
+    expert_identity = sweep.run_status(results / "experts/door-s0")["identity"]
+    assert request["depends"] == {f"{results}/experts/door-s0": expert_identity}
+    assert main(write_params(tmp_path, "experts", "more", expert_episodes=5), results=results, extra=("--replace",)) == 0
+    with pytest.raises(sweep.ChangedRunError, match=r"door-CDVAE-s0 .*: dependencies changed: .*experts/door-s0"):
+        main(offline, results=results)
+    assert main(write_params(tmp_path, "experts", "more", expert_episodes=5), offline, results=results,
+                extra=("--replace",)) == 0  # the offline run, moved aside, reruns on the new expert
+    # Rebuilding an artefact keeps the identity (it is what was asked), so dependants stay done.
+    (results / "experts/door-s0/expert.npz").unlink()
+    assert main(write_params(tmp_path, "experts", "more", expert_episodes=5), offline, results=results) == 0
+    assert fake_papermill == ["door-s0", "door-CDVAE-s0", "door-s0", "door-CDVAE-s0", "door-s0"]
+
+
+def test_a_run_whose_dependency_is_not_done_fails_before_any_run(tmp_path, fake_papermill):
+    offline = write_params(tmp_path, "offline", variant=["original", "CDVAE"])
+    with pytest.raises(FileNotFoundError, match=r"experts/door-s0 \(read by offline/door-CDVAE-s0\): no such run"):
+        main(offline, results=tmp_path / "results")
+    with pytest.raises(FileNotFoundError, match=r"made by an earlier params file"):  # order matters
+        main(offline, write_params(tmp_path, "experts"), results=tmp_path / "results")
+    assert fake_papermill == []
+
+
+def test_legacy_records_rerun_in_place_when_equal_and_conflict_otherwise(tmp_path):
+    run = sweep.load_sweep(write_params(tmp_path, "experts"), "smoke", tmp_path / "results").runs[0]
+    run.run_dir.mkdir(parents=True)
+    (run.run_dir / "status.json").write_text(json.dumps({"status": "done"}))
+    (run.run_dir / "params.json").write_text(json.dumps(run.params))
+    assert rr.record_state(run.run_dir, run.params, run.config, None, run.artefacts) == \
+        ("todo", "legacy record without an identity: run again")
+    (run.run_dir / "params.json").write_text(json.dumps({**run.params, "total_steps": 9}))
+    state, why = rr.record_state(run.run_dir, run.params, run.config, None, run.artefacts)
+    assert state == "conflict" and "total_steps: 9 -> 200" in why
+
+
+BAD_VALUES = [  # (experiment, profile update or raw YAML edit, error type, message)
+    ("experts", {"total_steps": "200"}, TypeError, r"run door-s0: ExpertConfig.total_steps must be int, got str '200'"),
+    ("experts", {"retrain": "false"}, TypeError, r"ExpertConfig.retrain must be bool, got str 'false'"),
+    ("experts", lambda t: t.replace("sac_batch_size: 16", "sac_learning_rate: 5e-4\n    sac_batch_size: 16"),
+     TypeError, r"sac_learning_rate must be float, got str '5e-4'"),
+    ("experts", {"task": ["door", "dor"]}, ValueError, r"run dor-s0: unknown task 'dor'; valid tasks: \['door'"),
+    ("offline", {"variant": ["CDVEA"]}, ValueError, r"unknown variant 'CDVEA'; valid: original, osc"),
+    ("experts", {"seeds": ["0"]}, TypeError, r"seeds must be a list of ints"),
+    ("experts", {"totl_steps": 200}, ValueError, r"\['totl_steps'\] are not parameters of notebooks/00_experts"),
+]
+
+
+@pytest.mark.parametrize("experiment, edit, error, message", BAD_VALUES,
+                         ids=["str-int", "str-bool", "str-float", "task", "variant", "seeds", "unknown-key"])
+def test_a_bad_value_in_a_params_file_fails_before_any_run_and_loses_nothing(tmp_path, fake_papermill, experiment,
+                                                                            edit, error, message):
+    results = tmp_path / "results"
+    assert main(write_params(tmp_path, "experts"), results=results) == 0  # something computed
+    before = snapshot(results)
+    bad = write_params(tmp_path, experiment, "bad", **edit) if isinstance(edit, dict) else \
+        write_params(tmp_path, experiment, "bad", text_edit=edit)
+    with pytest.raises(error, match=message):
+        main(write_params(tmp_path, "experts", "good"), bad, results=results)  # the good file first: nothing runs
+    assert snapshot(results) == before and fake_papermill == ["door-s0"]
+
+
+def test_a_skipped_corrupt_checkpoint_is_a_console_warning_and_recorded(tmp_path, fake_papermill, capsys):
+    experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
+    broken = results / "experts/door-s0/checkpoints/step_0000000100"
+    broken.mkdir(parents=True)
+    (broken / "state.json").write_text("{")
+    assert main(experts, results=results) == 0
+    line = "door-s0: skipping checkpoint step_0000000100: unreadable state.json"
+    assert f"WARNING {line}" in capsys.readouterr().err
+    assert sweep.run_status(results / "experts/door-s0")["warnings"][0].startswith(line)
+
+
+@pytest.mark.parametrize("option, message", [
+    (["-p", "totl_steps", "200"], r"NameError: unknown ExpertConfig parameter\(s\) \['totl_steps'\]; valid: \[.*'total_steps'"),
+    (["-p", "retrain", "false"], r"TypeError: ExpertConfig.retrain must be bool, got str 'false'"),
+    (["-p", "total_steps", "2O0"], r"TypeError: ExpertConfig.total_steps must be int, got str '2O0'"),
+], ids=["misspelt", "bool", "int"])
+def test_papermill_with_a_bad_parameter_fails_at_the_config_cell(tmp_path, option, message):
+    """What papermill's injected cell defines is checked before any work: the notebook stops at
+    the cell after the parameters, naming the parameter (and, misspelt, the valid ones)."""
+    run_dir = tmp_path / "run"
+    out = subprocess.run([sys.executable, "-m", "papermill", "notebooks/00_experts.ipynb", str(tmp_path / "out.ipynb"),
+                          "--cwd", ".", *option, "-p", "run_dir", str(run_dir)], cwd=REPO, capture_output=True, text=True)
+    assert out.returncode != 0
+    assert __import__("re").search(message, out.stdout + out.stderr), (out.stdout + out.stderr)[-2000:]
+    assert not run_dir.exists()  # nothing trained, nothing written
+    executed = json.loads((tmp_path / "out.ipynb").read_text())["cells"]
+    failed = [c for c in executed if c["cell_type"] == "code" and any(o.get("output_type") == "error" for o in c["outputs"])]
+    assert len(failed) == 1 and "from_namespace" in "".join(failed[0]["source"])
