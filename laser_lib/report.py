@@ -157,6 +157,27 @@ def _provenance(results: Path) -> tuple[set[str], float, int]:
     return commits, wall, n
 
 
+def runs_not_done(results: Path) -> list[str]:
+    """Report lines for every run that failed or did not finish (with its error), so a failure
+    shows in the report and not only in its run folder; and a count of legacy records."""
+    from laser_lib.sweep import describe_runs
+
+    table = describe_runs(results)
+    lines = []
+    legacy = int((table["state"] == "legacy").sum())
+    if legacy:
+        lines += ["", f"{legacy} run(s) were recorded before run identities (`legacy` in `python -m laser_lib.sweep "
+                  "status`): their curves are used as they are; the next sweep reruns them."]
+    bad = table[table["state"].isin(["failed", "interrupted", "running", "pending", "incomplete"])]
+    if bad.empty:
+        return lines
+    lines += ["", "## Runs not done", "", "A failed or unfinished run's curve is missing or partial in the tables above.",
+              "", "| experiment | run | state | error |", "|---|---|---|---|"]
+    for row in bad.itertuples():
+        lines.append(f"| {row.experiment} | {row.run_id} | {row.state} | {str(row.error).replace('|', '/')} |")
+    return lines
+
+
 def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
     """Write results/REPORT.md from the summary tables and Exp4's tables; return its path."""
     from laser_lib.analysis import BASE, EXPERT_FRACTION, iqm_ci
@@ -205,6 +226,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
                              f"original {stats['original'][0]:.3f} [{stats['original'][1]:.3f}, "
                              f"{stats['original'][2]:.3f}] (paper: approximately parallel to the table) -> "
                              f"{plane_verdict(stats['LASER'], stats['original'])}")
+    lines += runs_not_done(results)
     lines += ["", "## Figures", ""] + [f"- `figures/{p.name}`" for p in sorted((results / "figures").glob("*.png"))]
     out = results / "REPORT.md"
     out.write_text("\n".join(lines) + "\n")

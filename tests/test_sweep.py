@@ -200,3 +200,25 @@ def test_papermill_with_a_bad_parameter_fails_at_the_config_cell(tmp_path, optio
     executed = json.loads((tmp_path / "out.ipynb").read_text())["cells"]
     failed = [c for c in executed if c["cell_type"] == "code" and any(o.get("output_type") == "error" for o in c["outputs"])]
     assert len(failed) == 1 and "from_namespace" in "".join(failed[0]["source"])
+
+
+def test_a_failed_notebook_shows_its_exception_on_the_console_in_status_and_in_the_report(tmp_path, monkeypatch,
+                                                                                          capsys):
+    import papermill
+    from papermill.exceptions import PapermillExecutionError
+
+    from laser_lib.report import runs_not_done
+
+    def fail(*_, **__):
+        raise PapermillExecutionError(3, 3, "ex.run_expert(cfg)", "ValueError", "batch_size must be\npositive",
+                                      ["Traceback ...", "ValueError: batch_size must be positive"])
+
+    monkeypatch.setattr(papermill, "execute_notebook", fail)
+    results = tmp_path / "results"
+    assert main(write_params(tmp_path, "experts"), results=results) == 1
+    err = capsys.readouterr().err
+    assert "[experts] door-s0: FAILED after 0 s: ValueError: batch_size must be positive" in err
+    assert "FAILED door-s0: ValueError: batch_size must be positive" in err
+    table = sweep.describe_runs(results)
+    assert table["error"].tolist() == ["ValueError: batch_size must be positive"]
+    assert "| experts | door-s0 | failed | ValueError: batch_size must be positive |" in runs_not_done(results)
