@@ -7,7 +7,7 @@
 - ``plane_share``: the share of end-effector step displacement that lies in the table (xy)
   plane, E[dx^2 + dy^2] / E[|dp|^2] over all steps; 2/3 for isotropic motion, 1 for motion
   parallel to the table.
-- ``render_clip``: a GIF of a trained run's final policy, rendered headless on the CPU.
+- ``render_clip``: a GIF file of a trained run's final policy, rendered headless on the CPU.
 """
 
 from __future__ import annotations
@@ -140,8 +140,19 @@ def plot_plane_share(shares: dict[str, np.ndarray], path: str | Path | None = No
     return fig
 
 
-def render_clip(run_dir: str | Path, out: str | Path, n_steps: int = 100, seed: int = 0) -> Path:
-    """Render ``run_dir``'s final SAC policy for ``n_steps`` steps into a GIF at ``out``."""
+def shrink_frames(frames: list[np.ndarray], size: int, stride: int) -> list[np.ndarray]:
+    """Every ``stride``-th frame, resized to ``size`` x ``size`` px (Lanczos): a clip file well
+    under 2 MB (4 s of Wipe at 256 px and 25 fps was ~4.5 MB; at 160 px and 12.5 fps ~0.9 MB)."""
+    from PIL import Image
+
+    return [np.asarray(Image.fromarray(np.asarray(f)[..., :3]).resize((size, size), Image.LANCZOS))
+            for f in frames[::stride]]
+
+
+def render_clip(run_dir: str | Path, out: str | Path, n_steps: int = 100, seed: int = 0, size: int = 160,
+                stride: int = 2) -> Path:
+    """Render ``run_dir``'s final SAC policy for ``n_steps`` steps into a GIF file at ``out``
+    (every ``stride``-th step, ``size`` px square; the notebook links the file, never embeds it)."""
     import imageio
 
     from laser_lib.agents import TrainConfig, _sac_class
@@ -164,5 +175,6 @@ def render_clip(run_dir: str | Path, out: str | Path, n_steps: int = 100, seed: 
             break
     env.close()
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    imageio.mimsave(out, frames, duration=1000 / 25, loop=0)
+    ms_per_step = 1000 / 25  # 25 fps at stride 1, as the clips were before they were shrunk
+    imageio.mimsave(out, shrink_frames(frames, size, stride), duration=ms_per_step * stride, loop=0)
     return Path(out)

@@ -117,7 +117,7 @@ def done_identity(run_dir: Path, artefacts: list[str] | None = None) -> tuple[st
     ``artefacts``: names to check; None checks every artefact the status recorded."""
     request, status = read_json(run_dir / REQUEST), read_json(run_dir / STATUS)
     if request is None:
-        return None, "no request.json (not run with run identities)" if run_dir.is_dir() else "no such run folder"
+        return None, "no request.json (not run with run identities)" if run_dir.is_dir() else "does not exist"
     if status is None or status.get("status") != "done":
         return None, f"not done ({(status or {}).get('status', 'not finished')})"
     if status.get("identity") != request.get("identity"):

@@ -301,3 +301,34 @@ def test_a_run_that_raises_is_recorded_and_the_others_finish(tmp_path, executor,
     assert table.loc["door-0-s0", "error"] == failed["error"][:200]
     assert sweep.main(argv) == 1  # the failed run is retried (and fails again); the done one is skipped
     assert sweep.run_status(results / "experts" / "door-16-s0")["finished"] == done["finished"]
+
+
+LARGE = 2_000_000  # bytes; larger tracked files need a reason in docs/large_files.md
+
+
+def test_no_committed_file_above_2_mb_without_a_written_reason():
+    tracked = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, text=True, check=True).stdout
+    large = sorted(f for f in tracked.split("\0") if f and (REPO / f).is_file() and (REPO / f).stat().st_size > LARGE)
+    reasons = (REPO / "docs/large_files.md").read_text()
+    listed = {line.split("|")[1].strip().strip("`") for line in reasons.splitlines()
+              if line.startswith("| `") and line.split("|")[2].strip()}
+    assert [f for f in large if f not in listed] == [], "files above 2 MB without a reason in docs/large_files.md"
+
+
+def test_executed_notebooks_show_each_figure_once_and_link_their_clips(smoke_results):
+    """Clips are files beside the notebook, never embedded; no image is shown twice."""
+    results, _ = smoke_results
+    for path in sorted(results.glob("*/*/*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        images = [o["data"]["image/png"] for c in nb.cells if c.cell_type == "code" for o in c.outputs
+                  if "image/png" in o.get("data", {})]
+        assert len(images) == len(set(images)), f"{path.name}: a figure is shown twice"
+        assert not any("image/gif" in o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    qual = sorted(results.glob("qualitative/*/04_qualitative.ipynb"))
+    assert qual
+    text = qual[0].read_text()
+    for clip in qual[0].parent.glob("clip_*.gif"):
+        assert f"]({clip.name})" in text, f"{clip.name} is not linked from the notebook"
+        assert clip.stat().st_size < LARGE
+    assert len([o for c in nbformat.read(qual[0], as_version=4).cells if c.cell_type == "code" for o in c.outputs
+                if "image/png" in o.get("data", {})]) == 3  # Fig. 6, Fig. 7, the alignment chart

@@ -127,7 +127,7 @@ def test_a_dependency_that_changed_makes_its_dependants_conflict(tmp_path, fake_
 
 def test_a_run_whose_dependency_is_not_done_fails_before_any_run(tmp_path, fake_papermill):
     offline = write_params(tmp_path, "offline", variant=["original", "CDVAE"])
-    with pytest.raises(FileNotFoundError, match=r"experts/door-s0 \(read by offline/door-CDVAE-s0\): no such run"):
+    with pytest.raises(FileNotFoundError, match=r"experts/door-s0 \(read by offline/door-CDVAE-s0\): does not exist"):
         main(offline, results=tmp_path / "results")
     with pytest.raises(FileNotFoundError, match=r"made by an earlier params file"):  # order matters
         main(offline, write_params(tmp_path, "experts"), results=tmp_path / "results")
