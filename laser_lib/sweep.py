@@ -331,7 +331,7 @@ def run_needs(run: Run) -> tuple[float, float]:
     return float(cpus), MEMORY_LEARNER + per_env * n_envs
 
 
-def _run_ray(todo: list[Run], address: str | None, jobs: int, bar) -> list[dict[str, Any]]:
+def _run_ray(todo: list[Run], address: str | None, jobs: int, bar, on_done=lambda status: None) -> list[dict[str, Any]]:
     """Each run as a Ray task declaring its CPUs and memory (capped at what the cluster has, so a
     16-env run still schedules on a 2-CPU laptop). Runs write to the shared results folder."""
     import ray
@@ -360,6 +360,7 @@ def _run_ray(todo: list[Run], address: str | None, jobs: int, bar) -> list[dict[
             # written, so the run stays "interrupted" and the next sweep resumes it from its checkpoint.
             run = refs[ready[0]]
             results.append({"status": "failed", "run_id": run.run_id, "error": f"Ray task lost: {err}"[:2000]})
+        on_done(results[-1])
         bar.update(1)
     return results
 
@@ -481,10 +482,7 @@ def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True, executor: str 
     bar = tqdm(total=len(sweep.runs), initial=len(results), desc=f"{sweep.experiment}/{sweep.profile}",
                disable=not progress)
     if executor == "ray":
-        statuses = _run_ray(todo, address, max(jobs, 1), bar)
-        for status in statuses:
-            _report(sweep, status, say)
-        results += statuses
+        results += _run_ray(todo, address, max(jobs, 1), bar, on_done=lambda status: _report(sweep, status, say))
     elif jobs <= 1:
         for run in todo:
             bar.set_postfix_str(run.run_id)
