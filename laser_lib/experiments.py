@@ -32,13 +32,20 @@ _TYPES = {"int": int, "float": float, "str": str, "bool": bool, "list": list}
 NOTEBOOK_OUTPUT_NAMES = frozenset({"cfg", "result", "clip"})
 
 
+def check_task(task: str) -> None:
+    """Raise ValueError naming the valid tasks (envs.TASKS) when ``task`` is not one."""
+    from laser_lib.envs import TASKS
+
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid tasks: {sorted(TASKS)}")
+
+
 def base_task(task: str) -> str:
     """The base task whose expert data and LASER a task uses: the task of the same robosuite env
     (door_damped -> door, wipe_circles -> wipe; paper Exp2 transfers a base task's LASER)."""
     from laser_lib.envs import TASKS
 
-    if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; valid tasks: {sorted(TASKS)}")
+    check_task(task)
     base = TASKS[task]["env"].lower()
     if base not in TASKS:
         raise ValueError(f"task {task!r} has no base task ({base!r} is not in envs.TASKS)")
@@ -140,7 +147,7 @@ class RunConfig(NotebookConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        base_task(self.task)  # raises for a task not in envs.TASKS
+        check_task(self.task)
         if self.vec_env not in ("workers", "subproc", "dummy"):
             raise ValueError(f"unknown vec_env {self.vec_env!r}; valid: workers, subproc, dummy")
 
@@ -191,6 +198,8 @@ class OfflineConfig(RunConfig):
         super().__post_init__()
         if self.variant not in ("original", "osc", *VARIANTS):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, osc, {list(VARIANTS)}")
+        if self.uses_laser:
+            base_task(self.task)  # a LASER run needs a base task's expert data (raises when there is none)
 
     @property
     def uses_laser(self) -> bool:
@@ -328,7 +337,7 @@ class QualitativeConfig(NotebookConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        base_task(self.task)  # raises for a task not in envs.TASKS
+        check_task(self.task)
         bad = [r for r in self.clip_runs if not isinstance(r, str)]
         if bad:
             raise TypeError(f"QualitativeConfig.clip_runs must be a list of run folders (str), got {bad!r}")
