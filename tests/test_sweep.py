@@ -89,7 +89,7 @@ def test_profiles_share_a_folder_only_when_their_parameters_are_equal(tmp_path, 
     results = tmp_path / "results"
     assert main(write_params(tmp_path, "experts"), results=results) == 0
     quick = write_params(tmp_path, "experts", "quick")
-    with pytest.raises(sweep.ChangedRunError, match="reuse_expert: '' -> 'results/experts-committed/door-s0"):
+    with pytest.raises(sweep.ChangedRunError, match="total_steps: 200 -> 20000"):
         sweep.main([str(quick), "--profile", "quick", "--results", str(results)])
     same = write_params(tmp_path, "experts", "same")  # another file, equal parameters: same run
     assert main(same, results=results) == 0 and fake_papermill == ["door-s0"]
