@@ -14,6 +14,17 @@ normaliser, both being robot states). T predicts s_r' as s_r + delta in normalis
 network learns the change while the loss stays the paper's error on s_r' itself.
 Equation numbers follow the paper: (1) L_rec, (2) L_dyn, (3) L_KL, (4) the weighted sum.
 
+Bounded decoder (``LaserConfig.decoder_output = "tanh"``, the default; ours, the paper gives no
+output layer): D's last layer is squashed IN ACTION UNITS, a_hat = c + h * tanh(D_raw(s_r, z))
+with c, h the centre and half-width of the action box [action_low, action_high] (the env's Box,
+[-1, 1] for every task here), so no latent z and no weights can decode outside the box. The
+squash is applied before standardising: a tanh on standardised units would bound a_hat to
+c_n +- h_n of the normalised box only if those were its bounds, and they move with the fitted
+mean/std. Eq. 1 is still the standardised error ((a - a_hat) / std)^2, so its numbers read as
+before; the action normaliser now only weights the dims of Eq. 1 and no longer changes what D
+outputs. ``"linear"`` is the unbounded standardised output of format-1 checkpoints (which load
+with it). See docs/laser_variants.md, "Bounded decoder".
+
 Variants (Sec. V-A "Ablations"; REFERENCE.md gives the reading of the paper's typo):
     name   conditioned  dynamics  variational   b_rec  b_dyn  b_KL
     CDVAE  yes          yes       yes           1      1      0.01   (= LASER)
@@ -47,7 +58,9 @@ from tqdm import tqdm
 
 from laser_lib.data import TransitionDataset
 
-FORMAT = "laser-model/1"
+FORMAT = "laser-model/2"  # /2 adds the action box buffers and the bounded decoder (decoder_output)
+LEGACY_FORMATS = ("laser-model/1",)  # loaded with decoder_output="linear": their own numbers
+DECODER_OUTPUTS = ("tanh", "linear")
 _CKPT_KEYS = ("config", "action_dim", "robot_state_dim", "task", "state_dict")
 LOG_STD_RANGE = (-10.0, 2.0)  # clamp of the encoder's log sigma, keeps exp() finite
 # Normaliser std floor: near-constant dims (e.g. a quaternion component) would otherwise turn
@@ -102,10 +115,15 @@ class LaserConfig:
     # training actions' mu, per dim (plus BOX_MARGIN): the policy explores where the data lives,
     # for variational and plain autoencoders alike (AEs have no prior to take a box from). Ours.
     latent_box_quantile: float = 0.005
+    # D's output layer: "tanh" bounds a_hat to the action box in action units (module docstring);
+    # "linear" is the unbounded standardised output of format-1 checkpoints. Ours.
+    decoder_output: str = "tanh"
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
             raise ValueError(f"unknown variant {self.variant!r}; valid: {list(VARIANTS)}")
+        if self.decoder_output not in DECODER_OUTPUTS:
+            raise ValueError(f"decoder_output must be one of {DECODER_OUTPUTS}, got {self.decoder_output!r}")
         self.hidden_sizes = tuple(int(h) for h in self.hidden_sizes)
         for name in ("latent_dim", "epochs", "batch_size"):
             if int(getattr(self, name)) < 1:
@@ -145,6 +163,26 @@ def _mlp(n_in: int, hidden: tuple[int, ...], n_out: int) -> nn.Sequential:
     return nn.Sequential(*layers, nn.Linear(n_in, n_out))
 
 
+def _reexpress_inputs(layer: nn.Linear, blocks: list[tuple[tuple[torch.Tensor, torch.Tensor], ...]]) -> None:
+    """Re-express the first columns of ``layer`` (one block per normalised input, in order:
+    ((old_mean, old_std), (new_mean, new_std))) in the new units; see Laser.refit_normalisers."""
+    start = 0
+    for (m_old, s_old), (m_new, s_new) in blocks:
+        cols = slice(start, start + len(m_old))
+        w = layer.weight[:, cols]
+        layer.bias.add_(w @ ((m_new - m_old) / s_old))
+        layer.weight[:, cols] = w * (s_new / s_old)
+        start += len(m_old)
+
+
+def _rescale_output(layer: nn.Linear, scale: torch.Tensor, shift: torch.Tensor | None) -> None:
+    """Output row i of ``layer`` -> scale_i * row_i (+ shift_i on the bias)."""
+    layer.weight.mul_(scale[:, None])
+    layer.bias.mul_(scale)
+    if shift is not None:
+        layer.bias.add_(shift)
+
+
 def _rows(x: Any, dim: int, name: str) -> tuple[np.ndarray, bool]:
     """(x as float32 (N, dim), was_single_row); ValueError naming expected vs got shape."""
     arr = np.asarray(x, dtype=np.float32)
@@ -155,15 +193,28 @@ def _rows(x: Any, dim: int, name: str) -> tuple[np.ndarray, bool]:
     return (arr[None] if arr.ndim == 1 else arr), arr.ndim == 1
 
 
+def _box(low: Any, high: Any, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The action box as two float32 (dim,) tensors; ValueError unless finite with low < high."""
+    lo, hi = (np.array(np.broadcast_to(np.asarray(x, np.float64), (dim,))) for x in (low, high))
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (lo < hi).all()):
+        raise ValueError(f"action box needs finite action_low < action_high, got {lo} and {hi}")
+    return torch.as_tensor(lo, dtype=torch.float32), torch.as_tensor(hi, dtype=torch.float32)
+
+
 class Laser(nn.Module):
-    """Encoder, decoder and latent transition of one LASER variant, with its normalisers."""
+    """Encoder, decoder and latent transition of one LASER variant, with its normalisers.
+
+    ``action_low`` / ``action_high`` (scalars or (d_a,)): the env's action box, which the
+    "tanh" decoder cannot leave; [-1, 1], the Box of every task here, by default.
+    """
 
     def __init__(self, config: LaserConfig, action_dim: int, robot_state_dim: int,
-                 task: str | None = None) -> None:
+                 task: str | None = None, action_low: Any = -1.0, action_high: Any = 1.0) -> None:
         super().__init__()
         if action_dim < 1 or robot_state_dim < 1:
             raise ValueError(f"dims must be >= 1, got action_dim={action_dim}, "
                              f"robot_state_dim={robot_state_dim}")
+        box_low, box_high = _box(action_low, action_high, int(action_dim))
         self.config, self.variant = config, VARIANTS[config.variant]
         self.action_dim, self.robot_state_dim = int(action_dim), int(robot_state_dim)
         self.latent_dim, self.task = int(config.latent_dim), task
@@ -179,6 +230,8 @@ class Laser(nn.Module):
             self.register_buffer(f"{name}_mean", torch.zeros(dim))
             self.register_buffer(f"{name}_std", torch.ones(dim))
         self.register_buffer("normalisers_fitted", torch.tensor(False))
+        self.register_buffer("action_low", box_low)
+        self.register_buffer("action_high", box_high)
         self.register_buffer("latent_low", torch.full((self.latent_dim,), -PRIOR_BOX))
         self.register_buffer("latent_high", torch.full((self.latent_dim,), PRIOR_BOX))
 
@@ -198,9 +251,18 @@ class Laser(nn.Module):
         mu, log_std = self.encoder(x).chunk(2, dim=-1)
         return mu, log_std.clamp(*LOG_STD_RANGE)
 
-    def _decode_n(self, s_n: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
-        """Normalised s_r, latent z -> normalised action."""
+    def _decode_raw(self, s_n: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """Normalised s_r, latent z -> D's last layer before the output map of ``_decode_a``."""
         return self.decoder(torch.cat([s_n, z], -1) if self.variant.conditioned else z)
+
+    def _decode_a(self, s_n: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """Normalised s_r, latent z -> a_hat in ORIGINAL action units; inside the action box for
+        decoder_output="tanh" (squashed in action units, see the module docstring)."""
+        raw = self._decode_raw(s_n, z)
+        if self.config.decoder_output == "linear":
+            return raw * self.action_std + self.action_mean
+        centre, half = (self.action_high + self.action_low) / 2, (self.action_high - self.action_low) / 2
+        return centre + half * torch.tanh(raw)
 
     def _transition_n(self, s_n: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         """Normalised s_r, z -> normalised s_r' predicted as s_r + delta."""
@@ -213,11 +275,12 @@ class Laser(nn.Module):
         For unconditioned variants robot_state_t is ignored (it may be None).
         """
         s_n = self._norm_s(robot_state_t) if self.variant.conditioned else None
-        return self._decode_n(s_n, z_t) * self.action_std + self.action_mean
+        return self._decode_a(s_n, z_t)
 
     def loss_terms(self, s: torch.Tensor, a: torch.Tensor, s_next: torch.Tensor,
                    generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
-        """Eq. 4 and its terms for a batch: {"loss", "rec", "dyn", "kl"}, scalar tensors.
+        """Eq. 4 and its terms for a batch: {"loss", "rec", "dyn", "kl"}, scalar tensors, and
+        "kl_dims" (k,), the batch-mean KL of each latent dim (it sums to "kl").
 
         s (B, d_r), a (B, d_a), s_next (B, d_r) in original units; the terms are computed in
         normalised units, summed over dims and averaged over the batch. ``generator`` draws the
@@ -228,13 +291,16 @@ class Laser(nn.Module):
         if self.variant.variational:  # reparameterisation trick (Kingma & Welling)
             eps = torch.randn(mu.shape, generator=generator).to(mu.device)
             z = mu + log_std.exp() * eps
-            kl = 0.5 * (mu.pow(2) + (2 * log_std).exp() - 1 - 2 * log_std).sum(-1).mean()  # Eq. 3
+            kl_dims = 0.5 * (mu.pow(2) + (2 * log_std).exp() - 1 - 2 * log_std).mean(0)  # Eq. 3
         else:
-            z, kl = mu, torch.zeros((), device=mu.device)
-        rec = (a_n - self._decode_n(s_n, z)).pow(2).sum(-1).mean()  # Eq. 1
+            z, kl_dims = mu, torch.zeros(self.latent_dim, device=mu.device)
+        kl = kl_dims.sum()
+        # Eq. 1 on the standardised error of a_hat decoded in action units (bounded decoder).
+        rec = ((a - self._decode_a(s_n, z)) / self.action_std).pow(2).sum(-1).mean()
         dyn = (sn_n - self._transition_n(s_n, z)).pow(2).sum(-1).mean()  # Eq. 2
         b_rec, b_dyn, b_kl = self.config.betas
-        return {"loss": b_rec * rec + b_dyn * dyn + b_kl * kl, "rec": rec, "dyn": dyn, "kl": kl}
+        return {"loss": b_rec * rec + b_dyn * dyn + b_kl * kl, "rec": rec, "dyn": dyn, "kl": kl,
+                "kl_dims": kl_dims}
 
     # ------------------------------------------------------------------ training
     def _as_dataset(self, dataset: TransitionDataset | Mapping[str, Any]) -> TransitionDataset:
@@ -267,6 +333,36 @@ class Laser(nn.Module):
             getattr(self, f"{name}_std").copy_(torch.as_tensor(np.maximum(x64.std(0), STD_FLOOR)))
         self.normalisers_fitted.fill_(True)
 
+    @torch.no_grad()
+    def refit_normalisers(self, dataset: TransitionDataset | Mapping[str, Any]) -> None:
+        """Refresh the a / s_r normalisers from new data WITHOUT changing what the model computes.
+
+        The new mean/std (as ``fit_normalisers``) replace the old ones and the layers that read or
+        write normalised units are re-expressed in the new units: for x_n = (x - m) / s, a first
+        layer W x_n + b equals W' x_n' + b' with W' = W s' / s (per input column) and
+        b' = b + W (m' - m) / s; T's output delta (normalised s_r) is scaled by s / s'; the
+        "linear" decoder's output row by s_a / s_a', shifted by (m_a - m_a') / s_a'. E, D and T
+        therefore give the same mu, sigma, a_hat and s_r'_hat as before (up to float rounding):
+        the latent space and its box stay where they were, while Eq. 1-2 weigh dims by the new
+        data's spread (the online LASER refreshes them on a schedule, laser_lib/online.py).
+        """
+        if not bool(self.normalisers_fitted):
+            return self.fit_normalisers(dataset)
+        old = {n: (getattr(self, f"{n}_mean").clone(), getattr(self, f"{n}_std").clone())
+               for n in ("action", "state")}
+        self.fit_normalisers(dataset)
+        new = {n: (getattr(self, f"{n}_mean"), getattr(self, f"{n}_std")) for n in ("action", "state")}
+        cond = self.variant.conditioned
+        enc_in = ["action"] + (["state"] if cond else [])
+        _reexpress_inputs(self.encoder[0], [(old[n], new[n]) for n in enc_in])
+        if cond:
+            _reexpress_inputs(self.decoder[0], [(old["state"], new["state"])])
+        _reexpress_inputs(self.transition[0], [(old["state"], new["state"])])
+        _rescale_output(self.transition[-1], old["state"][1] / new["state"][1], None)
+        if self.config.decoder_output == "linear":
+            (m_a, s_a), (m_new, s_new) = old["action"], new["action"]
+            _rescale_output(self.decoder[-1], s_a / s_new, (m_a - m_new) / s_new)
+
     def fit(self, dataset: TransitionDataset | Mapping[str, Any]) -> pd.DataFrame:
         """Train on (s_r, a, s_r') with Adam; return the history, one row per epoch and split.
 
@@ -281,6 +377,7 @@ class Laser(nn.Module):
         train, val = ds.split(cfg.val_fraction, cfg.seed)
         if len(train) == 0:
             raise ValueError("no training rows")
+        self.check_actions_in_box(ds.action)
         if not bool(self.normalisers_fitted):
             self.fit_normalisers(train)
         gen = torch.Generator().manual_seed(cfg.seed)
@@ -309,6 +406,16 @@ class Laser(nn.Module):
         self.eval()
         self.fit_latent_box(train)
         return pd.DataFrame(rows, columns=["epoch", "split", "loss", "rec", "dyn", "kl", "r2"])
+
+    def check_actions_in_box(self, action: np.ndarray) -> None:
+        """ValueError if a "tanh" decoder is asked to learn actions (N, d_a) it cannot output."""
+        if self.config.decoder_output != "tanh":
+            return
+        lo, hi = (b.cpu().numpy() for b in (self.action_low, self.action_high))
+        out = np.nonzero(((action < lo) | (action > hi)).any(axis=1))[0]
+        if len(out):
+            raise ValueError(f"action: {len(out)} rows outside the action box [{lo}, {hi}] of the "
+                             f"bounded decoder, first row {int(out[0])}: {action[out[0]]}")
 
     def fit_latent_box(self, dataset: TransitionDataset | Mapping[str, Any]) -> None:
         """Set the latent action box from the encoded data: per dim, the [q, 1-q] quantiles of mu
@@ -340,7 +447,8 @@ class Laser(nn.Module):
         self.eval()
         terms = self.loss_terms(*self._tensors(ds), generator=gen)
         self._check_finite(terms, epoch)
-        return {**{k: v.item() for k, v in terms.items()}, "r2": self.reconstruction_r2(ds)}
+        scalars = {k: terms[k].item() for k in ("loss", "rec", "dyn", "kl")}
+        return {**scalars, "r2": self.reconstruction_r2(ds)}
 
     # ------------------------------------------------------------------ numpy API
     def _to_t(self, x: np.ndarray) -> torch.Tensor:
@@ -445,7 +553,7 @@ class Laser(nn.Module):
         except (RuntimeError, EOFError, pickle.UnpicklingError) as err:
             raise ValueError(f"{path}: not a readable LASER checkpoint ({err})") from None
         fmt = ckpt.get("format") if isinstance(ckpt, dict) else None
-        if fmt != FORMAT:
+        if fmt != FORMAT and fmt not in LEGACY_FORMATS:
             raise ValueError(f"{path}: checkpoint format {fmt!r} is not {FORMAT!r}")
         missing = sorted(set(_CKPT_KEYS) - set(ckpt))
         if missing:
@@ -456,7 +564,13 @@ class Laser(nn.Module):
         known = {f.name for f in dataclasses.fields(LaserConfig)}
         if set(ckpt["config"]) - known:
             raise ValueError(f"{path}: unknown config keys {sorted(set(ckpt['config']) - known)}")
-        model = cls(LaserConfig(**ckpt["config"]), ckpt["action_dim"], ckpt["robot_state_dim"],
+        config = dict(ckpt["config"])
+        if fmt in LEGACY_FORMATS:  # unbounded decoder, no stored box: the default box is unused
+            config["decoder_output"] = "linear"
+        model = cls(LaserConfig(**config), ckpt["action_dim"], ckpt["robot_state_dim"],
                     task=ckpt["task"])
-        model.load_state_dict(ckpt["state_dict"])
+        state = dict(ckpt["state_dict"])
+        if fmt in LEGACY_FORMATS:
+            state.update(action_low=model.action_low, action_high=model.action_high)
+        model.load_state_dict(state)
         return model.eval()

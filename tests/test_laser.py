@@ -4,11 +4,14 @@ Synthetic data (seeded): s_r ~ N(0, I_8); task coordinates c ~ U(-1, 1)^2; the a
 a = A(s_r) c + 0.01 noise in R^7 with a state-dependent embedding A(s_r) = A0 + sum_k s_r[k] A_k
 (A0 ~ N(0, 1), A_k ~ N(0, 0.3^2)), so the 2-D plane the actions lie in moves with s_r; and
 s_r' = s_r + B c + 0.01 noise. A state-conditioned decoder needs only the 2 coordinates; an
-unconditioned one must cover the union of planes (7-D) with 4 latents.
+unconditioned one must cover the union of planes (7-D) with 4 latents. The actions are not in
+[-1, 1], so every model here gets the action box BOX that encloses them (the bounded decoder
+refuses data outside its box).
 """
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +20,7 @@ import pytest
 import torch
 
 from laser_lib.data import TransitionDataset
-from laser_lib.laser import VARIANTS, Laser, LaserConfig, VariantSpec
+from laser_lib.laser import FORMAT, VARIANTS, Laser, LaserConfig, VariantSpec
 
 torch.set_num_threads(1)
 
@@ -26,6 +29,15 @@ D_R, D_A, LATENT = 8, 7, 4
 # than LaserConfig's defaults so that 50 epochs on 20k rows converge in seconds on one core.
 FIT = dict(latent_dim=LATENT, hidden_sizes=(128, 128), learning_rate=2e-3, epochs=50,
            batch_size=256, progress=False, seed=0)
+# Action box of the synthetic task: |a_i| <= sum_j |A(s_r)_ij| + noise is unbounded in s_r, so the
+# box is set from the data (both splits, 5% wider) rather than from a formula.
+BOX: dict[str, np.ndarray] = {}
+
+
+def model(variant: str = "CDVAE", **changes) -> Laser:
+    """A Laser on the synthetic task (needs the ``data`` fixture to have set BOX)."""
+    return Laser(LaserConfig(**dict(FIT, variant=variant, **changes)), D_A, D_R,
+                 action_low=BOX["low"], action_high=BOX["high"])
 
 
 def synthetic(n: int, rng: np.random.Generator, params: dict) -> TransitionDataset:
@@ -44,7 +56,10 @@ def data() -> dict[str, TransitionDataset]:
     rng = np.random.default_rng(0)
     params = {"A0": rng.standard_normal((D_A, 2)), "Ak": 0.3 * rng.standard_normal((D_R, D_A, 2)),
               "B": 0.7 * rng.standard_normal((D_R, 2))}
-    return {"train": synthetic(20_000, rng, params), "test": synthetic(5_000, rng, params)}
+    out = {"train": synthetic(20_000, rng, params), "test": synthetic(5_000, rng, params)}
+    reach = 1.05 * np.abs(np.concatenate([out["train"].action, out["test"].action])).max(0)
+    BOX.update(low=-reach, high=reach)
+    return out
 
 
 @pytest.fixture(scope="session")
@@ -52,7 +67,7 @@ def fitted(data) -> dict[str, Laser]:
     """CDVAE (LASER) and DVAE (no state conditioning) fitted once with the same setup."""
     models = {}
     for variant in ("CDVAE", "DVAE"):
-        models[variant] = Laser(LaserConfig(variant=variant, **FIT), D_A, D_R)
+        models[variant] = model(variant)
         models[variant].history = models[variant].fit(data["train"])
     return models
 
@@ -142,40 +157,41 @@ def test_save_load_round_trip(fitted, data, tmp_path):  # (e)
 
 def test_same_seed_same_history(data):  # (f)
     small = data["train"].subset(np.arange(2_000))
-    histories = [Laser(LaserConfig(**dict(FIT, epochs=2, hidden_sizes=(32, 32), seed=s)), D_A, D_R)
-                 .fit(small) for s in (3, 3, 4)]
+    histories = [model(epochs=2, hidden_sizes=(32, 32), seed=s).fit(small) for s in (3, 3, 4)]
     pd.testing.assert_frame_equal(histories[0], histories[1])
     assert not histories[0]["loss"].equals(histories[2]["loss"])
 
 
 def test_loss_terms_follow_eq4(data):
     """Recompute Eqs. 1-4 by hand on one batch (normalised units, sum over dims, batch mean)."""
-    cfg = LaserConfig(**dict(FIT, hidden_sizes=(16,), beta_rec=2.0, beta_dyn=3.0, beta_kl=0.5))
-    model = Laser(cfg, D_A, D_R)
-    model.fit_normalisers(data["train"])
+    model_ = model(hidden_sizes=(16,), beta_rec=2.0, beta_dyn=3.0, beta_kl=0.5)
+    model_.fit_normalisers(data["train"])
     batch = data["train"].subset(np.arange(64))
     s, a, s1 = (torch.as_tensor(x) for x in (batch.robot_state, batch.action,
                                              batch.next_robot_state))
-    terms = model.loss_terms(s, a, s1, generator=torch.Generator().manual_seed(5))
+    terms = model_.loss_terms(s, a, s1, generator=torch.Generator().manual_seed(5))
+    m = model_
     with torch.no_grad():
-        s_n = (s - model.state_mean) / model.state_std
-        a_n = (a - model.action_mean) / model.action_std
-        mu, log_std = model.encoder(torch.cat([a_n, s_n], 1)).chunk(2, 1)
+        s_n = (s - m.state_mean) / m.state_std
+        a_n = (a - m.action_mean) / m.action_std
+        mu, log_std = m.encoder(torch.cat([a_n, s_n], 1)).chunk(2, 1)
         z = mu + log_std.exp() * torch.randn(mu.shape, generator=torch.Generator().manual_seed(5))
-        rec = ((a_n - model.decoder(torch.cat([s_n, z], 1))) ** 2).sum(1).mean()
-        s1_n = (s1 - model.state_mean) / model.state_std
-        dyn = ((s1_n - s_n - model.transition(torch.cat([s_n, z], 1))) ** 2).sum(1).mean()
-        kl = (0.5 * (mu ** 2 + log_std.exp() ** 2 - 1) - log_std).sum(1).mean()
-    for name, want in (("rec", rec), ("dyn", dyn), ("kl", kl)):
+        # bounded decoder: squashed into the box in action units, then standardised for Eq. 1
+        a_hat = torch.as_tensor(BOX["high"], dtype=torch.float32) * torch.tanh(m.decoder(torch.cat([s_n, z], 1)))
+        rec = (((a - a_hat) / m.action_std) ** 2).sum(1).mean()
+        s1_n = (s1 - m.state_mean) / m.state_std
+        dyn = ((s1_n - s_n - m.transition(torch.cat([s_n, z], 1))) ** 2).sum(1).mean()
+        kl_dims = (0.5 * (mu ** 2 + log_std.exp() ** 2 - 1) - log_std).mean(0)
+    for name, want in (("rec", rec), ("dyn", dyn), ("kl", kl_dims.sum()), ("kl_dims", kl_dims)):
         assert torch.allclose(terms[name], want, rtol=1e-5), name
-    assert torch.allclose(terms["loss"], 2 * rec + 3 * dyn + 0.5 * kl, rtol=1e-5)
+    assert torch.allclose(terms["loss"], 2 * rec + 3 * dyn + 0.5 * kl_dims.sum(), rtol=1e-5)
 
 
 def test_variant_without_d_does_not_train_transition(data):
-    model = Laser(LaserConfig(**dict(FIT, variant="CVAE", epochs=1, hidden_sizes=(16,))), D_A, D_R)
-    before = [p.detach().clone() for p in model.transition.parameters()]
-    history = model.fit(data["train"].subset(np.arange(1024)))
-    assert all(torch.equal(b, p) for b, p in zip(before, model.transition.parameters()))
+    model_ = model("CVAE", epochs=1, hidden_sizes=(16,))
+    before = [p.detach().clone() for p in model_.transition.parameters()]
+    history = model_.fit(data["train"].subset(np.arange(1024)))
+    assert all(torch.equal(b, p) for b, p in zip(before, model_.transition.parameters()))
     assert (history["dyn"] > 0).all()  # logged although weighted 0
 
 
@@ -188,7 +204,7 @@ def _small(data, **changes) -> dict[str, np.ndarray]:
 
 def test_bad_inputs_raise_naming_the_problem(fitted, data, tmp_path):  # (g)
     tiny = LaserConfig(**dict(FIT, epochs=1, hidden_sizes=(8,)))
-    model = Laser(tiny, D_A, D_R)
+    model = Laser(tiny, D_A, D_R, action_low=BOX["low"], action_high=BOX["high"])
     with pytest.raises(ValueError, match=r"action_dim mismatch: model expects 7, data has 6"):
         model.fit(_small(data, action=np.zeros((64, 6))))
     with pytest.raises(ValueError, match=r"robot_state_dim mismatch: model expects 8, data has 9"):
@@ -205,16 +221,23 @@ def test_bad_inputs_raise_naming_the_problem(fitted, data, tmp_path):  # (g)
     with pytest.raises(ValueError, match=r"z: expected shape \(N, 4\) or \(4,\), got \(3, 5\)"):
         fitted["CDVAE"].decode(np.zeros((3, D_R)), np.zeros((3, 5)))
     with pytest.raises(ValueError, match=r"model is for 'Wipe', data is 'synthetic'"):
-        Laser(tiny, D_A, D_R, task="Wipe").fit(data["train"].subset(np.arange(64)))
+        Laser(tiny, D_A, D_R, task="Wipe", action_low=BOX["low"], action_high=BOX["high"]).fit(
+            data["train"].subset(np.arange(64)))
+    with pytest.raises(ValueError, match=r"action: \d+ rows outside the action box .* first row \d+"):
+        Laser(tiny, D_A, D_R).fit(data["train"].subset(np.arange(64)))  # default box [-1, 1]
+    with pytest.raises(ValueError, match=r"action_low < action_high"):
+        Laser(tiny, D_A, D_R, action_low=1.0, action_high=-1.0)
+    with pytest.raises(ValueError, match=r"decoder_output must be one of"):
+        LaserConfig(decoder_output="sigmoid")
 
 
 def test_load_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="missing.pt"):
         Laser.load(tmp_path / "missing.pt")
     torch.save({"format": "laser-model/0"}, tmp_path / "old.pt")
-    with pytest.raises(ValueError, match=r"format 'laser-model/0' is not 'laser-model/1'"):
+    with pytest.raises(ValueError, match=r"format 'laser-model/0' is not 'laser-model/2'"):
         Laser.load(tmp_path / "old.pt")
-    torch.save({"format": "laser-model/1", "config": {}}, tmp_path / "partial.pt")
+    torch.save({"format": FORMAT, "config": {}}, tmp_path / "partial.pt")
     with pytest.raises(ValueError, match=r"lacks keys \['action_dim'"):
         Laser.load(tmp_path / "partial.pt")
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
@@ -223,11 +246,11 @@ def test_load_errors(tmp_path):
 
 
 def test_non_finite_loss_raises_floating_point_error(data):
-    model = Laser(LaserConfig(**dict(FIT, epochs=1, hidden_sizes=(8,))), D_A, D_R)
-    with torch.no_grad():
-        model.decoder[-1].bias.fill_(float("inf"))
+    model_ = model(epochs=1, hidden_sizes=(8,))
+    with torch.no_grad():  # tanh(inf) is finite: a NaN weight makes the decoder's output NaN
+        model_.decoder[-1].bias.fill_(float("nan"))
     with pytest.raises(FloatingPointError, match=r"non-finite rec loss .* at epoch 1"):
-        model.fit(data["train"].subset(np.arange(256)))
+        model_.fit(data["train"].subset(np.arange(256)))
 
 
 # ------------------------------------------------------------------------------ API
@@ -267,9 +290,66 @@ def test_unconditioned_variant_ignores_robot_state(fitted, data):
 
 
 def test_autoencoder_variant_is_deterministic(data):
-    model = Laser(LaserConfig(**dict(FIT, variant="CDAE", epochs=1, hidden_sizes=(16,))), D_A, D_R)
-    model.fit(data["train"].subset(np.arange(512)))
-    _, std = model.encode(data["test"].action[:10], data["test"].robot_state[:10])
+    model_ = model("CDAE", epochs=1, hidden_sizes=(16,))
+    model_.fit(data["train"].subset(np.arange(512)))
+    _, std = model_.encode(data["test"].action[:10], data["test"].robot_state[:10])
     assert np.all(std == 0)
-    act = model.latent_activity(data["test"].subset(np.arange(500)))
+    act = model_.latent_activity(data["test"].subset(np.arange(500)))
     assert act["mean_kl"].isna().all() and act["active"].any()
+
+
+# ------------------------------------------------------------------------------ bounded decoder
+def test_tanh_decoder_cannot_leave_the_action_box(data):
+    """Whatever z and weights, a_hat stays in the box; the unbounded "linear" output does not."""
+    z = 1e3 * np.random.default_rng(2).standard_normal((256, LATENT)).astype(np.float32)
+    s = data["test"].robot_state[:256]
+    outside = {}
+    for output in ("tanh", "linear"):
+        m = model(hidden_sizes=(16,), decoder_output=output)
+        m.fit_normalisers(data["train"])
+        with torch.no_grad():
+            for layer in m.decoder[::2]:
+                layer.weight.mul_(50.0)  # a decoder driven far from its data, as by a bad actor loss
+        a_hat = m.decode(s, z)
+        outside[output] = np.mean((a_hat < BOX["low"]) | (a_hat > BOX["high"]))
+    assert outside["tanh"] == 0.0
+    assert outside["linear"] > 0.5  # the same weights without the squash leave the box
+
+
+def test_refit_normalisers_keeps_what_the_model_computes(fitted, data):
+    """New data with other mean/std: the buffers change, mu / sigma / a_hat / s_r' do not."""
+    test = data["test"].subset(np.arange(500))
+    for variant, output in (("CDVAE", "tanh"), ("CDVAE", "linear"), ("DVAE", "tanh")):
+        if output == "tanh":  # trained weights
+            m = copy.deepcopy(fitted[variant])
+        else:  # the format-1 output layer, untrained
+            m = model(variant, hidden_sizes=(32, 32), decoder_output=output)
+            m.fit_normalisers(data["train"])
+        mu, std = m.encode(test.action, test.robot_state)
+        before = (mu, std, m.decode(test.robot_state, mu), m.predict_next_robot_state(test.robot_state, mu))
+        shifted = {k: v.copy() for k, v in test.arrays().items()}
+        for key in ("robot_state", "next_robot_state"):  # both share the s_r normaliser
+            shifted[key] = 0.3 * shifted[key] + 2.0
+        shifted["action"] = 0.5 * shifted["action"] + 0.1 * BOX["high"]
+        means = (m.action_mean.clone(), m.state_std.clone())
+        m.refit_normalisers(shifted)
+        assert not torch.allclose(means[0], m.action_mean) and not torch.allclose(means[1], m.state_std)
+        after = (*m.encode(test.action, test.robot_state), m.decode(test.robot_state, mu),
+                 m.predict_next_robot_state(test.robot_state, mu))
+        for name, b, a in zip(("mu", "sigma", "a_hat", "s_r'"), before, after):
+            np.testing.assert_allclose(a, b, rtol=1e-3, atol=1e-4, err_msg=f"{variant} {output}: {name}")
+
+
+def test_format_1_checkpoint_loads_with_its_unbounded_decoder(data, tmp_path):
+    """Checkpoints written before the bounded decoder decode as they did (legacy results)."""
+    m = model(hidden_sizes=(16,), decoder_output="linear")
+    m.fit_normalisers(data["train"])
+    ckpt = torch.load(m.save(tmp_path / "new.pt"), weights_only=True)
+    config = {k: v for k, v in ckpt["config"].items() if k != "decoder_output"}
+    state = {k: v for k, v in ckpt["state_dict"].items() if k not in ("action_low", "action_high")}
+    torch.save(dict(ckpt, format="laser-model/1", config=config, state_dict=state), tmp_path / "old.pt")
+    old = Laser.load(tmp_path / "old.pt")
+    z = np.random.default_rng(3).standard_normal((20, LATENT)).astype(np.float32)
+    assert old.config.decoder_output == "linear"
+    np.testing.assert_array_equal(old.decode(data["test"].robot_state[:20], z),
+                                  m.decode(data["test"].robot_state[:20], z))
