@@ -44,7 +44,9 @@ from laser_lib.vecenv import OverlappedUpdates
 CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps", "return_mean",
                  "return_std", "success_rate", "episodes", "wall_s",
                  # online LASER only (NaN otherwise): mean LASER loss terms since the last evaluation
-                 "laser_rec", "laser_dyn", "laser_kl"]
+                 # and the space's health (OnlineLaserSAC.pop_laser_log, laser_lib/online.py)
+                 "laser_rec", "laser_dyn", "laser_kl", "laser_kl_dims", "laser_edge_frac",
+                 "laser_box_halfwidth", "laser_refit_shift"]
 # original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")

@@ -133,6 +133,8 @@ class OnlineConfig(RunConfig):
     laser_starts: int = 2_000  # env steps before the first LASER update (online.OnlineConfig)
     laser_every: int = 4  # policy gradient steps between LASER update phases
     laser_steps: int = 1  # LASER gradient steps per phase
+    laser_warmup_steps: int = 500  # LASER steps on the warm-up data before the latent box is first fitted
+    laser_refit_every: int = 10_000  # env steps between refits of LASER's normalisers and latent box (0: once)
 
     def __post_init__(self) -> None:
         if self.variant not in ("original", "online", "online_nograd"):
@@ -199,7 +201,8 @@ def run_online(cfg: OnlineConfig) -> dict[str, Any]:
     if cfg.variant == "original":
         return {"curve": train(cfg.train_config(action_space="original", variant="original"), resume=True)}
     online = {"latent_dim": cfg.latent_dim, "laser_starts": cfg.laser_starts, "laser_every": cfg.laser_every,
-              "laser_steps": cfg.laser_steps, "decoder_grad": cfg.variant == "online"}
+              "laser_steps": cfg.laser_steps, "decoder_grad": cfg.variant == "online",
+              "laser_warmup_steps": cfg.laser_warmup_steps, "refit_every": cfg.laser_refit_every}
     tcfg = cfg.train_config(action_space="online", variant=cfg.variant, online=online)
     return {"curve": train(tcfg, resume=True)}
 

@@ -7,17 +7,25 @@ decoder during policy training iterations." LASER is trained with Eq. 4 on (s_r,
 policy's own replay buffer, alternating with policy updates. Here, with s_r = obs[..., :d_r]:
 
     actor     u ~ tanh(N(mu(s), sigma(s)))              (N, k), the latent Gaussian of the policy
-              z = low + (u + 1) / 2 * (high - low)       (N, k), the fixed latent box [-3, 3]^k
-              a = clamp_st(D(s_r, z), -1, 1)             (N, d_a), original units, sent to the env
+              z = low + (u + 1) / 2 * (high - low)       (N, k), LASER's latent box (fitted, below)
+              a = D(s_r, z)                              (N, d_a), original units, sent to the env;
+                                                         inside [-1, 1] by D's tanh output layer
     critics   Q(s, a) on ORIGINAL actions, as in standard SAC; the replay buffer stores a
     LASER     Laser.loss_terms(s_r, a, s_r') on replay batches (Eqs. 1-4); the SAME Laser module
-              (encoder, decoder D, transition T) is the one inside the actor: shared weights.
+              (encoder, decoder D, transition T, normalisers, latent box) is the one inside the
+              actor: shared weights, and the box the policy acts in is the one saved with it.
 
 Schedule (``OnlineConfig``; the paper gives none, all ours): SAC's warm-up (learning_starts) acts
-uniformly in the original space, which gives LASER its first data. From ``laser_starts`` env steps
-on, before every ``laser_every``-th policy gradient step, ``laser_steps`` LASER gradient steps run
-on replay batches. At the first LASER phase the normalisers are fitted once on the whole replay
-buffer and then kept fixed, so the space does not drift because its units change.
+uniformly in the original space, which gives LASER its first data. At the first LASER phase (from
+``laser_starts`` env steps on, before the first policy update) the normalisers are fitted on the
+replay buffer, ``laser_warmup_steps`` Eq. 4 steps train LASER on it, and the latent box is fitted
+to the encoder's means as the offline space's is (``Laser.fit_latent_box``), so the policy first
+acts where the decoder has seen data. Then before every ``laser_every``-th policy gradient step
+``laser_steps`` LASER steps run on replay batches, and every ``refit_every`` env steps the
+normalisers and the box are refitted on the newest ``box_window`` replay rows. The normaliser
+refit is function-preserving (``Laser.refit_normalisers``: E, D, T are re-expressed in the new
+units), so it changes how Eq. 1-2 weigh dims, never the decoded actions; the box refit does move
+the policy's map u -> z, by how much is logged (``laser_refit_shift``, below).
 
 Entropy: SAC's entropy term is computed on the latent Gaussian (log-prob of the tanh-squashed
 latent sample u), not on the decoded action: D maps k latent dims into d_a > k action dims, so the
@@ -28,11 +36,20 @@ Decoder gradient (``decoder_grad``): True (the paper) puts D's parameters in the
 so actor-loss gradients update D as well as the LASER loss does. False (ablation) decodes with D's
 parameters frozen: gradients still flow through D to the latent head, D only learns from Eq. 4.
 
-Bounding: ``clamp_st`` clips to [-1, 1] in the forward pass (exactly what LatentActionWrapper does
-when this LASER later drives a transfer task offline-style) and passes the gradient straight
-through; a plain clamp would give saturated action dims zero actor gradient, and tanh would make
-the env action differ from the D(s_r, z) that Eq. 1 trains. The replay buffer (LASER's data) only
-ever holds clipped, in-bound actions, which pulls D back inside the box.
+Bounding: D's output layer is a tanh in action units (``LaserConfig.decoder_output = "tanh"``,
+laser_lib/laser.py), so the action the env gets IS the D(s_r, z) that Eq. 1 trains, no z or weights
+can put it outside [-1, 1], and the actor's gradient at the box's edge is dQ/da * (1 - tanh^2):
+small but non-zero and pointing inwards when Q says so. ``decoder_output = "linear"`` is the
+earlier design kept for comparison: an unbounded D with ``clamp_st`` (clip in the forward pass,
+identity gradient), whose actor gradient can push D's outputs ever further outside the box where
+the env clips them and Q no longer changes (the committed quick runs' laser_rec 249 -> 56,273).
+
+Logged per evaluation (``pop_laser_log``, curve.csv): laser_rec / laser_dyn / laser_kl (Eq. 1-3
+means over the LASER steps since the last evaluation, warm-up steps excluded), laser_kl_dims (the
+same KL per latent dim, ";"-joined), laser_edge_frac (share of the actor's decoded action entries
+within 1% of the box's edge, over its update batches), laser_box_halfwidth (mean half-width of
+the latent box now) and laser_refit_shift (mean |a_new - a_old| of the deterministic policy's
+actions on a replay batch caused by the box refits since the last evaluation; NaN if none).
 """
 
 from __future__ import annotations
@@ -59,6 +76,7 @@ from laser_lib.laser import PRIOR_BOX, Laser, LaserConfig
 from laser_lib.vecenv import OverlappedUpdates
 
 LASER_TERMS = ("rec", "dyn", "kl")
+EDGE_TOL = 0.01  # laser_edge_frac: an action entry within 1% of the box's half-width from its edge
 
 
 @dataclass
@@ -76,24 +94,34 @@ class OnlineConfig:
     laser_every: int = 4  # policy gradient steps between LASER phases (ours)
     laser_steps: int = 1  # LASER gradient steps per phase: 1 per 4 policy steps (ours)
     decoder_grad: bool = True  # actor-loss gradients also update D (paper); False = ablation
-    latent_half_width: float = PRIOR_BOX  # policy's latent box [-w, w]^k: +-3 sigma of the N(0, 1)
-    #   prior the KL term pulls the encoder to; fixed during training so the space does not shift
-    box_window: int = 50_000  # newest replay rows the saved LASER's latent box is fitted on (ours)
+    decoder_output: str = "tanh"  # D's output layer (LaserConfig.decoder_output): "tanh" stays in
+    #   the action box; "linear" = the earlier unbounded D behind a straight-through clamp
+    laser_warmup_steps: int = 500  # Eq. 4 steps on the warm-up data at the first LASER phase,
+    #   before the box is fitted and the policy acts through D (ours; ~1 s on one core)
+    fit_latent_box: bool = True  # fit the latent box to the encoder's means (as offline); False
+    #   keeps the prior box [-latent_half_width, latent_half_width]^k for the whole run
+    latent_half_width: float = PRIOR_BOX  # prior box until the first fit: +-3 sigma of N(0, 1)
+    refit_every: int = 10_000  # env steps between refits of normalisers and box; 0 = fit once
+    box_window: int = 50_000  # newest replay rows each refit uses (ours)
 
     def __post_init__(self) -> None:
         self.hidden_sizes = tuple(int(h) for h in self.hidden_sizes)
         for name in ("latent_dim", "batch_size", "laser_every", "laser_steps", "box_window"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.laser_starts < 0 or not self.latent_half_width > 0:
-            raise ValueError("laser_starts must be >= 0 and latent_half_width > 0")
-        self.laser_config(seed=0)  # validates variant, sizes and learning rate
+        for name in ("laser_starts", "laser_warmup_steps", "refit_every"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not self.latent_half_width > 0:
+            raise ValueError(f"latent_half_width must be > 0, got {self.latent_half_width}")
+        self.laser_config(seed=0)  # validates variant, sizes, learning rate and decoder_output
 
     def laser_config(self, seed: int) -> LaserConfig:
         """The ``LaserConfig`` of the online model (``seed`` seeds its weight init)."""
         return LaserConfig(variant=self.variant, latent_dim=self.latent_dim,
                            hidden_sizes=self.hidden_sizes, learning_rate=self.learning_rate,
-                           batch_size=self.batch_size, seed=seed, progress=False)
+                           batch_size=self.batch_size, seed=seed, progress=False,
+                           decoder_output=self.decoder_output)
 
 
 @contextmanager
@@ -118,12 +146,13 @@ class LatentLaserActor(Actor):
     """SAC actor = MLP head with a tanh-Gaussian over the k-dim latent -> LASER decoder D(s_r, z).
 
     ``forward`` / ``action_log_prob`` return ORIGINAL actions (N, d_a) in [-1, 1]; the log-prob
-    (N,) is that of the latent sample u (N, k) (see the module docstring for why).
+    (N,) is that of the latent sample u (N, k) (see the module docstring for why). The latent box
+    is LASER's own (``laser.latent_low`` / ``latent_high``), the one saved with it.
     """
 
     def __init__(self, observation_space: spaces.Space, action_space: spaces.Box,
                  net_arch: list[int], features_extractor: nn.Module, features_dim: int, *,
-                 laser: Laser, robot_state_dim: int, decoder_grad: bool, latent_half_width: float,
+                 laser: Laser, robot_state_dim: int, decoder_grad: bool,
                  **actor_kwargs: Any) -> None:
         if actor_kwargs.get("use_sde"):
             raise ValueError("online LASER does not support gSDE (use_sde=True)")
@@ -132,8 +161,6 @@ class LatentLaserActor(Actor):
                          features_extractor, features_dim, **actor_kwargs)
         self.original_action_space = action_space
         self.laser, self.robot_state_dim, self.decoder_grad = laser, robot_state_dim, decoder_grad
-        self.register_buffer("latent_low", torch.full((k,), -float(latent_half_width)))
-        self.register_buffer("latent_high", torch.full((k,), float(latent_half_width)))
 
     def policy_parameters(self) -> list[nn.Parameter]:
         """What the actor loss optimises: the head, plus D's weights when ``decoder_grad``."""
@@ -142,10 +169,12 @@ class LatentLaserActor(Actor):
 
     def decode_latent(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """Squashed latent u (N, k) in (-1, 1) and obs (N, d_o) -> action (N, d_a) in [-1, 1]."""
-        z = self.latent_low + (u + 1.0) * 0.5 * (self.latent_high - self.latent_low)
+        low, high = self.laser.latent_low, self.laser.latent_high
+        z = low + (u + 1.0) * 0.5 * (high - low)
         s_r = obs[..., : self.robot_state_dim].float()
         with nullcontext() if self.decoder_grad else _frozen(self.laser.decoder):
-            return clamp_st(self.laser.decode_torch(s_r, z))
+            a = self.laser.decode_torch(s_r, z)
+        return clamp_st(a) if self.laser.config.decoder_output == "linear" else a
 
     def latent_action_log_prob(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Sampled latent u (N, k) in (-1, 1) and its tanh-Gaussian log-prob (N,)."""
@@ -179,10 +208,13 @@ class OnlineLaserPolicy(SACPolicy):
     def make_actor(self, features_extractor: nn.Module | None = None) -> LatentLaserActor:
         kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
         laser = Laser(self.online.laser_config(self.laser_seed), self.action_space.shape[0],
-                      self.robot_state_dim, task=self.task)
+                      self.robot_state_dim, task=self.task, action_low=self.action_space.low,
+                      action_high=self.action_space.high)
+        w = float(self.online.latent_half_width)
+        laser.latent_low.fill_(-w)  # the prior box until the first fit (OnlineConfig)
+        laser.latent_high.fill_(w)
         return LatentLaserActor(**kwargs, laser=laser, robot_state_dim=self.robot_state_dim,
-                                decoder_grad=self.online.decoder_grad,
-                                latent_half_width=self.online.latent_half_width).to(self.device)
+                                decoder_grad=self.online.decoder_grad).to(self.device)
 
     def _build(self, lr_schedule: Any) -> None:
         super()._build(lr_schedule)
@@ -192,6 +224,12 @@ class OnlineLaserPolicy(SACPolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         return dict(super()._get_constructor_parameters(), online=self.online, task=self.task,
                     robot_state_dim=self.robot_state_dim, laser_seed=self.laser_seed)
+
+
+def _empty_sums() -> dict[str, Any]:
+    """Accumulators of pop_laser_log: LASER terms, per-dim KL, edge counts, refit shifts."""
+    return {"rec": 0.0, "dyn": 0.0, "kl": 0.0, "kl_dims": 0.0, "n": 0, "edge": 0, "edge_n": 0,
+            "refit_shift": 0.0, "n_refits": 0}
 
 
 def _check_finite(name: str, value: torch.Tensor) -> None:
@@ -215,9 +253,11 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
                  task: str | None = None, robot_state_dim: int | None = None, **kwargs: Any) -> None:
         self.online = online if isinstance(online, OnlineConfig) else OnlineConfig(**(online or {}))
         self.task, self.robot_state_dim = task, robot_state_dim
-        self._laser_sums: dict[str, float] = {"rec": 0.0, "dyn": 0.0, "kl": 0.0, "n": 0}
+        self._laser_sums: dict[str, Any] = _empty_sums()
         self._since_laser = self.online.laser_every  # so a phase runs at the first chance
         self._n_laser_updates = 0
+        self._next_refit: int | None = None  # env steps of the next refit (None: not scheduled)
+        self._n_refits = 0
         super().__init__(policy, env, **kwargs)
 
     @property
@@ -265,39 +305,79 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
 
     # ---------------------------------------------------------------- LASER updates
     def _laser_phase(self) -> None:
-        """``laser_steps`` Eq. 4 steps on replay batches; normalisers fitted at the first one."""
+        """``laser_steps`` Eq. 4 steps on replay batches; the first phase first fits the space
+        (``_first_fit``), and a due refit (``refit_every``) runs before the steps."""
         if not bool(self.laser.normalisers_fitted):
-            self.laser.fit_normalisers(self._replay_rows())  # once: the space's units stay fixed
-        d_r = self.robot_state_dim
+            self._first_fit()
+        elif self._next_refit is not None and self.num_timesteps >= self._next_refit:
+            self._refit_space()
         for _ in range(self.online.laser_steps):
-            data = self.replay_buffer.sample(self.online.batch_size, env=self._vec_normalize_env)
-            terms = self.laser.loss_terms(data.observations[:, :d_r], data.actions,
-                                          data.next_observations[:, :d_r])
-            for name in (*LASER_TERMS, "loss"):
-                _check_finite(f"LASER {name}", terms[name])
-            self.laser_optimizer.zero_grad()
-            terms["loss"].backward()
-            self.laser_optimizer.step()
+            terms = self._laser_step()
             for name in LASER_TERMS:
                 self._laser_sums[name] += terms[name].item()
+            self._laser_sums["kl_dims"] = self._laser_sums["kl_dims"] + terms["kl_dims"].detach().cpu().numpy()
             self._laser_sums["n"] += 1
-        self._n_laser_updates += self.online.laser_steps
 
-    def pop_laser_log(self) -> dict[str, float]:
-        """Mean LASER rec/dyn/kl since the last call (NaN if no update happened); resets."""
-        sums, n = self._laser_sums, self._laser_sums["n"]
-        out = {f"laser_{k}": sums[k] / n if n else float("nan") for k in LASER_TERMS}
-        self._laser_sums = {"rec": 0.0, "dyn": 0.0, "kl": 0.0, "n": 0}
+    def _laser_step(self) -> dict[str, torch.Tensor]:
+        """One Eq. 4 gradient step of LASER on a replay batch; returns its loss terms."""
+        d_r = self.robot_state_dim
+        data = self.replay_buffer.sample(self.online.batch_size, env=self._vec_normalize_env)
+        terms = self.laser.loss_terms(data.observations[:, :d_r], data.actions,
+                                      data.next_observations[:, :d_r])
+        for name in (*LASER_TERMS, "loss"):
+            _check_finite(f"LASER {name}", terms[name])
+        self.laser_optimizer.zero_grad()
+        terms["loss"].backward()
+        self.laser_optimizer.step()
+        self._n_laser_updates += 1
+        return terms
+
+    def _first_fit(self) -> None:
+        """Normalisers from the replay buffer (the warm-up data), ``laser_warmup_steps`` Eq. 4
+        steps, then the latent box from the encoder's means (module docstring)."""
+        rows = self._replay_rows(self.online.box_window)
+        self.laser.fit_normalisers(rows)
+        for _ in range(self.online.laser_warmup_steps):
+            self._laser_step()  # not logged: the curve's LASER terms are those of the online phase
+        if self.online.fit_latent_box:
+            self.laser.fit_latent_box(rows)
+        every = self.online.refit_every
+        self._next_refit = self.num_timesteps + every if every else None
+
+    @torch.no_grad()
+    def _refit_space(self) -> None:
+        """Refit normalisers (function-preserving) and the latent box on the newest
+        ``box_window`` replay rows; log how far the box refit moved the policy's actions."""
+        rows = self._replay_rows(self.online.box_window)
+        self.laser.refit_normalisers(rows)
+        if self.online.fit_latent_box:
+            obs = self.replay_buffer.sample(self.online.batch_size, env=self._vec_normalize_env).observations
+            before = self.actor(obs, deterministic=True)
+            self.laser.fit_latent_box(rows)
+            shift = (self.actor(obs, deterministic=True) - before).abs().mean().item()
+            self._laser_sums["refit_shift"] += shift
+            self._laser_sums["n_refits"] += 1
+        self._n_refits += 1
+        self._next_refit = self.num_timesteps + self.online.refit_every
+
+    def pop_laser_log(self) -> dict[str, Any]:
+        """The LASER terms since the last call (NaN if none; module docstring); resets them."""
+        sums, n, n_refits = self._laser_sums, self._laser_sums["n"], self._laser_sums["n_refits"]
+        out: dict[str, Any] = {f"laser_{k}": sums[k] / n if n else float("nan") for k in LASER_TERMS}
+        out["laser_kl_dims"] = ";".join(f"{v:.4g}" for v in sums["kl_dims"] / n) if n else float("nan")
+        edge_n = sums["edge_n"]
+        out["laser_edge_frac"] = sums["edge"] / edge_n if edge_n else float("nan")
+        out["laser_box_halfwidth"] = float(((self.laser.latent_high - self.laser.latent_low) / 2).mean())
+        out["laser_refit_shift"] = sums["refit_shift"] / n_refits if n_refits else float("nan")
+        self._laser_sums = _empty_sums()
         return out
 
     def save_laser(self, path: str | Path) -> Path:
-        """Save the learned LASER (``Laser.save``) with its latent box fitted on the newest
-        ``box_window`` replay rows and its task, ready for ``TrainConfig(action_space="laser")``.
-        The model's own LASER is not modified (a copy is saved)."""
+        """Save the learned LASER (``Laser.save``) as the policy uses it (its normalisers and the
+        latent box the policy acts in) with its task, ready for ``TrainConfig(action_space=
+        "laser")``. The model's own LASER is not modified (a copy is saved)."""
         laser = copy.deepcopy(self.laser).eval()
         laser.task = self.task
-        if self.replay_buffer is not None and (self.replay_buffer.full or self.replay_buffer.pos):
-            laser.fit_latent_box(self._replay_rows(self.online.box_window))
         return laser.save(path)
 
     # ---------------------------------------------------------------- SAC updates
@@ -320,8 +400,14 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/n_laser_updates", self._n_laser_updates, exclude="tensorboard")
+        self.logger.record("train/n_laser_refits", self._n_refits, exclude="tensorboard")
         for key, values in logs.items():
             self.logger.record(f"train/{key}", float(np.mean(values)))
+
+    def _count_edge(self, actions: torch.Tensor) -> None:
+        """Add the actor's action entries (B, d_a) within EDGE_TOL of the [-1, 1] box's edge."""
+        self._laser_sums["edge"] += int((actions.abs() >= 1.0 - EDGE_TOL).sum())
+        self._laser_sums["edge_n"] += actions.numel()
 
     def _sac_step(self, gradient_step: int, batch_size: int) -> dict[str, float]:
         """One SAC gradient step as in SB3's SAC.train (entropy on the latent, finite checks)."""
@@ -329,6 +415,7 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         discounts = data.discounts if data.discounts is not None else self.gamma
         actions_pi, log_prob = self.actor.action_log_prob(data.observations)
         log_prob = log_prob.reshape(-1, 1)  # latent log-prob: (B, 1)
+        self._count_edge(actions_pi.detach())
         out: dict[str, float] = {}
         if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
             ent_coef = torch.exp(self.log_ent_coef.detach())

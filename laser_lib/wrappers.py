@@ -36,6 +36,16 @@ def check_laser_fits_task(laser: Any, task: str) -> None:
         raise ValueError(f"LASER robot_state_dim {laser.robot_state_dim} != {robot_state_dim(task)} of task {task!r}")
 
 
+def _check_box(laser: Any, space: gym.spaces.Box) -> None:
+    """ValueError if a bounded decoder's action box is not the env's (it could never reach, or
+    would overshoot, the env's bounds)."""
+    if getattr(laser.config, "decoder_output", "linear") != "tanh":
+        return
+    low, high = (b.cpu().numpy() for b in (laser.action_low, laser.action_high))
+    if not (np.allclose(low, space.low) and np.allclose(high, space.high)):
+        raise ValueError(f"LASER action box [{low}, {high}] is not the env's [{space.low}, {space.high}]")
+
+
 class LatentActionWrapper(gym.ActionWrapper):
     """Expose LASER's latent box as the action space of a task env.
 
@@ -46,6 +56,9 @@ class LatentActionWrapper(gym.ActionWrapper):
 
     Each step: ``a = clip(D(s_r, a_bar), low, high)`` with ``s_r`` the robot state of the last
     observation, then ``env.step(a)``. ``info["decoded_action"]`` holds ``a`` (original units).
+    A bounded LASER (decoder_output="tanh", laser_lib/laser.py) already decodes inside its action
+    box, which the constructor checks is the env's; the clip is a no-op for it and acts only for
+    format-1 checkpoints with their unbounded decoder.
     """
 
     def __init__(self, env: gym.Env, laser: Any):
@@ -55,6 +68,7 @@ class LatentActionWrapper(gym.ActionWrapper):
         if laser.action_dim != env.action_space.shape[0]:
             raise ValueError(f"LASER action_dim {laser.action_dim} != env action dim {env.action_space.shape[0]}")
         self.laser = laser
+        _check_box(laser, env.action_space)
         low, high = laser.latent_box()
         self.action_space = gym.spaces.Box(np.asarray(low, np.float32), np.asarray(high, np.float32), dtype=np.float32)
         self._obs: np.ndarray | None = None

@@ -23,6 +23,8 @@ profiles:
     sac_learning_starts: 50
     sac_buffer_size: 5000
     laser_starts: 50
+    laser_warmup_steps: 20
+    laser_refit_every: 100
   quick:
     # 4 runs x 10k steps; the LASER updates add ~20% to an SAC run's wall time.
     seeds: [0, 1]
@@ -30,6 +32,7 @@ profiles:
     eval_every: 2000
     eval_episodes: 3
     checkpoint_every: 5000
+    laser_refit_every: 2500  # 3 refits of LASER's normalisers and box within the 10k steps (paper: 10k)
   paper:
     seeds: [0, 1, 2, 3, 4]
     variant: [online, online_nograd]

@@ -1,4 +1,5 @@
-"""Online LASER (laser_lib.online): gradient flow, latent entropy, save/load, smoke runs."""
+"""Online LASER (laser_lib.online): gradient flow, the bounded decoder under the actor loss, the
+fitted and refitted space, latent entropy, save/load, smoke runs."""
 
 from __future__ import annotations
 
@@ -41,7 +42,9 @@ class ToyEnv(gym.Env):
 
 
 def toy_model(seed: int = 0, **online) -> OnlineLaserSAC:
-    cfg = OnlineConfig(latent_dim=K, hidden_sizes=(16, 16), batch_size=16, **online)
+    """A toy OnlineLaserSAC with 64 uniform transitions; no LASER warm-up unless asked for."""
+    cfg = OnlineConfig(latent_dim=K, hidden_sizes=(16, 16), batch_size=16,
+                       **{"laser_warmup_steps": 0, **online})
     model = OnlineLaserSAC("MlpPolicy", ToyEnv(), online=cfg, task=None, robot_state_dim=SR_DIM,
                            learning_starts=0, batch_size=16, policy_kwargs={"net_arch": [16, 16]},
                            seed=seed, device="cpu")
@@ -86,8 +89,14 @@ def test_laser_phase_trains_all_three_networks_and_is_logged():
     assert model._n_laser_updates == 6 and bool(model.laser.normalisers_fitted)
     assert all(not same(before[n], params_of(getattr(model.laser, n))) for n in before)
     log = model.pop_laser_log()
-    assert set(log) == {"laser_rec", "laser_dyn", "laser_kl"} and all(np.isfinite(list(log.values())))
-    assert all(np.isnan(v) for v in model.pop_laser_log().values())  # reset: none since
+    terms = ("laser_rec", "laser_dyn", "laser_kl", "laser_edge_frac", "laser_box_halfwidth")
+    assert set(log) == {*terms, "laser_kl_dims", "laser_refit_shift"} and set(log) <= set(agents.CURVE_COLUMNS)
+    assert all(np.isfinite(log[k]) for k in terms)
+    kl_dims = [float(v) for v in log["laser_kl_dims"].split(";")]
+    assert len(kl_dims) == K and np.isclose(sum(kl_dims), log["laser_kl"], rtol=1e-3)
+    again = model.pop_laser_log()  # reset: no update since, the box is still there
+    assert all(np.isnan(again[k]) for k in terms if k != "laser_box_halfwidth")
+    assert np.isnan(again["laser_kl_dims"]) and again["laser_box_halfwidth"] > 0
 
 
 def test_entropy_is_on_the_latent_gaussian():
@@ -130,8 +139,9 @@ def test_save_load_keeps_laser_its_optimiser_and_schedule(tmp_path):
     for a, b in zip(model.laser_optimizer.state.values(), loaded.laser_optimizer.state.values()):
         assert torch.equal(a["exp_avg"], b["exp_avg"]) and torch.equal(a["step"], b["step"])
     assert len(loaded.laser_optimizer.state) == len(model.laser_optimizer.state) > 0
-    assert (loaded._since_laser, loaded._n_laser_updates, loaded._laser_sums) == \
-        (model._since_laser, model._n_laser_updates, model._laser_sums)
+    assert (loaded._since_laser, loaded._n_laser_updates, loaded._next_refit, loaded._n_refits) == \
+        (model._since_laser, model._n_laser_updates, model._next_refit, model._n_refits)
+    np.testing.assert_equal(loaded._laser_sums, model._laser_sums)
     assert loaded.online == model.online and loaded.target_entropy == -K
     assert {id(p) for p in loaded.laser_optimizer.param_groups[0]["params"]} == \
         {id(p) for p in loaded.laser.parameters()}  # the optimiser steps the loaded LASER
@@ -146,7 +156,110 @@ def test_seed_changes_the_laser_log():
         model = toy_model(seed=seed, laser_starts=0)
         model.train(gradient_steps=3, batch_size=16)
         logs.append(model.pop_laser_log())
-    assert logs[0] == logs[1] and logs[0] != logs[2]
+    np.testing.assert_equal(logs[0], logs[1])  # NaN (no refit yet) counts as equal here
+    assert logs[0]["laser_rec"] != logs[2]["laser_rec"]
+
+
+def _drive(actor, obs: torch.Tensor, target: float, steps: int) -> list[torch.Tensor]:
+    """``steps`` actor-optimiser steps on the loss ||a - target||^2 (a stand-in critic whose best
+    action is ``target`` in every dim); returns the decoded actions seen at each step."""
+    seen = []
+    for _ in range(steps):
+        a = actor(obs, deterministic=True)  # what the env is sent: no clipping after this
+        loss = (a - target).pow(2).sum(-1).mean()
+        actor.optimizer.zero_grad()
+        loss.backward()
+        actor.optimizer.step()
+        seen.append(a.detach())
+    return seen
+
+
+def _sgd_probe(actor, obs: torch.Tensor, target: float) -> tuple[float, float, float]:
+    """(gradient norm, loss, loss after a step of norm 0.1 along -gradient) for ||a - target||^2."""
+    loss = (actor(obs, deterministic=True) - target).pow(2).sum(-1).mean()
+    used = [(p, g) for p, g in zip(actor.policy_parameters(),  # log_std: unused when deterministic
+                                   torch.autograd.grad(loss, actor.policy_parameters(), allow_unused=True)) if g is not None]
+    params, grads = zip(*used)
+    norm = torch.sqrt(sum(g.pow(2).sum() for g in grads))
+    with torch.no_grad():
+        for p, g in zip(params, grads):
+            p.sub_(0.1 * g / norm)
+        after = (actor(obs, deterministic=True) - target).pow(2).sum(-1).mean()
+    return norm.item(), loss.item(), after.item()
+
+
+@pytest.mark.parametrize("output", ["tanh", "linear"])
+def test_actor_loss_toward_outside_the_box(output):
+    """400 actor steps toward a = 2 (outside [-1, 1]): the tanh decoder's output stays inside and
+    its gradient still moves it back when the target moves inside. The "linear" decoder behind the
+    straight-through clamp (the earlier design) is the contrast: its clamped output sticks at the
+    edge, the gradient moves only the unclamped value beyond it."""
+    model = toy_model(laser_starts=10**9, decoder_output=output)
+    model.laser.fit_normalisers(model._replay_rows())
+    obs = torch.as_tensor(np.random.default_rng(0).normal(size=(64, OBS_DIM)), dtype=torch.float32)
+    seen = _drive(model.actor, obs, target=2.0, steps=400)
+    assert max(a.abs().max().item() for a in seen) <= 1.0  # never outside the box, before any clip
+    assert seen[-1].mean() > seen[0].mean()  # it went toward the target
+    at_edge = seen[-1].mean().item()
+    norm, loss, after = _sgd_probe(model.actor, obs, target=0.0)  # now the best action is inside
+    assert norm > 0  # straight-through gives a gradient in both designs ...
+    back = _drive(model.actor, obs, target=0.0, steps=100)[-1].mean().item()
+    if output == "tanh":  # ... but only here does following it move the action inside
+        assert after < loss and back < at_edge
+    else:
+        raw = model.laser._decode_raw(model.laser._norm_s(obs[:, :SR_DIM]), torch.zeros(64, K))
+        assert raw.max() > 1.0 and after == loss and back == at_edge
+
+
+def test_first_fit_warms_up_then_the_policy_acts_in_the_fitted_box(tmp_path):
+    model = toy_model(laser_starts=0, laser_every=1, laser_steps=1, laser_warmup_steps=20, refit_every=0)
+    model.train(gradient_steps=1, batch_size=16)
+    assert model._n_laser_updates == 21 and model._next_refit is None
+    low, high = model.laser.latent_box()
+    assert not (np.allclose(low, -PRIOR_BOX) and np.allclose(high, PRIOR_BOX))  # fitted on mu
+    obs = torch.randn(5, OBS_DIM)
+    with torch.no_grad():  # u = +-1 -> the corners of LASER's own box
+        for u, z in ((1.0, high), (-1.0, low)):
+            a = model.actor.decode_latent(obs, torch.full((5, K), u))
+            want = model.laser.decode_torch(obs[:, :SR_DIM], torch.as_tensor(z).expand(5, K))
+            torch.testing.assert_close(a, want)
+    saved = Laser.load(model.save_laser(tmp_path / "laser.pt"))
+    np.testing.assert_array_equal(saved.latent_box()[0], low)  # the box the policy used,
+    np.testing.assert_array_equal(saved.latent_box()[1], high)  # not a refit at save time
+
+
+@pytest.mark.parametrize("fit_box", [True, False])
+def test_space_is_refitted_on_schedule(fit_box):
+    model = toy_model(laser_starts=0, laser_every=1, refit_every=100, fit_latent_box=fit_box)
+    model.train(gradient_steps=1, batch_size=16)  # first fit at num_timesteps = 0
+    assert model._next_refit == 100 and model._n_refits == 0
+    rng = np.random.default_rng(1)
+    for _ in range(64):  # the policy's later data: narrower actions than the warm-up's
+        obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
+        model.replay_buffer.add(obs, obs + 0.1, 0.2 * rng.uniform(-1, 1, (1, ACT_DIM)).astype(np.float32),
+                                rng.normal(size=1), np.zeros(1), [{}])
+    std, box = model.laser.action_std.clone(), model.laser.latent_box()
+    model.pop_laser_log()
+    model.num_timesteps = 99
+    model.train(gradient_steps=1, batch_size=16)
+    assert model._n_refits == 0 and torch.equal(std, model.laser.action_std)  # not due yet
+    model.num_timesteps = 100
+    model.train(gradient_steps=1, batch_size=16)
+    assert model._n_refits == 1 and model._next_refit == 200
+    assert not torch.allclose(std, model.laser.action_std)  # normalisers follow the data
+    log = model.pop_laser_log()
+    if fit_box:
+        assert not np.allclose(box[1], model.laser.latent_box()[1]) and np.isfinite(log["laser_refit_shift"])
+    else:
+        np.testing.assert_array_equal(model.laser.latent_box()[1], np.full(K, PRIOR_BOX, np.float32))
+        assert np.isnan(log["laser_refit_shift"])
+
+
+def test_online_config_refuses_bad_schedules():
+    for bad in ({"refit_every": -1}, {"laser_warmup_steps": -5}, {"latent_half_width": 0.0},
+                {"decoder_output": "clip"}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            OnlineConfig(**bad)
 
 
 # ------------------------------------------------------------------ robosuite smoke runs
@@ -180,8 +293,10 @@ def test_online_run_resume_and_transfer(tmp_path, monkeypatch, base, transfer):
     rec = curve["laser_rec"].to_numpy()
     assert np.isnan(rec[0]) and np.isfinite(rec[1:]).all()  # no LASER update before step 0
     print(f"{base}: laser_rec per evaluation {np.round(rec, 3).tolist()}")
-    assert rec[-1] < 0.5 * rec[1], f"LASER reconstruction did not fall: {rec}"
     laser = Laser.load(tmp_path / "online" / "laser_final.pt", expected_task=base)
+    # Eq. 1 in standardised units: predicting the mean action scores d_a (an untrained tanh decoder
+    # about that); the warm-up (laser_warmup_steps) has LASER below it before the policy acts.
+    assert (rec[1:] < laser.action_dim).all(), f"LASER reconstruction not better than the mean: {rec}"
     low, high = laser.latent_box()
     assert not (np.allclose(low, -PRIOR_BOX) and np.allclose(high, PRIOR_BOX))  # fitted on replay
     a = laser.decode(np.zeros((2, laser.robot_state_dim), np.float32), np.stack([low, high]))
@@ -197,6 +312,7 @@ def test_same_seed_same_online_curve(tmp_path):
     cfg = dict(total_steps=400, eval_every=200, checkpoint_every=10_000, seed=3)
     a = train(online_config(tmp_path, "door", "a", **cfg))
     b = train(online_config(tmp_path, "door", "b", **cfg))
-    cols = ["env_steps", "return_mean", "return_std", "success_rate", "laser_rec", "laser_dyn", "laser_kl"]
+    cols = ["env_steps", "return_mean", "return_std", "success_rate", "laser_rec", "laser_dyn", "laser_kl",
+            "laser_kl_dims", "laser_edge_frac", "laser_box_halfwidth"]
     pd.testing.assert_frame_equal(a[cols], b[cols])
     assert np.isnan(a["laser_rec"].iloc[1]) and np.isfinite(a["laser_rec"].iloc[2:]).all()  # after warm-up

@@ -41,9 +41,21 @@ def test_step_decodes_with_current_robot_state_and_clips(task):
         obs, _, _, _, info = env.step(z)
         np.testing.assert_array_equal(info["decoded_action"], expected.astype(np.float32))
         assert np.all(info["decoded_action"] >= inner.low) and np.all(info["decoded_action"] <= inner.high)
-    # A huge latent action still yields an action inside the original bounds.
+    # A huge latent action still yields an action inside the original bounds, before the clip too
+    # (the bounded decoder, laser_lib/laser.py).
+    huge = env.action_space.high * 1e3
+    assert np.all((laser.decode(robot_state(obs, task), huge) >= inner.low)
+                  & (laser.decode(robot_state(obs, task), huge) <= inner.high))
     _, _, _, _, info = env.step(env.action_space.high * 1.0)
     assert np.all(np.abs(info["decoded_action"]) <= inner.high)
+
+
+def test_bounded_laser_with_another_action_box_is_refused():
+    env = make_env("door")
+    laser = Laser(LaserConfig(latent_dim=4, hidden_sizes=(8,), progress=False), env.action_space.shape[0],
+                  robot_state_dim("door"), task="door", action_low=-0.5, action_high=0.5)
+    with pytest.raises(ValueError, match="action box .* is not the env's"):
+        LatentActionWrapper(env, laser)
 
 
 def test_laser_from_another_action_space_is_refused():

@@ -68,6 +68,14 @@ from laser_lib import analysis
 from laser_lib import experiments as ex
 """
 
+# --- issue 17: the online notebook's LASER-health section (its text) ---
+ONLINE_SPACE_MD = ("## Did the LASER space hold together while the policy trained it?\n\n"
+                   "Eq. 1 (`laser_rec`) is in standardised units: predicting the mean action scores the "
+                   "action dimension (7-8), a working model is well below it. Below: the KL of each latent "
+                   "dim (Eq. 3), the share of the actor's action entries at the box's edge (the decoder's "
+                   "tanh output cannot leave the box), and the latent box with the policy's mean action "
+                   "change at each refit (`laser_refit_every`).")
+
 NOTEBOOKS = {
     "00_experts.ipynb": notebook(
         "Experts: SAC in the original action space, and its expert episodes",
@@ -120,7 +128,12 @@ NOTEBOOKS = {
          ("md", "## Reward curve and LASER losses on replay batches"),
          ("code", "analysis.plot_curves(result['curve'], title=f'{cfg.task}: SAC, {cfg.variant}')\n"
                   "analysis.plot_online_losses(result['curve'])\n"
-                  "result['curve']")]),
+                  "result['curve']"),
+         # --- issue 17: the online LASER's own health (laser_lib/online_plots.py) ---
+         ("md", ONLINE_SPACE_MD),
+         ("code", "from laser_lib.online_plots import kl_per_dim, plot_laser_space\n\n"
+                  "plot_laser_space(result['curve'])\n"
+                  "kl_per_dim(result['curve'])")]),
     "04_qualitative.ipynb": notebook(
         "Exp4: the learned latent space on Wipe",
         "Paper Figs. 6-7: (a) the mean of each latent dim of the encoder output over expert rollouts (the "
