@@ -22,10 +22,20 @@ replay buffer, ``laser_warmup_steps`` Eq. 4 steps train LASER on it, and the lat
 to the encoder's means as the offline space's is (``Laser.fit_latent_box``), so the policy first
 acts where the decoder has seen data. Then before every ``laser_every``-th policy gradient step
 ``laser_steps`` LASER steps run on replay batches, and every ``refit_every`` env steps the
-normalisers and the box are refitted on the newest ``box_window`` replay rows. The normaliser
+normalisers are refitted on the newest ``box_window`` replay rows and the box on the encoder's
+current means of the warm-up rows kept from the first fit (``box_data="warmup"``). The normaliser
 refit is function-preserving (``Laser.refit_normalisers``: E, D, T are re-expressed in the new
 units), so it changes how Eq. 1-2 weigh dims, never the decoded actions; the box refit does move
 the policy's map u -> z, by how much is logged (``laser_refit_shift``, below).
+
+Why the box is not refitted on the newest replay rows, as the offline box is on its data
+(``box_data="replay"``, measured in results/measurements/online_space_wipe_s0_replaybox, quick
+settings on wipe): the policy's own actions sit at the box's corners (its u saturates: 72-98% of
+its action entries at the action box's edge), so their encoder means sit at the box's edge and
+the widened-quantile refit moves the edge outward each time: the box's half-width went 5.8 ->
+13.1 and laser_kl 25 -> 119 within 16k env steps. The uniform warm-up actions cover the whole
+action box; their encoding is where the decoder must be able to reach, and it does not follow
+the policy.
 
 Entropy: SAC's entropy term is computed on the latent Gaussian (log-prob of the tanh-squashed
 latent sample u), not on the decoded action: D maps k latent dims into d_a > k action dims, so the
@@ -100,6 +110,9 @@ class OnlineConfig:
     #   before the box is fitted and the policy acts through D (ours; ~1 s on one core)
     fit_latent_box: bool = True  # fit the latent box to the encoder's means (as offline); False
     #   keeps the prior box [-latent_half_width, latent_half_width]^k for the whole run
+    box_data: str = "warmup"  # rows whose encoder means the box is (re)fitted on: "warmup" = the
+    #   uniform warm-up rows kept from the first fit (they cover the action box), "replay" = the
+    #   newest box_window replay rows; measured: "replay" ratchets the box outward (module doc)
     latent_half_width: float = PRIOR_BOX  # prior box until the first fit: +-3 sigma of N(0, 1)
     refit_every: int = 10_000  # env steps between refits of normalisers and box; 0 = fit once
     box_window: int = 50_000  # newest replay rows each refit uses (ours)
@@ -114,6 +127,8 @@ class OnlineConfig:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if not self.latent_half_width > 0:
             raise ValueError(f"latent_half_width must be > 0, got {self.latent_half_width}")
+        if self.box_data not in ("warmup", "replay"):
+            raise ValueError(f"box_data must be 'warmup' or 'replay', got {self.box_data!r}")
         self.laser_config(seed=0)  # validates variant, sizes, learning rate and decoder_output
 
     def laser_config(self, seed: int) -> LaserConfig:
@@ -257,6 +272,7 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         self._since_laser = self.online.laser_every  # so a phase runs at the first chance
         self._n_laser_updates = 0
         self._next_refit: int | None = None  # env steps of the next refit (None: not scheduled)
+        self._warmup_rows: dict[str, np.ndarray] | None = None  # the first fit's rows (box_data)
         self._n_refits = 0
         super().__init__(policy, env, **kwargs)
 
@@ -336,6 +352,7 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         """Normalisers from the replay buffer (the warm-up data), ``laser_warmup_steps`` Eq. 4
         steps, then the latent box from the encoder's means (module docstring)."""
         rows = self._replay_rows(self.online.box_window)
+        self._warmup_rows = rows if self.online.box_data == "warmup" else None
         self.laser.fit_normalisers(rows)
         for _ in range(self.online.laser_warmup_steps):
             self._laser_step()  # not logged: the curve's LASER terms are those of the online phase
@@ -346,14 +363,14 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
 
     @torch.no_grad()
     def _refit_space(self) -> None:
-        """Refit normalisers (function-preserving) and the latent box on the newest
-        ``box_window`` replay rows; log how far the box refit moved the policy's actions."""
+        """Refit normalisers (function-preserving) on the newest ``box_window`` replay rows and the
+        latent box on the ``box_data`` rows; log how far the box refit moved the policy's actions."""
         rows = self._replay_rows(self.online.box_window)
         self.laser.refit_normalisers(rows)
         if self.online.fit_latent_box:
             obs = self.replay_buffer.sample(self.online.batch_size, env=self._vec_normalize_env).observations
             before = self.actor(obs, deterministic=True)
-            self.laser.fit_latent_box(rows)
+            self.laser.fit_latent_box(rows if self._warmup_rows is None else self._warmup_rows)
             shift = (self.actor(obs, deterministic=True) - before).abs().mean().item()
             self._laser_sums["refit_shift"] += shift
             self._laser_sums["n_refits"] += 1

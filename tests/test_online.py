@@ -142,6 +142,8 @@ def test_save_load_keeps_laser_its_optimiser_and_schedule(tmp_path):
     assert (loaded._since_laser, loaded._n_laser_updates, loaded._next_refit, loaded._n_refits) == \
         (model._since_laser, model._n_laser_updates, model._next_refit, model._n_refits)
     np.testing.assert_equal(loaded._laser_sums, model._laser_sums)
+    np.testing.assert_equal(loaded._warmup_rows, model._warmup_rows)  # the box's rows (box_data)
+    assert model._warmup_rows is not None
     assert loaded.online == model.online and loaded.target_entropy == -K
     assert {id(p) for p in loaded.laser_optimizer.param_groups[0]["params"]} == \
         {id(p) for p in loaded.laser.parameters()}  # the optimiser steps the loaded LASER
@@ -228,11 +230,15 @@ def test_first_fit_warms_up_then_the_policy_acts_in_the_fitted_box(tmp_path):
     np.testing.assert_array_equal(saved.latent_box()[1], high)  # not a refit at save time
 
 
-@pytest.mark.parametrize("fit_box", [True, False])
-def test_space_is_refitted_on_schedule(fit_box):
-    model = toy_model(laser_starts=0, laser_every=1, refit_every=100, fit_latent_box=fit_box)
+@pytest.mark.parametrize("fit_box,box_data", [(True, "warmup"), (True, "replay"), (False, "warmup")])
+def test_space_is_refitted_on_schedule(fit_box, box_data, monkeypatch):
+    model = toy_model(laser_starts=0, laser_every=1, refit_every=100, fit_latent_box=fit_box,
+                      box_data=box_data)
     model.train(gradient_steps=1, batch_size=16)  # first fit at num_timesteps = 0
     assert model._next_refit == 100 and model._n_refits == 0
+    box_rows = []  # the rows each box fit encodes
+    real_fit = model.laser.fit_latent_box
+    monkeypatch.setattr(model.laser, "fit_latent_box", lambda rows: (box_rows.append(rows), real_fit(rows)))
     rng = np.random.default_rng(1)
     for _ in range(64):  # the policy's later data: narrower actions than the warm-up's
         obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
@@ -250,6 +256,11 @@ def test_space_is_refitted_on_schedule(fit_box):
     log = model.pop_laser_log()
     if fit_box:
         assert not np.allclose(box[1], model.laser.latent_box()[1]) and np.isfinite(log["laser_refit_shift"])
+        (rows,) = box_rows
+        if box_data == "warmup":  # the first fit's 64 uniform rows, kept
+            assert len(rows["action"]) == 64 and rows["action"] is model._warmup_rows["action"]
+        else:  # the newest replay rows: the 64 narrow ones first, then the warm-up's
+            assert len(rows["action"]) == 128 and np.abs(rows["action"][:64]).max() <= 0.2
     else:
         np.testing.assert_array_equal(model.laser.latent_box()[1], np.full(K, PRIOR_BOX, np.float32))
         assert np.isnan(log["laser_refit_shift"])
@@ -257,7 +268,7 @@ def test_space_is_refitted_on_schedule(fit_box):
 
 def test_online_config_refuses_bad_schedules():
     for bad in ({"refit_every": -1}, {"laser_warmup_steps": -5}, {"latent_half_width": 0.0},
-                {"decoder_output": "clip"}):
+                {"decoder_output": "clip"}, {"box_data": "expert"}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             OnlineConfig(**bad)
 
