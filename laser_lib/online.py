@@ -52,7 +52,10 @@ can put it outside [-1, 1], and the actor's gradient at the box's edge is dQ/da 
 small but non-zero and pointing inwards when Q says so. ``decoder_output = "linear"`` is the
 earlier design kept for comparison: an unbounded D with ``clamp_st`` (clip in the forward pass,
 identity gradient), whose actor gradient can push D's outputs ever further outside the box where
-the env clips them and Q no longer changes (the committed quick runs' laser_rec 249 -> 56,273).
+the env clips them and Q no longer changes (the committed quick runs' laser_rec 249 -> 56,273;
+with this module's fitted box and refits it still blew up: laser_rec 110,007 and laser_kl 79,105
+at 20k env steps on wipe, results/measurements/online_space_wipe_s0_linear, against 0.92 and 34
+with the tanh output, results/measurements/online_space_wipe_s0).
 
 Logged per evaluation (``pop_laser_log``, curve.csv): laser_rec / laser_dyn / laser_kl (Eq. 1-3
 means over the LASER steps since the last evaluation, warm-up steps excluded), laser_kl_dims (the
