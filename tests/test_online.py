@@ -327,3 +327,13 @@ def test_same_seed_same_online_curve(tmp_path):
             "laser_kl_dims", "laser_edge_frac", "laser_box_halfwidth"]
     pd.testing.assert_frame_equal(a[cols], b[cols])
     assert np.isnan(a["laser_rec"].iloc[1]) and np.isfinite(a["laser_rec"].iloc[2:]).all()  # after warm-up
+
+
+def test_kl_per_dim_reads_the_curve_column():
+    from laser_lib.online_plots import kl_per_dim
+
+    curve = pd.DataFrame({"env_steps": [0, 2000, 4000], "laser_kl_dims": [np.nan, "1.5;0.25", "2;0.5"]})
+    out = kl_per_dim(curve)
+    assert list(out.columns) == ["env_steps", "kl_0", "kl_1"]
+    np.testing.assert_array_equal(out.to_numpy(), [[2000, 1.5, 0.25], [4000, 2.0, 0.5]])
+    assert kl_per_dim(pd.DataFrame({"env_steps": [0]})).columns.tolist() == ["env_steps"]  # no LASER
