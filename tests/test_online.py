@@ -179,9 +179,9 @@ def _drive(actor, obs: torch.Tensor, target: float, steps: int) -> list[torch.Te
 def _sgd_probe(actor, obs: torch.Tensor, target: float) -> tuple[float, float, float]:
     """(gradient norm, loss, loss after a step of norm 0.1 along -gradient) for ||a - target||^2."""
     loss = (actor(obs, deterministic=True) - target).pow(2).sum(-1).mean()
-    used = [(p, g) for p, g in zip(actor.policy_parameters(),  # log_std: unused when deterministic
-                                   torch.autograd.grad(loss, actor.policy_parameters(), allow_unused=True)) if g is not None]
-    params, grads = zip(*used)
+    every = actor.policy_parameters()
+    grads_all = torch.autograd.grad(loss, every, allow_unused=True)  # log_std: unused if deterministic
+    params, grads = zip(*[(p, g) for p, g in zip(every, grads_all) if g is not None])
     norm = torch.sqrt(sum(g.pow(2).sum() for g in grads))
     with torch.no_grad():
         for p, g in zip(params, grads):
