@@ -5,6 +5,10 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 PROFILE ?= quick
+# Where a profile's runs go: the study's are the committed results (results/); every other profile
+# has a root of its own, so that runs of different profiles never meet in one folder (a run folder
+# that recorded other parameters is refused, laser_lib.sweep).
+RESULTS ?= $(if $(filter study,$(PROFILE)),results,results/$(PROFILE))
 # One torch/BLAS thread per process: on 2 cores, more threads only contend (REFERENCE.md).
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
@@ -29,12 +33,14 @@ $(STAMP): environment.txt pyproject.toml
 # Main job: every experiment's sweep on $(PROFILE) (default quick), in dependency order, then
 # the aggregation into tables and figures. Finished runs are skipped, so rerunning resumes.
 reproduce: $(STAMP)
-	$(VPY) -m laser_lib.sweep $(foreach e,$(EXPERIMENTS),params/$(e).yaml) --profile $(PROFILE)
-	$(VPY) -m laser_lib.analysis --results results
+	$(VPY) -m laser_lib.sweep $(foreach e,$(EXPERIMENTS),params/$(e).yaml) --profile $(PROFILE) --results $(RESULTS)
+	$(VPY) -m laser_lib.analysis --results $(RESULTS)
 
-# Tables and figures from the results already on disk (seconds; no training).
+# Tables and figures from the results already on disk (seconds; no training): the committed
+# study's by default; FIGURES_FROM=results/quick for a quick run's.
+FIGURES_FROM ?= results
 figures: $(STAMP)
-	$(VPY) -m laser_lib.analysis --results results
+	$(VPY) -m laser_lib.analysis --results $(FIGURES_FROM)
 
 # Training throughput: raw MuJoCo vs stock robosuite/SB3 vs the project's path (laser_lib.bench).
 throughput: $(STAMP)

@@ -12,7 +12,12 @@ A params file (flat YAML, RL-Zoo style)::
     profiles:
       smoke: {seeds: [0], task: [door], variant: [original], total_steps: 400, ...}
       quick: {...}
+      study: {..., overrides: [{match: {variant: original}, total_steps: 600000}]}
       paper: {...}
+
+A profile's ``overrides`` (a list) set parameters for the runs whose swept values equal its
+``match`` (e.g. a longer budget for one variant): each entry is ``match`` (swept key -> value) plus
+the parameters it sets; later entries win. Its keys are checked like the profile's.
 
 Before any run starts, every file of the command is checked: each key of ``defaults`` and of
 each profile (but ``seeds``) must be a parameter of the notebook (papermill's
@@ -57,7 +62,7 @@ import yaml
 from laser_lib import runrecord as rr
 
 REPO = Path(__file__).resolve().parents[1]
-RESERVED = {"seeds"}
+RESERVED = {"seeds", "overrides"}
 PACKAGES = ("laser_lib", "torch", "robosuite", "mujoco", "stable_baselines3", "gymnasium", "numpy",
             "pandas", "papermill", "rliable")
 
@@ -142,6 +147,7 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
                              f"valid: {sorted(valid)}")
     params = {**(spec.get("defaults") or {}), **profiles[profile]}
     swept = list(spec.get("sweep") or [])
+    overrides = _check_overrides(params.pop("overrides", []), swept, valid, f"{path}: profile {profile}")
     for key in swept:
         if not isinstance(params.get(key), list):
             raise ValueError(f"{path}: profile {profile}: swept key {key!r} must be a list")
@@ -151,7 +157,11 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
     sweep = Sweep(experiment=spec["experiment"], notebook=notebook, profile=profile)
     root = Path(results) / spec["experiment"]
     for values in itertools.product(*(params[k] for k in swept), seeds):
-        run_params = {**params, **dict(zip(swept, values[:-1])), "seed": int(values[-1])}
+        point = dict(zip(swept, values[:-1]))
+        run_params = {**params, **point, "seed": int(values[-1])}
+        for entry in overrides:  # per-run settings of the profile (later entries win)
+            if all(point[k] == v for k, v in entry["match"].items()):
+                run_params.update({k: v for k, v in entry.items() if k != "match"})
         run_id = "-".join([*(str(v) for v in values[:-1]), f"s{values[-1]}"])
         run_dir = root / run_id
         run_params["run_dir"] = str(run_dir)
@@ -163,6 +173,25 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
                               dependencies=[str(d) for d in cfg.dependencies()] if cfg else [],
                               artefacts=cfg.artefacts() if cfg else []))
     return sweep
+
+
+def _check_overrides(overrides: Any, swept: list[str], valid: set[str], where: str) -> list[dict[str, Any]]:
+    """Validate a profile's ``overrides``: a list of mappings, each with ``match`` (swept keys only)
+    and notebook parameters to set (not swept keys, not ``seeds``)."""
+    if not isinstance(overrides, list):
+        raise ValueError(f"{where}: overrides must be a list of mappings, got {overrides!r}")
+    for i, entry in enumerate(overrides):
+        if not isinstance(entry, dict) or not isinstance(entry.get("match"), dict) or not entry["match"]:
+            raise ValueError(f"{where}: overrides[{i}] needs a non-empty 'match' mapping, got {entry!r}")
+        bad_match = sorted(set(entry["match"]) - set(swept))
+        if bad_match:
+            raise ValueError(f"{where}: overrides[{i}]: match key(s) {bad_match} are not swept; swept: {swept}")
+        sets = set(entry) - {"match"}
+        bad = sorted((sets - valid) | (sets & (set(swept) | RESERVED)))
+        if bad or not sets:
+            raise ValueError(f"{where}: overrides[{i}] sets {bad or 'nothing'}; it may set notebook parameters "
+                             f"that are not swept: {sorted(valid - set(swept))}")
+    return overrides
 
 
 def _format(value: Any, fields: dict[str, Any]) -> Any:

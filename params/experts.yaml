@@ -31,6 +31,24 @@ profiles:
     eval_every: 5000
     checkpoint_every: 5000
     expert_episodes: 100
+  study:
+    # The study (issue 19): original-space SAC on the paper's tasks until its curve has flattened,
+    # 3 seeds, at the budgets where the paper decides the claims of the original space (Door
+    # reaches 100 at 500k: 600k; Wipe 300 at 1.5M, beyond the campaign: 700k). These runs are also
+    # Exp1's original-space runs (same settings and seeds as offline's 'original'). Flattened =
+    # the last three evaluations (20 episodes each) within 10% of their mean; the expert is the
+    # seed with the best fresh 20-episode evaluation (offline's expert_seed). Cost at the measured
+    # ~213 env steps/s of the project's path: door 3 x 600k = 2.3 h, wipe 3 x 700k = 2.7 h, plus
+    # 1,000 episodes (250k env steps, no updates) per seed.
+    seeds: [0, 1, 2]
+    total_steps: 600000
+    eval_every: 25000
+    eval_episodes: 20
+    checkpoint_every: 25000
+    expert_episodes: 1000
+    overrides:
+      - match: {task: wipe}
+        total_steps: 700000
   paper:
     seeds: [0]
     total_steps: 2000000  # "trained to convergence": more than the longest plotted range (Wipe, 1.5M)

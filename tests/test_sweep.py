@@ -222,3 +222,29 @@ def test_a_failed_notebook_shows_its_exception_on_the_console_in_status_and_in_t
     table = sweep.describe_runs(results)
     assert table["error"].tolist() == ["ValueError: batch_size must be positive"]
     assert "| experts | door-s0 | failed | ValueError: batch_size must be positive |" in runs_not_done(results)
+
+
+def test_profile_overrides_set_parameters_per_matching_run(tmp_path):
+    """A profile's overrides give matching runs their own settings (the study's per-variant budgets)."""
+    path = write_params(tmp_path, "offline", variant=["original", "CDVAE"], total_steps=200,
+                        overrides=[{"match": {"variant": "original"}, "total_steps": 600},
+                                   {"match": {"task": "door", "variant": "original"}, "eval_every": 300}])
+    runs = {r.run_id: r.params for r in sweep.load_sweep(path, "smoke", tmp_path / "results").runs}
+    assert runs["door-original-s0"]["total_steps"] == 600 and runs["door-original-s0"]["eval_every"] == 300
+    assert runs["door-CDVAE-s0"]["total_steps"] == 200 and runs["door-CDVAE-s0"]["eval_every"] == 100
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"variant": "original"}, "must be a list"),
+    ([{"total_steps": 5}], "needs a non-empty 'match'"),
+    ([{"match": {"seed": 0}, "total_steps": 5}], r"match key\(s\) \['seed'\] are not swept"),
+    ([{"match": {"variant": "original"}, "totl_steps": 5}], r"sets \['totl_steps'\]"),
+    ([{"match": {"variant": "original"}, "variant": "CDVAE"}], r"sets \['variant'\]"),
+    ([{"match": {"variant": "original"}, "total_steps": "600"}], "total_steps"),  # typed like any value
+])
+def test_bad_overrides_are_refused_before_any_run(tmp_path, overrides, message):
+    path = write_params(tmp_path, "offline", variant=["original"], overrides=overrides)
+    results = tmp_path / "results"
+    with pytest.raises((ValueError, TypeError), match=message):
+        main(path, results=results)
+    assert not results.exists()
