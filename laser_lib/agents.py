@@ -38,6 +38,7 @@ import pandas as pd
 from stable_baselines3 import SAC
 
 from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
+from laser_lib.sac import LeanUpdate
 from laser_lib.seeding import seed_everything
 from laser_lib.vecenv import OverlappedUpdates
 
@@ -74,6 +75,9 @@ class SACConfig:
     # torch's fused Adam kernel for the actor and critics: the same Adam update,
     # ~25% less time per SAC update on this CPU (measured, batch 128, [256, 256]).
     fused_adam: bool = True
+    # sac.LeanUpdate: SB3's update op for op (bitwise the same weights) without its per-update
+    # Python (distribution objects, logger, .item()s); False = SB3's SAC.train.
+    lean_update: bool = True
 
     def __post_init__(self) -> None:
         self.net_arch = tuple(int(h) for h in self.net_arch)
@@ -251,7 +255,14 @@ class CheckedSAC(OverlappedUpdates, SAC):
     nothing reads them (the next critic ``zero_grad`` drops them). The critics' parameters stop
     requiring gradients from the critic's optimizer step to the actor's, so the actor's backward
     computes only what reaches the actor (7-9% of an update on this CPU, batch 128, [256, 256]).
+
+    With ``lean_update`` (default) the updates run in ``sac.LeanUpdate``, the same update bitwise
+    without SB3's per-update Python; models it does not cover fall back to SB3's ``train``.
     """
+
+    def __init__(self, *args: Any, lean_update: bool = True, **kwargs: Any):
+        self.lean_update = lean_update
+        super().__init__(*args, **kwargs)
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -262,7 +273,10 @@ class CheckedSAC(OverlappedUpdates, SAC):
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         try:
-            super().train(gradient_steps, batch_size)
+            if self.lean_update and LeanUpdate.supports(self):
+                self._lean_train(gradient_steps, batch_size)
+            else:
+                super().train(gradient_steps, batch_size)
         finally:  # an exception between the two optimizer steps must not leave the critics frozen
             _hook_requires_grad(list(self.critic.parameters()), True)
         for key in ("train/actor_loss", "train/critic_loss", "train/ent_coef_loss"):
@@ -270,6 +284,14 @@ class CheckedSAC(OverlappedUpdates, SAC):
             if value is not None and not np.isfinite(value):
                 raise FloatingPointError(f"non-finite SAC {key.split('/')[1]} ({value}) "
                                          f"at {self.num_timesteps} env steps")
+
+
+    def _lean_train(self, gradient_steps: int, batch_size: int) -> None:
+        """``sac.LeanUpdate``'s updates, logged under SB3's keys (once per call, as SB3 logs)."""
+        means = LeanUpdate(self).train(gradient_steps, batch_size)
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        for name, value in means.items():
+            self.logger.record(f"train/{name}", value)
 
 
 def _hook_requires_grad(params: list, flag: bool, *_hook_args: Any) -> None:
@@ -302,7 +324,8 @@ def _build_model(cfg: TrainConfig, venv):
                train_freq=1, gradient_steps=s.gradient_steps, ent_coef=s.ent_coef,
                target_entropy=s.target_entropy, target_update_interval=s.target_update_interval,
                policy_kwargs={"net_arch": list(s.net_arch), **_optimizer_kwargs(s), **extra.pop("policy_kwargs", {})},
-               seed=cfg.seed, device="cpu", verbose=0, overlap_updates=s.overlap_updates, **extra)
+               seed=cfg.seed, device="cpu", verbose=0, overlap_updates=s.overlap_updates,
+               **({} if cfg.action_space == "online" else {"lean_update": s.lean_update}), **extra)
 
 
 def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[dict], state: dict):

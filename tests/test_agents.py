@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pandas as pd
 import pytest
 import torch
+from stable_baselines3.common.logger import configure
 
 from laser_lib import agents
 from laser_lib.agents import CURVE_COLUMNS, SACConfig, TrainConfig, collect, fit_laser, train
@@ -151,16 +154,110 @@ def test_nan_loss_stops_the_run_without_a_poisoned_curve(tmp_path, monkeypatch):
     assert curve["env_steps"].tolist() == [0]  # only the step-0 evaluation was written
 
 
-@pytest.mark.parametrize("fused", [False, True])
-def test_checked_sac_update_equals_sb3_update_bitwise(fused):
-    """CheckedSAC skips the critics' weight gradients of the actor loss: the same update as SB3's."""
+def _state(model) -> torch.Tensor:
+    """Every number an update changes: policy (actor, critics, targets), log_ent_coef, Adam moments."""
+    tensors = [p.detach().flatten() for p in model.policy.parameters()]
+    tensors += [t.flatten() for t in model.policy.critic_target.state_dict().values()]
+    if model.log_ent_coef is not None:
+        tensors.append(model.log_ent_coef.detach().flatten())
+    for opt in (model.actor.optimizer, model.critic.optimizer, model.ent_coef_optimizer):
+        for state in (opt.state.values() if opt is not None else []):
+            tensors += [t.flatten().float() for t in state.values()]
+    return torch.cat(tensors)
+
+
+@pytest.mark.parametrize("fused,ent_coef", [(False, "auto"), (True, "auto"), (True, 0.05)])
+def test_sac_updates_equal_sb3_updates_bitwise(fused, ent_coef):
+    """CheckedSAC's two update paths (SB3's train with the actor loss's critic weight gradients
+    skipped, and sac.LeanUpdate) give SB3's weights, optimizer states and logged losses, bitwise,
+    through learn(): rollouts, replay sampling and updates draw from the same random streams."""
     import gymnasium as gym
     from stable_baselines3 import SAC
 
+    from laser_lib.sac import LeanUpdate
+
     kwargs = dict(learning_starts=50, batch_size=32, gradient_steps=3, target_update_interval=2, seed=0,
-                  device="cpu", policy_kwargs={"net_arch": [32, 32], "optimizer_kwargs": {"fused": fused}})
-    models = [cls("MlpPolicy", gym.make("Pendulum-v1"), **kwargs).learn(200) for cls in (SAC, agents.CheckedSAC)]
-    sb3, checked = (torch.cat([p.detach().flatten() for p in m.policy.parameters()]) for m in models)
-    assert models[1]._n_updates == models[0]._n_updates > 0
-    assert torch.equal(sb3, checked)
-    assert all(p.requires_grad for p in models[1].critic.parameters()), "critics left frozen after train"
+                  device="cpu", ent_coef=ent_coef,
+                  policy_kwargs={"net_arch": [32, 32], "optimizer_kwargs": {"fused": fused}})
+    builds = [partial(SAC, **kwargs), partial(agents.CheckedSAC, lean_update=False, **kwargs),
+              partial(agents.CheckedSAC, **kwargs)]
+    # one after the other: construction seeds the global random streams that learn() draws from
+    models = [build("MlpPolicy", gym.make("Pendulum-v1")).learn(200) for build in builds]
+    assert LeanUpdate.supports(models[2])  # else CheckedSAC would have fallen back to SB3's train
+    assert models[0]._n_updates == models[1]._n_updates == models[2]._n_updates > 0
+    sb3 = _state(models[0])
+    for m in models[1:]:
+        assert torch.equal(sb3, _state(m))
+        assert m.logger.name_to_value == models[0].logger.name_to_value  # same losses, same keys
+        assert all(p.requires_grad for p in m.critic.parameters()), "critics left frozen after train"
+
+
+def test_lean_update_equals_sb3_train_on_a_fixed_buffer_at_the_study_settings():
+    """50 updates in train calls of 8 (target update every 5th within a call, as SB3 counts),
+    batch 128, on one filled buffer of 16 envs: SB3's SAC.train and sac.LeanUpdate agree bitwise."""
+    from stable_baselines3 import SAC
+
+    models = [cls("MlpPolicy", _BoxEnv(), buffer_size=64 * 16, batch_size=128, gradient_steps=8,
+                  target_update_interval=5, seed=1, device="cpu",
+                  policy_kwargs={"net_arch": [64, 64], "optimizer_kwargs": {"fused": True}})
+              for cls in (SAC, agents.CheckedSAC)]
+    rng = np.random.default_rng(0)
+    fill = {name: rng.standard_normal(getattr(models[0].replay_buffer, name).shape)
+            for name in ("observations", "next_observations", "actions", "rewards")}
+    fill["dones"] = rng.random(models[0].replay_buffer.dones.shape) < 0.1
+    for m in models:
+        m.set_logger(configure(None, [""]))
+        for name, value in fill.items():
+            getattr(m.replay_buffer, name)[:] = value
+        m.replay_buffer.pos = 50  # partly filled: rows are drawn from the first 50 steps only
+        torch.manual_seed(2), np.random.seed(3)
+        for n in (8, 8, 8, 8, 8, 8, 2):
+            m.train(n, 128)
+    assert models[0]._n_updates == models[1]._n_updates == 50
+    assert torch.equal(_state(models[0]), _state(models[1]))
+
+
+def test_lean_update_is_used_only_where_it_reproduces_sb3():
+    import gymnasium as gym
+
+    from laser_lib.sac import LeanUpdate
+
+    assert LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), device="cpu"))
+    assert not LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), device="cpu", use_sde=True))
+    assert not LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), device="cpu",
+                                                     optimize_memory_usage=True,
+                                                     replay_buffer_kwargs={"handle_timeout_termination": False}))
+    with pytest.raises(ValueError, match="LeanUpdate covers"):
+        LeanUpdate(agents.CheckedSAC("MlpPolicy", gym.make("Pendulum-v1"), device="cpu", use_sde=True))
+
+
+def test_nan_loss_in_the_lean_update_stops_training():
+    model = agents.CheckedSAC("MlpPolicy", _BoxEnv(), buffer_size=64, batch_size=16, device="cpu", seed=0,
+                              policy_kwargs={"net_arch": [16]})
+    model.set_logger(configure(None, [""]))
+    model.replay_buffer.rewards[:] = np.nan
+    model.replay_buffer.full = True
+    with pytest.raises(FloatingPointError, match=r"non-finite SAC (actor|critic)_loss \(nan\) at 0 env steps"):
+        model.train(2, 16)
+    assert all(p.requires_grad for p in model.critic.parameters())
+
+
+class _BoxEnv:
+    """Spaces only (46-dim observation, 8-dim action, as the study's Door): the fixed-buffer tests
+    never step it. Built through DummyVecEnv so SB3 sizes its buffer for 16 envs."""
+
+    def __new__(cls, n_envs: int = 16):
+        import gymnasium as gym
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        class Spaces(gym.Env):
+            observation_space = gym.spaces.Box(-np.inf, np.inf, (46,), np.float32)
+            action_space = gym.spaces.Box(-1.0, 1.0, (8,), np.float32)
+
+            def reset(self, *, seed=None, options=None):
+                return np.zeros(46, np.float32), {}
+
+            def step(self, action):
+                return np.zeros(46, np.float32), 0.0, False, False, {}
+
+        return DummyVecEnv([Spaces] * n_envs)
