@@ -62,6 +62,49 @@ def _tanh_gaussian(mean: torch.Tensor, log_std: torch.Tensor, epsilon: float) ->
     return action, log_prob
 
 
+def adam_step(opt: torch.optim.Optimizer) -> None:
+    """``opt.step()`` for a torch ``Adam``: the functional ``torch.optim.adam.adam`` call that
+    ``Adam.step`` makes, with the same arguments (so the same kernel and bitwise the same update),
+    without ``Optimizer.step``'s wrapper (profiling, hook lookup, per-group list building: ~85 us of
+    a ~290 us critic step on this CPU). Its post-step hooks run as the wrapper runs them. Falls back
+    to ``opt.step()`` for anything else: other optimizers, several groups, pre-step or global
+    hooks, the first step (Adam creates its state there), missing gradients, complex parameters.
+    """
+    from torch.optim import optimizer as optim_module
+    from torch.optim.adam import adam
+
+    groups = opt.param_groups
+    if (type(opt) is not torch.optim.Adam or len(groups) != 1 or opt._optimizer_step_pre_hooks
+            or optim_module._global_optimizer_pre_hooks or optim_module._global_optimizer_post_hooks
+            or getattr(opt, "grad_scale", None) is not None or getattr(opt, "found_inf", None) is not None):
+        opt.step()
+        return
+    group, state = groups[0], opt.state
+    params = group["params"]
+    if any(p.grad is None or p not in state or p.is_complex() for p in params) or group["amsgrad"]:
+        opt.step()
+        return
+    states = [state[p] for p in params]
+    beta1, beta2 = group["betas"]
+    with torch.no_grad():  # Adam.step runs with grad mode off (differentiable=False)
+        adam(params, [p.grad for p in params], [s["exp_avg"] for s in states],
+             [s["exp_avg_sq"] for s in states], [], [s["step"] for s in states],
+             amsgrad=False, has_complex=False, beta1=beta1, beta2=beta2, lr=group["lr"],
+             weight_decay=group["weight_decay"], eps=group["eps"], maximize=group["maximize"],
+             foreach=group["foreach"], capturable=group["capturable"],
+             differentiable=group["differentiable"], fused=group["fused"], grad_scale=None,
+             found_inf=None, decoupled_weight_decay=group["decoupled_weight_decay"])
+    for hook in opt._optimizer_step_post_hooks.values():
+        hook(opt, (), {})
+
+
+def zero_grad(opt: torch.optim.Optimizer) -> None:
+    """``opt.zero_grad()`` (set_to_none=True, torch's default) without its profiling wrapper."""
+    for group in opt.param_groups:
+        for p in group["params"]:
+            p.grad = None
+
+
 class LeanUpdate:
     """SB3's SAC update for ``model`` (a ``stable_baselines3.SAC``), without the per-update Python.
 
@@ -145,9 +188,9 @@ class LeanUpdate:
         if m.ent_coef_optimizer is not None and m.log_ent_coef is not None:
             ent_coef = torch.exp(m.log_ent_coef.detach())
             ent_coef_loss = -(m.log_ent_coef * (log_prob + m.target_entropy).detach()).mean()
-            m.ent_coef_optimizer.zero_grad()
+            zero_grad(m.ent_coef_optimizer)
             ent_coef_loss.backward()
-            m.ent_coef_optimizer.step()
+            adam_step(m.ent_coef_optimizer)
         else:
             ent_coef = m.ent_coef_tensor
         with torch.no_grad():  # soft Bellman target (SAC Eq. 3 with the clipped double-Q minimum)
@@ -158,15 +201,15 @@ class LeanUpdate:
             target_q = rewards + (1 - dones) * m.gamma * next_q
         current_q = self.critic(obs, actions)
         critic_loss = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)
-        self.critic.optimizer.zero_grad()
+        zero_grad(self.critic.optimizer)
         critic_loss.backward()
-        self.critic.optimizer.step()  # CheckedSAC's hook freezes the critics' weights until the actor's step
+        adam_step(self.critic.optimizer)  # CheckedSAC's hook freezes the critics' weights until the actor's step
         q_pi = torch.cat(self.critic(obs, actions_pi), dim=1)
         min_q_pi, _ = torch.min(q_pi, dim=1, keepdim=True)
         actor_loss = (ent_coef * log_prob - min_q_pi).mean()
-        self.actor.optimizer.zero_grad()
+        zero_grad(self.actor.optimizer)
         actor_loss.backward()
-        self.actor.optimizer.step()
+        adam_step(self.actor.optimizer)
         if gradient_step % m.target_update_interval == 0:  # SB3 counts within one train call
             self.polyak()
         ent_loss = ent_coef_loss.detach() if ent_coef_loss is not None else None
