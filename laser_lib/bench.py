@@ -34,6 +34,7 @@ import argparse
 import os
 import platform
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -111,8 +112,6 @@ class PhysicsOnlyEnv(gym.Env):
 
 def physics_only_vec_env(task: str, n_envs: int):
     """(a'): ``n_envs`` ``PhysicsOnlyEnv`` in the project's ``WorkerVecEnv``."""
-    from functools import partial
-
     from laser_lib.vecenv import WorkerVecEnv
 
     return WorkerVecEnv([partial(PhysicsOnlyEnv, task, i) for i in range(n_envs)])
@@ -131,12 +130,15 @@ def random_actions(venv, vector_steps: int) -> tuple[int, float]:
     return (vector_steps - 1) * venv.num_envs, time.perf_counter() - t0
 
 
-def sac_training(venv, task: str, measured_steps: int, overlap: bool | None, seed: int = 0) -> tuple[int, float]:
-    """Env steps and seconds of SAC training after ``learning_starts``, one update per vector step.
+def sac_training(venv, task: str, measured_steps: int, overlap: bool | None, seed: int = 0,
+                 gradient_steps: int = 1, lean_update: bool = True) -> tuple[int, float]:
+    """Env steps and seconds of SAC training after ``learning_starts``, ``gradient_steps`` updates
+    per vector step.
 
     ``overlap=None`` is stable-baselines3's own SAC with the project's hyperparameters; True/False
     the project's model exactly as training builds it (``agents._build_model``: CheckedSAC, fused
-    Adam) with or without overlapped updates.
+    Adam) with or without overlapped updates, its updates in ``sac.LeanUpdate`` (``lean_update``)
+    or in SB3's ``SAC.train`` (the project's path before it).
     """
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
@@ -144,8 +146,8 @@ def sac_training(venv, task: str, measured_steps: int, overlap: bool | None, see
     from laser_lib.agents import SACConfig, TrainConfig, _build_model
 
     warmup = 10 * venv.num_envs
-    s = SACConfig(gradient_steps=1, learning_starts=warmup, buffer_size=warmup + measured_steps + 1024,
-                  overlap_updates=bool(overlap))
+    s = SACConfig(gradient_steps=gradient_steps, learning_starts=warmup,
+                  buffer_size=warmup + measured_steps + 1024, overlap_updates=bool(overlap), lean_update=lean_update)
     marks: dict[str, float] = {}
 
     class Timer(BaseCallback):
@@ -257,6 +259,167 @@ def ratios(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+# --------------------------------------------------------------------------------------------
+# The study's workload: 16 envs, 8 updates per vector step (update-to-data 1/2)
+# --------------------------------------------------------------------------------------------
+
+STUDY_RUNS = {  # row name -> (vec env of PATHS, overlapped updates (None = SB3's own SAC), lean_update)
+    "stock": ("stock", None, False),  # (b): SubprocVecEnv of robosuite envs, SB3's SAC
+    "project_sb3_train": ("project", True, False),  # the project's path before sac.LeanUpdate
+    "project_lean": ("project", True, True),  # the project's path now (SACConfig defaults)
+}
+STUDY_ENV_STEPS = 20_000_000  # the study profile's env steps (issue 19's estimate)
+
+
+def study_workload(tasks: list[str], n_envs: int, gradient_steps: int, sac_steps: int, rounds: int,
+                   bar=None) -> pd.DataFrame:
+    """Env steps/s of SAC training at the study's workload for each of ``STUDY_RUNS``.
+
+    ``gradient_steps`` updates per vector step of ``n_envs`` envs (the study: 8 on 16, i.e.
+    update-to-data 1/2), ``sac_steps`` env steps timed per run after the warm-up. The runs
+    alternate within each of ``rounds`` rounds (order reversed every other round) on vec envs
+    that stay alive, so a drift of the shared machine's speed falls on all of them.
+    """
+    rows = []
+    for task in tasks:
+        venvs = {path: make_vec_env(task, n_envs=n_envs, seed=0, **PATHS[path]) for path in ("stock", "project")}
+        for r in range(rounds):
+            for name in list(STUDY_RUNS)[:: 1 if r % 2 == 0 else -1]:
+                path, overlap, lean = STUDY_RUNS[name]
+                steps, wall = sac_training(venvs[path], task, sac_steps, overlap, gradient_steps=gradient_steps,
+                                           lean_update=lean)
+                rows.append(_row(task, name, "sac_study", n_envs, steps, wall, round_=r,
+                                 note=f"{gradient_steps} updates per vector step"))
+        for venv in venvs.values():
+            venv.close()
+        if bar is not None:
+            bar.update()
+    return pd.DataFrame(rows)
+
+
+def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: int = 8) -> pd.DataFrame:
+    """Milliseconds per SAC update on a fixed buffer, the SAC alone (no envs stepping).
+
+    Three models on ``task``'s spaces with the project's SAC settings (batch 128, [256, 256]) and
+    the same random buffer: stable-baselines3's SAC (its train, plain Adam), the project's
+    CheckedSAC with SB3's train (fused Adam; the path before ``sac.LeanUpdate``) and with
+    ``LeanUpdate``. Each block runs ``calls_per_block`` train calls of ``gradient_steps`` updates
+    per model, the models in turn; one row per (model, block). Block 0 is a warm-up, not timed.
+    """
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from laser_lib.agents import CheckedSAC, SACConfig, _optimizer_kwargs
+
+    env = make_env(task, seed=0)
+    spaces = (env.observation_space, env.action_space)
+    env.close()
+    s = SACConfig()
+    builds = {"stock": (SAC, {}), "project_sb3_train": (CheckedSAC, {"lean_update": False}),
+              "project_lean": (CheckedSAC, {"lean_update": True})}
+    models = {}
+    for name, (cls, extra) in builds.items():
+        policy_kwargs = {"net_arch": list(s.net_arch), **({} if cls is SAC else _optimizer_kwargs(s))}
+        model = cls("MlpPolicy", DummyVecEnv([partial(_SpacesEnv, *spaces)] * 16), buffer_size=16 * 1024,
+                    learning_rate=s.learning_rate, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma,
+                    target_update_interval=s.target_update_interval, policy_kwargs=policy_kwargs, seed=0,
+                    device="cpu", **extra)
+        model.set_logger(configure(None, [""]))
+        _fill_buffer(model.replay_buffer, np.random.default_rng(1))
+        models[name] = model
+    rows, threads = [], torch.get_num_threads()
+    torch.set_num_threads(1)  # as in training, where the learner's updates run on one thread
+    for block in range(blocks + 1):
+        for name, model in models.items():
+            t0 = time.perf_counter()
+            for _ in range(calls_per_block):
+                model.train(gradient_steps, s.batch_size)
+            wall = time.perf_counter() - t0
+            if block:
+                updates = calls_per_block * gradient_steps
+                rows.append({"task": task, "path": name, "block": block, "updates": updates,
+                             "wall_s": round(wall, 4), "ms_per_update": round(1e3 * wall / updates, 3),
+                             "cpu_count": os.cpu_count()})
+    torch.set_num_threads(threads)
+    return pd.DataFrame(rows)
+
+
+class _SpacesEnv(gym.Env):
+    """An env with the given spaces whose steps are never timed (update_timing fills the buffer)."""
+
+    def __init__(self, observation_space: gym.Space, action_space: gym.Space):
+        self.observation_space, self.action_space = observation_space, action_space
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        return np.zeros(self.observation_space.shape, np.float32), {}
+
+    def step(self, action):
+        return np.zeros(self.observation_space.shape, np.float32), 0.0, False, False, {}
+
+
+def _fill_buffer(buffer, rng: np.random.Generator) -> None:
+    """A full replay buffer of standard-normal observations/rewards and uniform actions."""
+    for name in ("observations", "next_observations", "rewards"):
+        getattr(buffer, name)[:] = rng.standard_normal(getattr(buffer, name).shape)
+    buffer.actions[:] = rng.uniform(-1, 1, buffer.actions.shape)
+    buffer.dones[:] = rng.random(buffer.dones.shape) < 0.004  # ~1 episode end per 250 steps
+    buffer.full = True
+
+
+def study_ratios(table: pd.DataFrame, updates: pd.DataFrame, study_env_steps: int = STUDY_ENV_STEPS) -> pd.DataFrame:
+    """Per task: env steps/s of each study run pooled over rounds (all steps / all seconds),
+    lean/before, lean/stock and before/stock pooled and per round, the study profile's hours at
+    each pooled rate, and the mean milliseconds per update of ``update_timing`` with its ratios."""
+    grouped = table.groupby(["task", "path"])
+    rate = grouped["env_steps"].sum() / grouped["wall_s"].sum()
+    per_round = table.set_index(["task", "path", "round"])["env_steps_per_s"].sort_index()
+    out = []
+    for task in table["task"].unique():
+        rounds = sorted(table.loc[table["task"] == task, "round"].unique())
+        row = {"task": task}
+        for name in STUDY_RUNS:
+            row[f"{name} env steps/s"] = round(rate[(task, name)], 1)
+        for num, den in (("project_lean", "project_sb3_train"), ("project_lean", "stock"),
+                         ("project_sb3_train", "stock")):
+            row[f"{num}/{den}"] = round(rate[(task, num)] / rate[(task, den)], 2)
+            row[f"{num}/{den} per round"] = " ".join(
+                f"{per_round[(task, num, r)] / per_round[(task, den, r)]:.2f}" for r in rounds)
+        for name in STUDY_RUNS:
+            row[f"{name} h per {study_env_steps / 1e6:g}M"] = round(study_env_steps / rate[(task, name)] / 3600, 1)
+        if len(updates) and task in set(updates["task"]):
+            u = updates[updates["task"] == task].groupby("path")
+            ms = u["wall_s"].sum() / u["updates"].sum() * 1e3
+            for name in STUDY_RUNS:
+                row[f"{name} ms/update"] = round(ms[name], 2)
+            row["update sb3_train/lean"] = round(ms["project_sb3_train"] / ms["project_lean"], 2)
+            row["update stock/lean"] = round(ms["stock"] / ms["project_lean"], 2)
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def write_study(table: pd.DataFrame, updates: pd.DataFrame, out: Path, n_envs: int, gradient_steps: int,
+                rounds: int) -> pd.DataFrame:
+    """Write ``study_throughput.csv``, ``sac_updates.csv`` and ``study_throughput.md``; return the ratios."""
+    summary = study_ratios(table, updates)
+    table.to_csv(out / "study_throughput.csv", index=False)
+    updates.to_csv(out / "sac_updates.csv", index=False)
+    header = (f"# SAC throughput at the study's workload ({os.cpu_count()} cores, "
+              f"{platform.processor() or platform.machine()}, {n_envs} envs, {gradient_steps} updates per "
+              f"vector step)\n\nGenerated by `python -m laser_lib.bench --parts study`; env steps per second "
+              f"of SAC training after the warm-up, {rounds} rounds alternating the three runs (order reversed "
+              f"every other round). Rates pool each run's rounds (all env steps / all seconds); hours are "
+              f"{STUDY_ENV_STEPS:,} env steps at that rate. ms/update: the SAC alone on a fixed buffer, the "
+              f"three models in alternating blocks (`sac_updates.csv`).\n\n")
+    summary_t = summary.set_index("task").T.reset_index().rename(columns={"index": "quantity"})
+    text = header + _markdown(summary_t) + "\n\n" + _markdown(table)
+    if len(updates):
+        text += "\n\n" + _markdown(updates)
+    (out / "study_throughput.md").write_text(text + "\n")
+    return summary
+
+
 def _markdown(frame: pd.DataFrame) -> str:
     lines = ["| " + " | ".join(map(str, frame.columns)) + " |", "|" + "---|" * len(frame.columns)]
     lines += ["| " + " | ".join(map(str, row)) + " |" for row in frame.itertuples(index=False)]
@@ -268,20 +431,41 @@ def main(argv: list[str] | None = None) -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--tasks", nargs="+", default=["door", "wipe"], choices=sorted(TASKS))
+    parser.add_argument("--parts", nargs="+", default=["paths", "study"], choices=["paths", "study"],
+                        help="paths: (a)-(c), 1 update per vector step (throughput.*); study: the study's "
+                             "workload and the per-update timing (study_throughput.*, sac_updates.csv)")
     parser.add_argument("--n-envs", type=int, default=16)
     # Defaults time two full 250-step episodes per env, so each path pays its resets.
     parser.add_argument("--random-steps", type=int, default=8000, help="env steps of random actions per path")
     parser.add_argument("--sac-steps", type=int, default=8000, help="env steps of SAC training timed per path")
     parser.add_argument("--rounds", type=int, default=2, help="alternating stock/project rounds per task")
+    # The study part at its defaults: ~3 min per task on 2 cores (stock SB3 ~45 s a run at 3,200 steps).
+    parser.add_argument("--study-steps", type=int, default=3200, help="env steps timed per study-workload run")
+    parser.add_argument("--study-rounds", type=int, default=2, help="alternating rounds of the study workload")
+    parser.add_argument("--study-gradient-steps", type=int, default=8,
+                        help="updates per vector step in the study workload (8 on 16 envs = update-to-data 1/2)")
+    parser.add_argument("--update-blocks", type=int, default=6, help="timed blocks per model in update_timing")
+    parser.add_argument("--update-calls", type=int, default=10, help="train calls per block in update_timing")
     parser.add_argument("--out", default="results/benchmarks")
     args = parser.parse_args(argv)
-    if min(args.n_envs, args.random_steps, args.sac_steps, args.rounds) < 1:
-        parser.error("--n-envs, --random-steps, --sac-steps and --rounds must be positive")
+    sizes = (args.n_envs, args.random_steps, args.sac_steps, args.rounds, args.study_steps, args.study_rounds,
+             args.study_gradient_steps, args.update_blocks, args.update_calls)
+    if min(sizes) < 1:
+        parser.error("every size and count (--n-envs, --*-steps, --*rounds, --update-*) must be positive")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with tqdm(total=len(args.tasks), desc="benchmark (tasks)") as bar:
-        table = run(args.tasks, args.n_envs, args.random_steps, args.sac_steps, args.rounds, bar)
-    print(write(table, out, args.n_envs, args.rounds).to_string(index=False))
+    if "paths" in args.parts:
+        with tqdm(total=len(args.tasks), desc="benchmark (tasks)") as bar:
+            table = run(args.tasks, args.n_envs, args.random_steps, args.sac_steps, args.rounds, bar)
+        print(write(table, out, args.n_envs, args.rounds).to_string(index=False))
+    if "study" in args.parts:
+        updates = pd.concat([update_timing(task, args.update_blocks, args.update_calls, args.study_gradient_steps)
+                             for task in args.tasks], ignore_index=True)
+        with tqdm(total=len(args.tasks), desc="study workload (tasks)") as bar:
+            table = study_workload(args.tasks, args.n_envs, args.study_gradient_steps, args.study_steps,
+                                   args.study_rounds, bar)
+        summary = write_study(table, updates, out, args.n_envs, args.study_gradient_steps, args.study_rounds)
+        print(summary.set_index("task").T.to_string())
 
 
 def write(table: pd.DataFrame, out: Path, n_envs: int, rounds: int) -> pd.DataFrame:
