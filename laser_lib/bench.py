@@ -26,6 +26,14 @@ envs without a renderer (soft resets except (b)'s) and run from this process wit
 settings and SAC hyperparameters. (b) and (c) are measured in alternating rounds with both vec
 envs alive (``run``), so a drift of the machine's speed falls on both. Results go to
 ``results/benchmarks/throughput.csv`` and ``throughput.md`` with the machine's core count.
+
+``--parts study``: the study's own workload, 16 envs and 8 updates per vector step
+(update-to-data 1/2), where SAC's updates, not the simulation, set the pace (``study_workload``):
+stock (b), the project's path with SB3's ``SAC.train`` (before ``sac.LeanUpdate``) and the
+project's path now, in alternating rounds, with the hours the study profile costs at each rate;
+and ``update_timing``, milliseconds per update of the same three SACs alone on a fixed buffer, in
+alternating blocks. Results: ``study_throughput.csv``/``.md`` and ``sac_updates.csv``.
+``--parts bf16``: ``bf16_comparison``, the bf16 experiment against the fp32 update.
 """
 
 from __future__ import annotations
@@ -420,6 +428,108 @@ def write_study(table: pd.DataFrame, updates: pd.DataFrame, out: Path, n_envs: i
     return summary
 
 
+# --------------------------------------------------------------------------------------------
+# bf16 matmuls (sac.Bf16LeanUpdate): how far from the fp32 update, on a fixed buffer
+# --------------------------------------------------------------------------------------------
+
+
+def _fixed_buffer_model(task_spaces: tuple, seed: int = 0):
+    """The project's CheckedSAC (SACConfig defaults) on ``task_spaces`` with a full random buffer;
+    the same weights for the same ``seed`` (SB3 seeds torch in the constructor)."""
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from laser_lib.agents import CheckedSAC, SACConfig, _optimizer_kwargs
+
+    s = SACConfig()
+    model = CheckedSAC("MlpPolicy", DummyVecEnv([partial(_SpacesEnv, *task_spaces)] * 16), buffer_size=16 * 1024,
+                       learning_rate=s.learning_rate, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma,
+                       target_update_interval=s.target_update_interval, seed=seed, device="cpu",
+                       policy_kwargs={"net_arch": list(s.net_arch), **_optimizer_kwargs(s)})
+    model.set_logger(configure(None, [""]))
+    _fill_buffer(model.replay_buffer, np.random.default_rng(1))
+    return model
+
+
+def _run_updates(model, update_cls, updates: int, torch_seed: int, numpy_seed: int,
+                 gradient_steps: int = 8) -> np.ndarray:
+    """``updates`` updates of ``update_cls`` (in train calls of ``gradient_steps``, as training
+    makes them); returns the losses (updates, 3): actor, critic, entropy coefficient."""
+    import torch
+
+    torch.manual_seed(torch_seed)
+    np.random.seed(numpy_seed)
+    losses = []
+    update = update_cls(model)
+    for g in range(updates):
+        actor, critic, ent, _ = update.step(g % gradient_steps, model.batch_size)
+        losses.append([float(actor), float(critic), float(ent)])
+    return np.asarray(losses)
+
+
+def bf16_comparison(task: str, updates: int = 1000, timing_blocks: int = 4, block_updates: int = 80) -> pd.DataFrame:
+    """fp32 ``LeanUpdate`` vs ``Bf16LeanUpdate``: ``updates`` updates on one fixed buffer from the
+    same weights and random streams; one row per quantity.
+
+    Rows: relative error of each loss (mean over the updates of |l - l_fp32|, over the mean of
+    |l_fp32|) and of the weights after the last update (||w - w_fp32|| over ||w_fp32 - w_0||, the
+    distance the fp32 update moved them) for (i) bf16 and, as the scale of the update's own
+    randomness, (ii) fp32 with another torch seed (other actor noise, same replay rows) and
+    (iii) fp32 with other torch and NumPy seeds (other rows too). Then ms per update of fp32 and
+    bf16 in ``timing_blocks`` alternating blocks of ``block_updates`` (one torch thread).
+    """
+    import torch
+
+    from laser_lib.sac import Bf16LeanUpdate, LeanUpdate
+
+    env = make_env(task, seed=0)
+    spaces = (env.observation_space, env.action_space)
+    env.close()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    runs = {"fp32": (LeanUpdate, 0, 0), "bf16": (Bf16LeanUpdate, 0, 0),
+            "fp32, other torch seed": (LeanUpdate, 1, 0), "fp32, other seeds": (LeanUpdate, 1, 1)}
+    initial = _weights(_fixed_buffer_model(spaces))
+    losses, weights = {}, {}
+    for name, (cls, torch_seed, numpy_seed) in runs.items():
+        model = _fixed_buffer_model(spaces)
+        losses[name] = _run_updates(model, cls, updates, torch_seed, numpy_seed)
+        weights[name] = _weights(model)
+    rows = []
+    for name in list(runs)[1:]:
+        for i, loss in enumerate(("actor_loss", "critic_loss", "ent_coef_loss")):
+            ref = losses["fp32"][:, i]
+            err = np.abs(losses[name][:, i] - ref).mean() / np.abs(ref).mean()
+            rows.append({"task": task, "run": name, "quantity": f"{loss} rel. error", "value": float(err)})
+        for part, w in weights[name].items():
+            moved = torch.linalg.vector_norm(weights["fp32"][part] - initial[part])
+            err = torch.linalg.vector_norm(w - weights["fp32"][part]) / moved
+            rows.append({"task": task, "run": name, "quantity": f"{part} weights rel. error", "value": float(err)})
+    models = {"fp32": (_fixed_buffer_model(spaces), LeanUpdate), "bf16": (_fixed_buffer_model(spaces), Bf16LeanUpdate)}
+    walls = dict.fromkeys(models, 0.0)
+    for block in range(timing_blocks + 1):
+        for name, (model, cls) in models.items():
+            t0 = time.perf_counter()
+            _run_updates(model, cls, block_updates, block, block)
+            if block:  # block 0: warm-up
+                walls[name] += time.perf_counter() - t0
+    for name, wall in walls.items():
+        rows.append({"task": task, "run": name, "quantity": "ms per update",
+                     "value": 1e3 * wall / (timing_blocks * block_updates)})
+    torch.set_num_threads(threads)
+    return pd.DataFrame(rows)
+
+
+def _weights(model) -> dict:
+    """Flat fp32 copies of the actor's, critics', target critics' weights and log_ent_coef."""
+    import torch
+
+    flat = {part: torch.cat([p.detach().flatten() for p in getattr(model, part).parameters()]).clone()
+            for part in ("actor", "critic", "critic_target")}
+    flat["log_ent_coef"] = model.log_ent_coef.detach().flatten().clone()
+    return flat
+
+
 def _markdown(frame: pd.DataFrame) -> str:
     lines = ["| " + " | ".join(map(str, frame.columns)) + " |", "|" + "---|" * len(frame.columns)]
     lines += ["| " + " | ".join(map(str, row)) + " |" for row in frame.itertuples(index=False)]
@@ -431,9 +541,11 @@ def main(argv: list[str] | None = None) -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--tasks", nargs="+", default=["door", "wipe"], choices=sorted(TASKS))
-    parser.add_argument("--parts", nargs="+", default=["paths", "study"], choices=["paths", "study"],
+    parser.add_argument("--parts", nargs="+", default=["paths", "study"], choices=["paths", "study", "bf16"],
                         help="paths: (a)-(c), 1 update per vector step (throughput.*); study: the study's "
-                             "workload and the per-update timing (study_throughput.*, sac_updates.csv)")
+                             "workload and the per-update timing (study_throughput.*, sac_updates.csv); "
+                             "bf16: sac.Bf16LeanUpdate against the fp32 update on a fixed buffer (bf16_comparison.*)")
+    parser.add_argument("--bf16-updates", type=int, default=1000, help="updates of the bf16 comparison")
     parser.add_argument("--n-envs", type=int, default=16)
     # Defaults time two full 250-step episodes per env, so each path pays its resets.
     parser.add_argument("--random-steps", type=int, default=8000, help="env steps of random actions per path")
@@ -449,7 +561,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default="results/benchmarks")
     args = parser.parse_args(argv)
     sizes = (args.n_envs, args.random_steps, args.sac_steps, args.rounds, args.study_steps, args.study_rounds,
-             args.study_gradient_steps, args.update_blocks, args.update_calls)
+             args.study_gradient_steps, args.update_blocks, args.update_calls, args.bf16_updates)
     if min(sizes) < 1:
         parser.error("every size and count (--n-envs, --*-steps, --*rounds, --update-*) must be positive")
     out = Path(args.out)
@@ -466,6 +578,16 @@ def main(argv: list[str] | None = None) -> None:
                                    args.study_rounds, bar)
         summary = write_study(table, updates, out, args.n_envs, args.study_gradient_steps, args.study_rounds)
         print(summary.set_index("task").T.to_string())
+    if "bf16" in args.parts:
+        table = pd.concat([bf16_comparison(task, args.bf16_updates) for task in args.tasks], ignore_index=True)
+        table.to_csv(out / "bf16_comparison.csv", index=False)
+        wide = table.pivot_table(index=["quantity", "run"], columns="task", values="value", sort=False).reset_index()
+        (out / "bf16_comparison.md").write_text(
+            f"# bf16 hidden-layer matmuls vs the fp32 update ({os.cpu_count()} cores, "
+            f"{platform.processor() or platform.machine()})\n\nGenerated by `python -m laser_lib.bench --parts bf16`: "
+            f"{args.bf16_updates} updates on one fixed random buffer (`bench.bf16_comparison`).\n\n"
+            + _markdown(wide.round(5)) + "\n")
+        print(wide.to_string(index=False))
 
 
 def write(table: pd.DataFrame, out: Path, n_envs: int, rounds: int) -> pd.DataFrame:

@@ -168,6 +168,10 @@ class LeanUpdate:
         log_std = torch.clamp(actor.log_std(latent), LOG_STD_MIN, LOG_STD_MAX)
         return _tanh_gaussian(actor.mu(latent), log_std, self.epsilon)
 
+    def q_values(self, critic: torch.nn.Module, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """``ContinuousCritic.forward``: one (B, 1) Q-value per critic network."""
+        return critic(obs, actions)
+
     def polyak(self) -> None:
         """target <- (1 - tau) target + tau critic, SB3's ``polyak_update`` in two foreach kernels."""
         tau = self.model.tau
@@ -195,16 +199,16 @@ class LeanUpdate:
             ent_coef = m.ent_coef_tensor
         with torch.no_grad():  # soft Bellman target (SAC Eq. 3 with the clipped double-Q minimum)
             next_actions, next_log_prob = self.action_log_prob(next_obs)
-            next_q = torch.cat(self.critic_target(next_obs, next_actions), dim=1)
+            next_q = torch.cat(self.q_values(self.critic_target, next_obs, next_actions), dim=1)
             next_q, _ = torch.min(next_q, dim=1, keepdim=True)
             next_q = next_q - ent_coef * next_log_prob.reshape(-1, 1)
             target_q = rewards + (1 - dones) * m.gamma * next_q
-        current_q = self.critic(obs, actions)
+        current_q = self.q_values(self.critic, obs, actions)
         critic_loss = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)
         zero_grad(self.critic.optimizer)
         critic_loss.backward()
         adam_step(self.critic.optimizer)  # CheckedSAC's hook freezes the critics' weights until the actor's step
-        q_pi = torch.cat(self.critic(obs, actions_pi), dim=1)
+        q_pi = torch.cat(self.q_values(self.critic, obs, actions_pi), dim=1)
         min_q_pi, _ = torch.min(q_pi, dim=1, keepdim=True)
         actor_loss = (ent_coef * log_prob - min_q_pi).mean()
         zero_grad(self.actor.optimizer)
@@ -232,3 +236,60 @@ class LeanUpdate:
             if values:  # float32 values, averaged in float64 as SB3's np.mean of .item()s
                 means[name] = float(np.mean(torch.stack(values).tolist()))
         return means
+
+
+# --------------------------------------------------------------------------------------------
+# bf16 matmuls on AMX (an experiment, off by default: it changes the numbers)
+# --------------------------------------------------------------------------------------------
+
+
+class _Bf16Linear(torch.autograd.Function):
+    """y = x W^T + b with the product in bfloat16 (fp32 accumulation inside oneDNN, result rounded
+    to bf16, bias added in fp32); the backward's two products likewise in bf16. Gradients come back
+    in fp32 for fp32 Adam; none is computed for a weight that does not require one."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, weight_bf16: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor):
+        xb = x.to(torch.bfloat16)
+        ctx.save_for_backward(xb, weight_bf16)
+        return torch.add(bias, torch.mm(xb, weight_bf16.t()))
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        xb, wb = ctx.saved_tensors
+        gb = grad.to(torch.bfloat16)
+        grad_x = torch.mm(gb, wb).float() if ctx.needs_input_grad[0] else None
+        grad_w = torch.mm(gb.t(), xb).float() if ctx.needs_input_grad[2] else None
+        grad_b = grad.sum(0) if ctx.needs_input_grad[3] else None
+        return grad_x, None, grad_w, grad_b
+
+
+class Bf16LeanUpdate(LeanUpdate):
+    """``LeanUpdate`` with the hidden layers' products in bfloat16 (AMX on CPUs that have it).
+
+    The output layers (mean, log-std, Q), the losses, the Bellman target, Adam and the Polyak
+    update stay fp32; weights are kept in fp32 and cast to bf16 at each use. NOT bitwise SB3's update: ``bench.bf16_comparison``
+    measures how far it is on a fixed buffer. Not used by training unless asked for.
+    """
+
+    def _mlp(self, layers: torch.nn.Module, x: torch.Tensor, last_fp32: bool) -> torch.Tensor:
+        """``layers(x)`` with each Linear in bf16 (the last in fp32 when ``last_fp32``)."""
+        modules = list(layers)
+        for i, layer in enumerate(modules):
+            if isinstance(layer, torch.nn.Linear) and not (last_fp32 and i == len(modules) - 1):
+                # cast at each use: torch's fused Adam updates weights without bumping their
+                # version counters, so a cache could not tell a stepped weight from a stale one
+                x = _Bf16Linear.apply(x, layer.weight.detach().to(torch.bfloat16), layer.weight, layer.bias)
+            else:
+                x = layer(x)
+        return x
+
+    def action_log_prob(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        actor = self.actor
+        latent = self._mlp(actor.latent_pi, actor.features_extractor(obs.float()), last_fp32=False)
+        log_std = torch.clamp(actor.log_std(latent), LOG_STD_MIN, LOG_STD_MAX)
+        return _tanh_gaussian(actor.mu(latent), log_std, self.epsilon)
+
+    def q_values(self, critic: torch.nn.Module, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        x = torch.cat([critic.features_extractor(obs), actions], dim=1)
+        return tuple(self._mlp(q_net, x, last_fp32=True) for q_net in critic.q_networks)

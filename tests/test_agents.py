@@ -261,3 +261,42 @@ class _BoxEnv:
                 return np.zeros(46, np.float32), 0.0, False, False, {}
 
         return DummyVecEnv([Spaces] * n_envs)
+
+
+def test_bf16_linear_matches_fp32_within_bf16_rounding_and_skips_frozen_weight_grads():
+    from laser_lib.sac import _Bf16Linear
+
+    torch.manual_seed(0)
+    x = torch.randn(64, 32, requires_grad=True)
+    layer = torch.nn.Linear(32, 16)
+    y = _Bf16Linear.apply(x, layer.weight.detach().bfloat16(), layer.weight, layer.bias)
+    ref = layer(x)
+    assert y.dtype == torch.float32
+    # bf16 keeps 8 significant bits: products of 32 terms agree to ~1% of their scale, not bitwise
+    scale = ref.abs().max()
+    assert 0 < (y - ref).abs().max() < 0.02 * scale
+    g = torch.randn_like(y)
+    (gx, gw, gb) = torch.autograd.grad(y, (x, layer.weight, layer.bias), g)
+    (rx, rw, rb) = torch.autograd.grad(ref, (x, layer.weight, layer.bias), g)
+    assert (gx - rx).abs().max() < 0.02 * rx.abs().max() and (gw - rw).abs().max() < 0.02 * rw.abs().max()
+    assert torch.equal(gb, rb)  # the bias gradient is a plain fp32 sum
+    layer.weight.requires_grad_(False)
+    y = _Bf16Linear.apply(x, layer.weight.bfloat16(), layer.weight, layer.bias)
+    y.backward(g)
+    assert layer.weight.grad is None and x.grad is not None
+
+
+def test_bf16_update_runs_and_moves_the_weights():
+    from laser_lib.sac import Bf16LeanUpdate
+
+    model = agents.CheckedSAC("MlpPolicy", _BoxEnv(), buffer_size=64 * 16, batch_size=32, device="cpu", seed=0,
+                              policy_kwargs={"net_arch": [32, 32]})
+    model.set_logger(configure(None, [""]))
+    rng = np.random.default_rng(0)
+    model.replay_buffer.observations[:] = rng.standard_normal(model.replay_buffer.observations.shape)
+    model.replay_buffer.full = True
+    before = torch.cat([p.detach().flatten().clone() for p in model.policy.parameters()])
+    means = Bf16LeanUpdate(model).train(4, 32)
+    after = torch.cat([p.detach().flatten() for p in model.policy.parameters()])
+    assert set(means) == {"actor_loss", "critic_loss", "ent_coef_loss", "ent_coef"}
+    assert all(np.isfinite(v) for v in means.values()) and not torch.equal(before, after)
