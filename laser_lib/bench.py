@@ -419,7 +419,8 @@ def write_study(table: pd.DataFrame, updates: pd.DataFrame, out: Path, n_envs: i
               f"of SAC training after the warm-up, {rounds} rounds alternating the three runs (order reversed "
               f"every other round). Rates pool each run's rounds (all env steps / all seconds); hours are "
               f"{STUDY_ENV_STEPS:,} env steps at that rate. ms/update: the SAC alone on a fixed buffer, the "
-              f"three models in alternating blocks (`sac_updates.csv`).\n\n")
+              f"three models in alternating blocks (`sac_updates.csv`). Load average of the machine when the "
+              f"run ended (1, 5, 15 min): {' / '.join(f'{x:.1f}' for x in os.getloadavg())}.\n\n")
     summary_t = summary.set_index("task").T.reset_index().rename(columns={"index": "quantity"})
     text = header + _markdown(summary_t) + "\n\n" + _markdown(table)
     if len(updates):

@@ -6,8 +6,8 @@
 ``SAC.train`` (stable-baselines3 2.x, Haarnoja et al. 2018, Algorithm 1) op for op, with the same
 calls to NumPy's and torch's random streams in the same order, so for the same seed and buffer the
 weights after any number of updates are bitwise the same (``tests/test_agents.py``). What it leaves
-out is Python around that maths, measured to take ~40% of an update on this CPU (batch 128,
-[256, 256], one thread; see "Training throughput" in the README):
+out is Python around that maths, 6-11% of an update on this CPU (batch 128, [256, 256], one
+thread; the rest is the maths itself; see "Training throughput" in the README):
 
 - torch.distributions objects: SB3 builds a ``Normal`` per actor call, whose argument validation
   runs its own small tensor ops (isnan, comparisons, all()) twice per call; here the tanh-Gaussian
@@ -16,7 +16,9 @@ out is Python around that maths, measured to take ~40% of an update on this CPU 
   are kept as tensors and logged (and checked for NaN/inf) once per ``train`` call;
 - the replay sample: one gather from the flattened (step x env) rows instead of five 2-D
   fancy-index copies plus ``torch.tensor`` copies (the same rows, the same random indices);
-- the target-critic Polyak update: torch's ``_foreach`` kernels over all parameters at once.
+- the target-critic Polyak update: torch's ``_foreach`` kernels over all parameters at once;
+- ``Optimizer.step``'s and ``zero_grad``'s wrappers (``adam_step``: the same functional ``adam()``
+  call with the same arguments).
 
 ``LeanUpdate.supports(model)`` says whether a model is one this covers (SB3's ``Actor`` without
 gSDE, flatten features, a plain non-memory-optimised ``ReplayBuffer``, no VecNormalize, no n-step
@@ -183,7 +185,7 @@ class LeanUpdate:
 
     def step(self, gradient_step: int, batch_size: int) -> tuple[torch.Tensor, ...]:
         """One SAC update (``SAC.train``'s loop body); returns detached (actor loss, critic loss,
-        entropy-coefficient loss or NaN-free 0-dim placeholder, entropy coefficient)."""
+        entropy-coefficient loss or None when the coefficient is fixed, entropy coefficient)."""
         m = self.model
         obs, actions, next_obs, dones, rewards = self.sample(batch_size)
         actions_pi, log_prob = self.action_log_prob(obs)
@@ -268,8 +270,10 @@ class Bf16LeanUpdate(LeanUpdate):
     """``LeanUpdate`` with the hidden layers' products in bfloat16 (AMX on CPUs that have it).
 
     The output layers (mean, log-std, Q), the losses, the Bellman target, Adam and the Polyak
-    update stay fp32; weights are kept in fp32 and cast to bf16 at each use. NOT bitwise SB3's update: ``bench.bf16_comparison``
-    measures how far it is on a fixed buffer. Not used by training unless asked for.
+    update stay fp32; weights are kept in fp32 and cast to bf16 at each use. NOT bitwise SB3's
+    update: ``bench.bf16_comparison`` measures how far it is on a fixed buffer (after 1,000
+    updates: within the spread of another torch seed) and how fast (slower than fp32 on this CPU:
+    the casts cost what AMX saves). Training never uses it.
     """
 
     def _mlp(self, layers: torch.nn.Module, x: torch.Tensor, last_fp32: bool) -> torch.Tensor:
