@@ -222,13 +222,14 @@ def test_lean_update_is_used_only_where_it_reproduces_sb3():
 
     from laser_lib.sac import LeanUpdate
 
-    assert LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), device="cpu"))
-    assert not LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), device="cpu", use_sde=True))
-    assert not LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), device="cpu",
-                                                     optimize_memory_usage=True,
-                                                     replay_buffer_kwargs={"handle_timeout_termination": False}))
+    small = dict(device="cpu", buffer_size=1024)
+    assert LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), **small))
+    assert not LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), use_sde=True, **small))
+    assert not LeanUpdate.supports(agents.CheckedSAC("MlpPolicy", _BoxEnv(), optimize_memory_usage=True,
+                                                     replay_buffer_kwargs={"handle_timeout_termination": False},
+                                                     **small))
     with pytest.raises(ValueError, match="LeanUpdate covers"):
-        LeanUpdate(agents.CheckedSAC("MlpPolicy", gym.make("Pendulum-v1"), device="cpu", use_sde=True))
+        LeanUpdate(agents.CheckedSAC("MlpPolicy", gym.make("Pendulum-v1"), use_sde=True, **small))
 
 
 def test_nan_loss_in_the_lean_update_stops_training():
