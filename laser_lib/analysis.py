@@ -218,14 +218,33 @@ def expert_final_returns(results: Path) -> dict[str, float]:
     return out
 
 
+def original_space_curves(results: Path) -> pd.DataFrame:
+    """Exp1's original-space curves: the offline experiment's 'original' runs, and for a task that
+    has none there, its expert runs (the study trains its experts as Exp1's original-space runs:
+    same SAC settings and seeds, ``params/experts.yaml``), labelled as the offline experiment's."""
+    offline = load_curves(results, "offline")
+    own = offline[offline["variant"] == "original"] if not offline.empty else offline
+    experts = load_curves(results, "experts")
+    if not experts.empty:
+        experts = experts[(experts["variant"] == "original")]
+        if not own.empty:
+            experts = experts[~experts["task"].isin(own["task"].unique())]
+        own = pd.concat([own, experts.assign(experiment="offline")], ignore_index=True)
+    return own
+
+
 def study_curves(results: Path, experiment: str) -> pd.DataFrame:
-    """An experiment's curves; Exp3 (online) also takes the original-space runs of Exp1 as baseline."""
+    """An experiment's curves. Exp1 (offline) takes its original-space baseline from the expert runs
+    where it has no runs of its own; Exp3 (online) takes Exp1's original-space runs as baseline."""
     curves = load_curves(results, experiment)
-    if experiment == "online" and not curves.empty:
-        base = load_curves(results, "offline")
+    if experiment in ("offline", "online") and not curves.empty:
+        base = original_space_curves(results)
         if not base.empty:
-            base = base[(base["variant"] == "original") & base["task"].isin(curves["task"].unique())]
-            curves = pd.concat([curves, base.assign(experiment="online")], ignore_index=True)
+            base = base[base["task"].isin(curves["task"].unique())]
+            if experiment == "offline" and "variant" in curves:
+                have = set(curves.loc[curves["variant"] == "original", "task"])
+                base = base[~base["task"].isin(have)]
+            curves = pd.concat([curves, base.assign(experiment=experiment)], ignore_index=True)
     return curves
 
 

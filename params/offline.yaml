@@ -36,6 +36,31 @@ profiles:
     eval_episodes: 3
     checkpoint_every: 5000
     laser_epochs: 30
+  study:
+    # The study (issue 19), each claim at the budget where the paper decides it: Exp1 Door, LASER
+    # > 100 zero-shot against the original space's 500k (CDVAE and OSC 200k); Exp1 Wipe, 300 at
+    # 600k with LASER (CDVAE 700k, OSC 300k); the ablations of Fig. 2, 100k on both tasks. The
+    # original-space side is the experts' study runs (params/experts.yaml: same SAC, same seeds,
+    # 600k / 700k), which the analysis joins as variant 'original' instead of training them twice.
+    # Cost at ~200 env steps/s (measured with the bitwise LeanUpdate path): door 2 x 3 x 200k +
+    # 7 x 3 x 100k = 3.3M (4.6 h), wipe 3 x (700k + 300k) + 2.1M = 5.1M (7.1 h).
+    seeds: [0, 1, 2]
+    variant: [CDVAE, osc, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]
+    total_steps: 100000
+    eval_every: 10000
+    eval_episodes: 20
+    checkpoint_every: 25000
+    overrides:
+      - match: {variant: CDVAE}
+        total_steps: 200000
+      - match: {variant: osc}
+        total_steps: 200000
+      - match: {task: wipe, variant: CDVAE}
+        total_steps: 700000
+        eval_every: 25000
+      - match: {task: wipe, variant: osc}
+        total_steps: 300000
+        eval_every: 25000
   paper:
     seeds: [0, 1, 2, 3, 4]
     variant: [original, osc, CDVAE, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]

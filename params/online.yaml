@@ -33,6 +33,18 @@ profiles:
     eval_episodes: 3
     checkpoint_every: 5000
     laser_refit_every: 2500  # 3 refits of LASER's normalisers and box within the 10k steps (paper: 10k)
+  study:
+    # The study (issue 19): Exp3, online LASER against the original space (the experts' study
+    # runs, joined by the analysis) at 600k on Door and 700k on Wipe. Cost at ~170 env steps/s
+    # (LASER updates add ~20%): door 1.8M (2.9 h), wipe 2.1M (3.4 h).
+    seeds: [0, 1, 2]
+    total_steps: 600000
+    eval_every: 25000
+    eval_episodes: 20
+    checkpoint_every: 25000
+    overrides:
+      - match: {task: wipe}
+        total_steps: 700000
   paper:
     seeds: [0, 1, 2, 3, 4]
     variant: [online, online_nograd]

@@ -19,6 +19,12 @@ profiles:
     n_traversals: 40  # 2 x 40 traversals of 100 steps: ~1 min
     clip_runs: ["{results}/offline/door-CDVAE-s0", "{results}/offline/wipe-CDVAE-s0",
                 "{results}/transfer/door_damped-CDVAE-s0", "{results}/transfer/wipe_circles-CDVAE-s0"]
+  study:
+    # Exp4 on the study's Wipe LASER (offline wipe-CDVAE-s0, fitted on the Wipe expert's data).
+    seeds: [0]
+    n_traversals: 200  # paper Fig. 7
+    clip_runs: ["{results}/offline/door-CDVAE-s0", "{results}/offline/wipe-CDVAE-s0",
+                "{results}/transfer/door_damped-CDVAE-s0", "{results}/transfer/wipe_circles-CDVAE-s0"]
   paper:
     seeds: [0]
     n_traversals: 200  # paper Fig. 7

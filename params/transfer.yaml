@@ -32,6 +32,22 @@ profiles:
     eval_every: 2000
     eval_episodes: 3
     checkpoint_every: 5000
+  study:
+    # The study (issue 19): Exp2 Door damped, 100 zero-shot with LASER against > 200k in the
+    # original space (original 300k, CDVAE 100k); Exp2 Wipe circles, 300 at 600k against 1.4M
+    # (both 700k). Cost at ~200 env steps/s: door 1.2M (1.7 h), wipe 4.2M (5.8 h).
+    seeds: [0, 1, 2]
+    total_steps: 700000
+    eval_every: 25000
+    eval_episodes: 20
+    checkpoint_every: 25000
+    overrides:
+      - match: {task: door_damped, variant: original}
+        total_steps: 300000
+        eval_every: 10000
+      - match: {task: door_damped, variant: CDVAE}
+        total_steps: 100000
+        eval_every: 10000
   paper:
     seeds: [0, 1, 2, 3, 4]
     total_steps: 1500000

@@ -124,3 +124,27 @@ def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(t
             pd.testing.assert_frame_equal(pd.read_parquet(rebuilt), pd.read_parquet(committed), check_exact=True)
         else:
             assert rebuilt.read_text() == committed.read_text(), f"{table} differs"
+
+
+def _curve(path, task, variant, seed, returns):
+    path.mkdir(parents=True)
+    pd.DataFrame({"run_id": path.name, "task": task, "action_space": "original" if variant == "original" else "laser",
+                  "variant": variant, "seed": seed, "env_steps": [0, 100], "return_mean": returns}).to_csv(
+        path / "curve.csv", index=False)
+
+
+def test_exp1_takes_its_original_space_runs_from_the_experts_where_it_has_none(tmp_path):
+    """The study trains its experts as Exp1's original-space runs: offline and online join them as
+    variant 'original' for tasks without offline original runs of their own, never twice."""
+    _curve(tmp_path / "experts/door-s0", "door", "original", 0, [1.0, 2.0])
+    _curve(tmp_path / "experts/wipe-s0", "wipe", "original", 0, [3.0, 4.0])
+    _curve(tmp_path / "offline/door-CDVAE-s0", "door", "CDVAE", 0, [5.0, 6.0])
+    _curve(tmp_path / "offline/wipe-CDVAE-s0", "wipe", "CDVAE", 0, [5.0, 6.0])
+    _curve(tmp_path / "offline/wipe-original-s0", "wipe", "original", 0, [7.0, 8.0])  # its own: kept
+    _curve(tmp_path / "online/door-online-s0", "door", "online", 0, [9.0, 9.5])
+    offline = analysis.study_curves(tmp_path, "offline")
+    originals = offline[offline["variant"] == "original"]
+    assert sorted(originals["run_id"].unique()) == ["door-s0", "wipe-original-s0"]
+    assert set(offline["experiment"]) == {"offline"}
+    online = analysis.study_curves(tmp_path, "online")
+    assert sorted(online.loc[online["variant"] == "original", "run_id"].unique()) == ["door-s0"]  # door only
