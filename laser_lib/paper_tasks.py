@@ -32,6 +32,7 @@ from robosuite.environments.manipulation.door import Door
 from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG, Wipe
 from robosuite.utils.observables import Observable, sensor
 
+from laser_lib.fastsim import sensor_slice
 from laser_lib.tasks import place_markers_on_circles
 
 # door_open.py / surface_wipe.py ``_check_q_limits``: a joint closer than this to a limit ends the episode.
@@ -76,15 +77,9 @@ class _SuiteChecks:
         joint_ids = [model.joint_name2id(j) for j in robot.robot_model.joints]
         self._q_range = np.array(model.jnt_range[joint_ids])
         sensors = gripper.important_sensors
-        self._force_slice = self._sensor_slice(sensors["force_ee"])
-        self._torque_slice = self._sensor_slice(sensors["torque_ee"])
+        self._force_slice = sensor_slice(model, sensors["force_ee"])
+        self._torque_slice = sensor_slice(model, sensors["torque_ee"])
         self._grip_site = model.site_name2id(gripper.important_sites["grip_site"])
-
-    def _sensor_slice(self, name: str) -> slice:
-        model = self.sim.model
-        i = model.sensor_name2id(name)
-        start = int(np.sum(model.sensor_dim[:i]))
-        return slice(start, start + int(model.sensor_dim[i]))
 
     def _contacts_with(self, mask: np.ndarray) -> bool:
         contacts = self.sim.data.contact[: self.sim.data.ncon]
