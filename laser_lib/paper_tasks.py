@@ -111,12 +111,22 @@ class _SuiteChecks:
         self.done = self.terminated_early or ((self.timestep >= self.horizon) and not self.ignore_done)
         return reward, self.done, {}
 
-    def _suite_observables(self, observables: OrderedDict, task_state) -> OrderedDict:
-        """The robot's proprioceptive observables (minus Wipe's contact flag) and ``task_state``."""
+    def _setup_observables(self):
+        """The robot's proprioceptive observables (minus Wipe's contact flag) and ``task_state``
+        (the task's ``_task_state()``), sampled at the control frequency as robosuite's are."""
+        @sensor(modality="object")
+        def task_state(obs_cache):
+            return self._task_state()
+
         pf = self.robots[0].robot_model.naming_prefix
+        observables = super()._setup_observables()
         out = OrderedDict((k, o) for k, o in observables.items() if k.startswith(pf) and k != pf + "contact")
         out["task_state"] = Observable(name="task_state", sensor=task_state, sampling_rate=self.control_freq)
         return out
+
+    def reward(self, action=None) -> float:
+        """The suite's reward: the sum of ``_reward_terms()`` (times reward_scale / 2.25 = 1)."""
+        return float(sum(self._reward_terms().values()))
 
 
 class PaperDoor(_SuiteChecks, Door):
@@ -169,13 +179,6 @@ class PaperDoor(_SuiteChecks, Door):
         self._handle_site = model.site_name2id(self.door.important_sites["handle"])
         self.terminated_early = False
 
-    def _setup_observables(self):
-        @sensor(modality="object")
-        def task_state(obs_cache):
-            return self._task_state()
-
-        return self._suite_observables(super()._setup_observables(), task_state)
-
     def _task_state(self) -> np.ndarray:
         """(6,): gripper-contact flag (0/1), hinge qpos (rad), hinge qvel (rad/s), grip-site position (m).
 
@@ -188,10 +191,6 @@ class PaperDoor(_SuiteChecks, Door):
     def hinge_state(self) -> tuple[float, float]:
         """(hinge qpos in rad, hinge qvel in rad/s)."""
         return float(self.sim.data.qpos[self.hinge_qpos_addr]), float(self.sim.data.qvel[self._hinge_qvel_addr])
-
-    def reward(self, action=None) -> float:
-        """door_open.py's reward, term by term (``_reward_terms`` names them)."""
-        return float(sum(self._reward_terms().values()))
 
     def _reward_terms(self) -> dict[str, float]:
         """The suite's Door reward terms at the current state.
@@ -275,23 +274,12 @@ class PaperWipe(_SuiteChecks, Wipe):
         self._wiped = np.zeros(len(self._marker_bodies), dtype=bool)
         self.terminated_early = False
 
-    def _setup_observables(self):
-        @sensor(modality="object")
-        def task_state(obs_cache):
-            return self._task_state()
-
-        return self._suite_observables(super()._setup_observables(), task_state)
-
     def _task_state(self) -> np.ndarray:
         """(4 * num_markers + 3,): each marker's position (m) and wiped flag, then the eef (grip-site)
         position (m); surface_wipe.py's ``task_state``."""
         data = self.sim.data
         markers = np.column_stack([data.body_xpos[self._marker_bodies], self._wiped.astype(float)])
         return np.concatenate([markers.ravel(), data.site_xpos[self._grip_site]])
-
-    def reward(self, action=None) -> float:
-        """surface_wipe.py's reward; marks newly wiped markers (hidden, and wiped for good)."""
-        return float(sum(self._reward_terms().values()))
 
     def _reward_terms(self) -> dict[str, float]:
         """The suite's Wipe reward terms at the current state (wiping markers as a side effect).
