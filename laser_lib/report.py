@@ -220,7 +220,8 @@ def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
              + ", ".join(f"{t} {EXPERT_FRACTION * r:.3g}" for t, r in sorted(expert_returns.items())),
              "- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state).",
              "- chosen by us, not given in the paper: network sizes, learning rates, SAC settings, LASER epochs,",
-             "  the online schedule, the Door torque range, the latent box; see `params/` and `laser_lib/`.",
+             "  the online schedule, the latent box, and how the suite's tasks were carried over to robosuite 1.5",
+             "  (`laser_lib/paper_tasks.py`); see `params/` and `laser_lib/`.",
              "- verdict rules are fixed in `laser_lib/report.py`, written before any result existed, except:",
              *[f"  - rule added {rule}" for rule in RULES_ADDED_LATER], "",
              "| claim | paper | statistic | LASER (ours) | baseline (ours) | budget (env steps) | verdict | reason "
