@@ -38,6 +38,7 @@ import pandas as pd
 from stable_baselines3 import SAC
 
 from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
+from laser_lib.runrecord import sha256
 from laser_lib.sac import LeanUpdate
 from laser_lib.seeding import seed_everything
 from laser_lib.vecenv import OverlappedUpdates
@@ -154,16 +155,6 @@ def write_csv_atomic(frame: pd.DataFrame, path: Path) -> None:
 CHECKPOINT_FILES = ("model.zip", "replay_buffer.pkl", "curve.csv")
 
 
-def _sha256(path: Path) -> str:
-    import hashlib
-
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def checkpoint_problem(folder: Path) -> str | None:
     """Why ``folder`` is not a usable checkpoint (missing state, file or checksum mismatch), or None."""
     try:
@@ -173,7 +164,7 @@ def checkpoint_problem(folder: Path) -> str | None:
     for name in CHECKPOINT_FILES:
         if not (folder / name).is_file():
             return f"missing {name}"
-        if state.get("sha256", {}).get(name) != _sha256(folder / name):
+        if state.get("sha256", {}).get(name) != sha256(folder / name):
             return f"checksum mismatch in {name} (corrupt or truncated)"
     return None
 
@@ -199,7 +190,7 @@ def _save_checkpoint(model, run_dir: Path, curve: pd.DataFrame, state: dict[str,
     model.save(tmp / "model.zip")
     model.save_replay_buffer(tmp / "replay_buffer.pkl")
     curve.to_csv(tmp / "curve.csv", index=False)
-    state = dict(state, sha256={name: _sha256(tmp / name) for name in CHECKPOINT_FILES})
+    state = dict(state, sha256={name: sha256(tmp / name) for name in CHECKPOINT_FILES})
     (tmp / "state.json").write_text(json.dumps(state))  # written last: marks the folder complete
     if final.exists():
         shutil.rmtree(final)

@@ -385,6 +385,8 @@ class TaskEnv(gym.Env):
         self.render_mode = render_mode
         self.sim_env = _make_robosuite(task, self.params, seed)
         self._env_name, self._suite = family(task)
+        # the flat observation's keys (robot state, then task part), looked up once, not every step
+        self._obs_keys = [*robot_state_keys(task), *[(k, None) for k in TASK_KEYS[family(task)]]]
         self.metadata = {**self.metadata, "render_fps": self.params["control_freq"]}
         obs_dict = self.sim_env.reset()
         # robosuite's step with less per-substep Python and equal results (laser_lib.fastsim);
@@ -401,12 +403,9 @@ class TaskEnv(gym.Env):
             self.action_space.seed(seed)
         self._needs_reset = False  # the constructor's reset above starts a valid episode
 
-    def _keys(self) -> list[tuple[str, int | None]]:
-        return [*robot_state_keys(self.task), *[(k, None) for k in TASK_KEYS[family(self.task)]]]
-
     def _build_layout(self, obs_dict: dict[str, np.ndarray]) -> ObsLayout:
         slices, start = {}, 0
-        for key, expected in self._keys():
+        for key, expected in self._obs_keys:
             n = int(np.size(obs_dict[key]))
             if expected is not None and n != expected:
                 raise RuntimeError(f"robosuite observable {key} has length {n}, expected {expected}")
@@ -415,7 +414,7 @@ class TaskEnv(gym.Env):
         return ObsLayout(slices=slices, robot_state=slice(0, robot_state_dim(self.task)), dim=start)
 
     def _flatten(self, obs_dict: dict[str, np.ndarray]) -> np.ndarray:
-        parts = [np.atleast_1d(np.asarray(obs_dict[key], dtype=np.float64)).ravel() for key, _ in self._keys()]
+        parts = [np.atleast_1d(np.asarray(obs_dict[key], dtype=np.float64)).ravel() for key, _ in self._obs_keys]
         return np.concatenate(parts).astype(np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
