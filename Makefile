@@ -37,10 +37,12 @@ reproduce: $(STAMP)
 	$(VPY) -m laser_lib.analysis --results $(RESULTS)
 
 # Tables and figures from the results already on disk (seconds; no training): the committed
-# study's by default; FIGURES_FROM=results/quick for a quick run's.
+# study's by default; FIGURES_FROM=results/quick for a quick run's. notebooks/05_figures.ipynb
+# rebuilds them (laser_lib.analysis.build_study) and its executed copy, beside them, shows them.
 FIGURES_FROM ?= results
 figures: $(STAMP)
-	$(VPY) -m laser_lib.analysis --results $(FIGURES_FROM)
+	$(VPY) -m papermill --no-progress-bar -k python3 notebooks/05_figures.ipynb $(FIGURES_FROM)/05_figures.ipynb \
+	  -p results $(abspath $(FIGURES_FROM)) --cwd $(FIGURES_FROM)
 
 # Training throughput: raw MuJoCo vs stock robosuite/SB3 vs the project's path (laser_lib.bench).
 throughput: $(STAMP)

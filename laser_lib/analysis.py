@@ -112,8 +112,24 @@ def curve_bands(curves: pd.DataFrame, reps: int = 500) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500):
-    """Return curves, one panel per task: IQM over seeds with its 95% CI band per variant."""
+def curves_caption(curves: pd.DataFrame, what: str) -> str:
+    """The caption under a curve figure: what it shows, how many seeds, what the line and band are."""
+    seeds = curves.groupby(["task", "variant"])["seed"].nunique()
+    episodes = curves["episodes"].dropna().unique() if "episodes" in curves else []
+    per_point = (f"each point the mean return of {int(episodes[0])} deterministic evaluation episodes"
+                 if len(episodes) == 1 else "each point a deterministic evaluation of the policy")
+    if seeds.max() == 1:
+        body = "one run per action space (no band: a single seed)"
+    else:
+        body = (f"{seeds.min()}-{seeds.max()} seeds per action space (n in the legend); line: interquartile "
+                "mean over seeds, band: its 95% stratified-bootstrap CI; a variant with one seed has no band")
+    return f"{what}: {per_point}; {body}."
+
+
+def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500,
+                caption: str | None = None):
+    """Return curves, one panel per task: IQM over seeds with its 95% CI band per variant (a single
+    run's line is that run's return), with ``caption`` (default ``curves_caption``) under the panels."""
     import matplotlib
 
     matplotlib.use("Agg") if path is not None else None
@@ -121,16 +137,22 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
 
     bands = curve_bands(curves, reps=reps)
     tasks = sorted(bands["task"].unique())
-    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 4.0), squeeze=False)
     for ax, task in zip(axes[0], tasks):
-        for variant, g in bands[bands["task"] == task].groupby("variant"):
+        panel = bands[bands["task"] == task]
+        for variant, g in panel.groupby("variant"):
             line, = ax.plot(g["env_steps"], g["iqm"], label=f"{variant} (n={g['seeds'].max()})")
-            ax.fill_between(g["env_steps"], g["ci_low"], g["ci_high"], color=line.get_color(), alpha=0.2)
-        ax.set(title=task, xlabel="env steps", ylabel="return (IQM, 95% CI)")
+            if g["seeds"].max() > 1:
+                ax.fill_between(g["env_steps"], g["ci_low"], g["ci_high"], color=line.get_color(), alpha=0.2)
+        single = panel["seeds"].max() == 1
+        ax.set(title=task, xlabel="env steps", ylabel="return (one run)" if single else "return (IQM over seeds)")
+        ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.text(0.01, 0.01, caption if caption is not None else curves_caption(curves, title or "return curves"),
+             fontsize=7.5, wrap=True, va="bottom")
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=120)
@@ -199,13 +221,25 @@ BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "
         "door_rs": "door_rs", "door_damped_rs": "door_rs", "wipe_rs": "wipe_rs", "wipe_circles_rs": "wipe_rs"}
 
 
+def _expert_runs(results: Path) -> list[Path]:
+    """Each base task's expert run: the seed ``laser_lib.experts`` chose (``experts/choice.csv``)
+    where a choice was made, else seed 0."""
+    chosen = {}
+    choice = results / "experts" / "choice.csv"
+    if choice.is_file():
+        table = pd.read_csv(choice)
+        chosen = {row.task: row.seed for row in table[table["expert"]].itertuples()}
+    runs = [results / "experts" / f"{task}-s{seed}" for task, seed in chosen.items()]
+    return runs + [d for d in sorted((results / "experts").glob("*-s0")) if d.name.rsplit("-s", 1)[0] not in chosen]
+
+
 def expert_final_returns(results: Path) -> dict[str, float]:
-    """Base task -> final evaluated return of its expert run (results/experts/<task>-s0): its own
-    curve.csv, or for a reused committed expert the curve beside that policy (expert_source.json)."""
+    """Base task -> final evaluated return of its expert run (``_expert_runs``): its own curve.csv,
+    or for a reused committed expert the curve beside that policy (expert_source.json)."""
     import json
 
     out = {}
-    for run_dir in sorted((results / "experts").glob("*-s0")):
+    for run_dir in _expert_runs(results):
         curve_path = run_dir / "curve.csv"
         source = run_dir / "expert_source.json"
         if not curve_path.is_file() and source.is_file():

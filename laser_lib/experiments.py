@@ -380,11 +380,15 @@ def run_qualitative(cfg: QualitativeConfig) -> dict[str, Any]:
     np.save(out / "traversals_laser.npy", lat)
     from laser_lib.envs import make_env
 
-    table_z = float(make_env(cfg.task).sim_env.table_offset[2])
+    env = make_env(cfg.task)
+    table_z, dt = float(env.sim_env.table_offset[2]), 1.0 / env.params["control_freq"]  # m, s per step
+    env.close()
+    from functools import partial
+
     import matplotlib.pyplot as plt
 
     figs = {"fig6": (q.plot_encoder_means, (means,), "fig6_latent_dims.png"),
-            "fig7": (q.plot_traversals, (lat, table_z), "fig7_traversals.png"),
+            "fig7": (partial(q.plot_traversals, dt=dt), (lat, table_z), "fig7_traversals.png"),
             "alignment": (q.plot_plane_share, (shares,), "plane_alignment.png")}
     for key, (plot, args, name) in figs.items():
         plt.close(plot(*args, out / name))  # saved, then closed: the notebook shows each file once

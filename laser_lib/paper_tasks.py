@@ -26,10 +26,13 @@ part of the observation is one observable, ``task_state``, with the suite's cont
 from __future__ import annotations
 
 from collections import OrderedDict
+from pathlib import Path
 
 import numpy as np
 from robosuite.environments.manipulation.door import Door
 from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG, Wipe
+from robosuite.models.objects import MujocoXMLObject
+from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.observables import Observable, sensor
 
 from laser_lib.fastsim import sensor_slice
@@ -38,29 +41,47 @@ from laser_lib.tasks import place_markers_on_circles
 # door_open.py / surface_wipe.py ``_check_q_limits``: a joint closer than this to a limit ends the episode.
 Q_LIMIT_TOLERANCE = 0.1  # rad
 
-# robosuite 1.5's door placed as the suite's door stands relative to the robot (``tools/solve_start_poses.py``,
-# ``door_placement``): its hinge axis at the suite's (0.775, -0.30) m from the robot base, its handle in the
-# suite's direction from the hinge and at the suite's 0.61 m above the base. World frame of robosuite 1.5's
-# Door (robot base at (-0.56, 0, 0.912) m); position (m) and quaternion (wxyz) of the door's root body. Like
-# the suite's door it stands above the table (fixed to the world), and it is the same at every reset.
-# robosuite 1.5's own placement (0.44 m in front of the base, 0.16 m above it) puts the handle 0.23 m from
-# the base at the hinge goal, where the arm reaches its joint limits holding it (measured).
-DOOR_BODY_POS = (0.21536, 0.035, 1.549)
-DOOR_BODY_QUAT = (0.999999, 0.0, 0.0, -0.001203)
-# The Door start pose (same tool): the grip site on the handle site in a front grasp like the suite's start
-# pose (approach into the door, pitched down by 40 deg, which keeps every joint >= 1.1 rad from its limits;
-# the fingers close across the lever). The suite's own pose ``[-0.0107, -0.0560, 0.2239, -1.8200, -1.5491,
-# 2.7222, 2.2877]`` grips its vertical handle bar; robosuite 1.5's lever is horizontal.
-DOOR_START_QPOS = (0.02128, -0.03621, -0.01275, -1.75843, -0.01552, 2.59481, -0.76548)
-# Finger joint positions (m) at which the pads, closing from open, first touch the lever (same tool). The
-# suite starts its fingers at (0.001, -0.001), closed on its thin bar; on this lever closed fingers would
-# sit inside it and MuJoCo would expel the hand in the first step.
-DOOR_START_FINGERS = (0.025, -0.025)
+# The suite's door (``door_small.xml``) itself, rewritten in robosuite 1.5's object layout
+# (``assets/suite_door.xml``, ``SuiteDoorObject``), stands where the suite's stands relative to the robot:
+# its root body at the suite's (0.85, 0.30, 1.45) m with the suite's robot base link at (0, 0, 0.913) m,
+# i.e. (0.85, 0.30, 0.537) m from the base; robosuite 1.5's Door has its base at (-0.56, 0, 0.912) m.
+# robosuite 1.5's own door is smaller (its handle 0.32 m from the hinge, the suite's 0.46 m, and 2.4 kg
+# against 10.4 kg). With it, the hinge's 10 Nm of friction needs 31 N at the handle, about all the arm
+# makes with +-1 Nm joint torques: a Jacobian-transpose push at full torque moved it 0.1 rad in the
+# whole episode (measured), so the task could not be solved.
+DOOR_BODY_POS = (0.29, 0.30, 1.449)
+DOOR_BODY_QUAT = (1.0, 0.0, 0.0, 0.0)
+# The Door start pose (``tools/solve_start_poses.py``): the suite's start pose ``[-0.0107, -0.0560,
+# 0.2239, -1.8200, -1.5491, 2.7222, 2.2877]`` moved by inverse kinematics until robosuite 1.5's grip site,
+# keeping that pose's orientation, is on the handle site (robosuite 1.5's hand puts the grip site 3.5 cm
+# further along the approach than the suite's did, into the bar).
+DOOR_START_QPOS = (0.00823, -0.14971, 0.24358, -1.92624, -1.55156, 2.69165, 2.32389)
+# Finger joint positions (m) at which the pads, closing from open, first touch the bar (same tool). The
+# suite starts its fingers at (0.001, -0.001); robosuite 1.5's pads would sit inside the 18 mm bar there,
+# and MuJoCo would expel the hand in the first step.
+DOOR_START_FINGERS = (0.0105, -0.0105)
 # The Wipe start pose, solved by the same tool: the end effector at the suite's (0.6, 0, 0.88) m
 # (``surface_wipe.py`` solves it by inverse kinematics at construction), carried over as 0.6 m in front
 # of the robot base and 0.88 m above the floor, i.e. 8 cm above the 0.8 m table top, tool face down, the
 # redundant joint kept away from the limits (every joint >= 0.77 rad from them).
 WIPE_START_QPOS = (0.17816, 0.99386, -0.14858, -1.81557, 0.3613, 2.78296, 0.54249)
+
+
+class SuiteDoorObject(MujocoXMLObject):
+    """The suite's door (``door_small.xml``: 0.5 m panel of 10.4 kg, vertical handle bar 0.46 m from the
+    hinge) as a robosuite 1.5 object with the names robosuite's ``Door`` env looks up."""
+
+    def __init__(self, name: str = "Door"):
+        xml = Path(__file__).with_name("assets") / "suite_door.xml"
+        super().__init__(str(xml), name=name, joints=None, obj_type="all", duplicate_collision_geoms=True)
+        self.door_body = self.naming_prefix + "door"
+        self.frame_body = self.naming_prefix + "frame"
+        self.latch_body = self.naming_prefix + "latch"
+        self.hinge_joint = self.naming_prefix + "hinge"
+
+    @property
+    def important_sites(self) -> dict[str, str]:
+        return {**super().important_sites, "handle": self.naming_prefix + "handle"}
 
 
 class _SuiteChecks:
@@ -130,21 +151,26 @@ class _SuiteChecks:
 
 
 class PaperDoor(_SuiteChecks, Door):
-    """The suite's ``DoorOpen`` (``door_open.py``) on robosuite 1.5's door.
+    """The suite's ``DoorOpen`` (``door_open.py``) with the suite's door, on robosuite 1.5.
 
     Carried over:
-    - the door stands where the suite's stands relative to the robot, the same at every reset
-      (``DOOR_BODY_POS``, ``DOOR_BODY_QUAT``; robosuite 1.5 samples its placement at each reset);
+    - the suite's door (``door_small.xml``, as ``SuiteDoorObject``) in place of robosuite 1.5's, where
+      the suite's stands relative to the robot, the same at every reset (``DOOR_BODY_POS``,
+      ``DOOR_BODY_QUAT``; robosuite 1.5 samples its placement at each reset);
     - hinge ``damping`` and ``frictionloss`` 10 (``door_small.xml``; robosuite 1.5: 0.1 and 0) and range
       0-3.14 rad (robosuite 1.5: 0-0.4, which the hinge goal of 1.04 rad would lie outside); the latch
       is off (the suite's door has no latch joint);
-    - the start: the arm at ``DOOR_START_QPOS`` (grip site on the handle site), fingers closed on the
-      lever (``DOOR_START_FINGERS``; the suite's (0.001, -0.001) would put them inside this lever), hinge 0. The suite's ``_reset_internal`` overwrites the robot's noisy
+    - the start: the arm at ``DOOR_START_QPOS`` (the suite's pose with the grip site moved onto the
+      handle site), fingers closed on the bar (``DOOR_START_FINGERS``; the suite's (0.001, -0.001)
+      would put them inside it), hinge 0. The suite's ``_reset_internal`` overwrites the robot's noisy
       initial pose with this exact pose, so its Door starts without noise although its constructor takes
       ``initialization_noise=0.02``; ``laser_lib.envs`` defaults to no noise for this reason and takes
       noise as an override;
     - the reward (``reward()``) and observation (``_task_state``) below; robosuite's own Door reward,
       success and observables are not used. Success is the hinge within 0.05 rad of the goal and still.
+
+    With the suite's +-1 Nm joint torques the door cannot be opened: the arm holds at most ~6 Nm
+    against the hinge's 10 Nm frictionloss, so the hinge only creeps (``tools/door_feasibility.py``).
     """
 
     HINGE_GOAL = 1.04  # rad; door_open.py ``hinge_goal``
@@ -157,6 +183,16 @@ class PaperDoor(_SuiteChecks, Door):
         self.hinge_damping, self.hinge_frictionloss = float(hinge_damping), float(hinge_frictionloss)
         self.terminated_early = False
         super().__init__(*args, use_latch=False, **kwargs)
+
+    def _load_model(self):
+        """robosuite 1.5's Door scene with the suite's door (``SuiteDoorObject``) in place of its own."""
+        super()._load_model()
+        self.door = SuiteDoorObject(name="Door")
+        self.placement_initializer.reset()  # its pose is replaced in _reset_internal in any case
+        self.placement_initializer.add_objects(self.door)
+        self.model = ManipulationTask(mujoco_arena=self.model.mujoco_arena,
+                                      mujoco_robots=[robot.robot_model for robot in self.robots],
+                                      mujoco_objects=self.door)
 
     def _load_robots(self):
         super()._load_robots()

@@ -83,58 +83,84 @@ def plane_share(paths: np.ndarray) -> np.ndarray:
     return np.where(total > 0, (sq[:, 0] + sq[:, 1]) / np.maximum(total, 1e-300), np.nan)
 
 
+def _caption(fig, text: str) -> None:
+    fig.text(0.01, 0.01, text, fontsize=7.5, wrap=True, va="bottom")
+
+
 def plot_encoder_means(means: pd.DataFrame, path: str | Path | None = None):
-    """Fig. 6: mean of each latent dim per rollout (one colour per dim)."""
+    """Fig. 6: mean of each latent dim's encoder mu per expert rollout, one column of points per dim
+    (the rollouts are separate episodes: points, no lines), legend outside the axes."""
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    for d, g in means.groupby("dim"):
-        ax.plot(g["rollout"], g["mean_mu"], "o-", label=f"dim {d}")
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    dims = sorted(means["dim"].unique())
+    for i, d in enumerate(dims):
+        g = means[means["dim"] == d]
+        jitter = np.linspace(-0.15, 0.15, len(g)) if len(g) > 1 else np.zeros(1)
+        ax.plot(i + jitter, g["mean_mu"], "o", ms=4, label=f"dim {d}")
     ax.axhline(0, color="k", lw=0.5)
-    ax.set(xlabel="rollout", ylabel="mean of encoder mu", title="Exp4a: latent dims over expert rollouts")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.set(xticks=range(len(dims)), xticklabels=[f"dim {d}" for d in dims], ylabel="mean of encoder mu",
+           title="Exp4a: latent dims over expert rollouts")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    _caption(fig, f"Each point: one expert rollout's mean of the encoder's mu in that latent dim "
+                  f"({means['rollout'].nunique()} rollouts, spread sideways within each dim). A dim whose "
+                  "points sit at 0 is unused.")
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
 
 
 def plot_traversals(paths: np.ndarray, table_z: float | None = None, path: str | Path | None = None,
-                    title: str = "Exp4b: end-effector paths under latent traversals"):
-    """Fig. 7: 3-D end-effector paths coloured by time, with the table plane."""
+                    title: str = "Exp4b: end-effector paths under latent traversals", dt: float | None = None):
+    """Fig. 7: 3-D end-effector paths (n_traj, n_steps, 3) in m, coloured by time (colour bar: step,
+    or seconds with ``dt`` s per step), with the table plane at ``table_z``."""
     import matplotlib.pyplot as plt
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
 
-    fig = plt.figure(figsize=(6, 5))
+    fig = plt.figure(figsize=(6.5, 5.4))
     ax = fig.add_subplot(projection="3d")
-    colours = plt.cm.viridis(np.linspace(0, 1, paths.shape[1]))
+    n_steps = paths.shape[1]
+    end = (n_steps - 1) * (dt or 1.0)
+    norm = Normalize(0.0, end)
+    times = np.linspace(0.0, end, n_steps)
     for p in paths:
-        ax.scatter(p[:, 0], p[:, 1], p[:, 2], c=colours, s=2)
+        ax.scatter(p[:, 0], p[:, 1], p[:, 2], c=times, cmap="viridis", norm=norm, s=2)
     if table_z is not None:
         x, y = np.meshgrid(np.linspace(paths[..., 0].min(), paths[..., 0].max(), 2),
                            np.linspace(paths[..., 1].min(), paths[..., 1].max(), 2))
         ax.plot_surface(x, y, np.full_like(x, table_z), color="tab:blue", alpha=0.25)
-    ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)", title=title)
-    fig.tight_layout()
+    ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
+    fig.suptitle(title)
+    fig.colorbar(ScalarMappable(norm=norm, cmap="viridis"), ax=ax, shrink=0.6, pad=0.1,
+                 label="time (s)" if dt else "time (control step)")
+    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
+    _caption(fig, f"{len(paths)} traversals of {n_steps} steps each; the shaded plane is the table top"
+             if table_z is not None else f"{len(paths)} traversals of {n_steps} steps each")
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
 
 
 def plot_plane_share(shares: dict[str, np.ndarray], path: str | Path | None = None):
-    """Alignment figure: share of displacement in the table plane per action space (IQM, 95% CI)."""
+    """Alignment figure: share of displacement in the table plane per action space, IQM over
+    traversals with its 95% bootstrap CI as error bars."""
     import matplotlib.pyplot as plt
 
     from laser_lib.analysis import iqm_ci
 
-    fig, ax = plt.subplots(figsize=(4.5, 3.2))
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for i, (name, values) in enumerate(shares.items()):
         iqm, lo, hi = iqm_ci(values)
-        ax.bar(i, iqm, yerr=[[iqm - lo], [hi - iqm]], capsize=4, label=name)
+        ax.bar(i, iqm, yerr=[[iqm - lo], [hi - iqm]], capsize=4, label=f"{name} (n={len(values)})")
     ax.axhline(2 / 3, color="k", ls="--", lw=0.8, label="isotropic (2/3)")
     ax.set(xticks=range(len(shares)), xticklabels=list(shares), ylim=(0, 1.05),
-           ylabel="share of displacement in xy-plane")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+           ylabel="share of displacement in xy-plane", title="Exp4b: end-effector motion in the table plane")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    _caption(fig, "Bars: interquartile mean over traversals of the share of squared end-effector displacement "
+                  "in the table's xy-plane; error bars: its 95% stratified-bootstrap CI. Isotropic motion gives 2/3.")
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig

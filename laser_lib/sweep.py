@@ -262,6 +262,8 @@ def execute_run(run: Run) -> dict[str, Any]:
     _write_json_atomic(run.run_dir / rr.REQUEST, {"identity": run.identity, **run.request()})
     _write_json_atomic(run.run_dir / "running.json", {"pid": os.getpid(), "host": platform.node(),
                                                       "started": time.strftime("%Y-%m-%dT%H:%M:%S")})
+    # the code the run starts from (a commit landing while it trains must not be credited with it)
+    at_start = provenance(run, 0.0)
     t0 = time.perf_counter()
     try:
         pm.execute_notebook(str(run.notebook), str(run.run_dir / run.notebook.name), parameters=run.params,
@@ -273,7 +275,11 @@ def execute_run(run: Run) -> dict[str, Any]:
     except Exception as err:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
         status = {"status": "failed", "error": error_line(err), "traceback": traceback.format_exc()[-8000:]}
     wall = time.perf_counter() - t0
-    _write_json_atomic(run.run_dir / "provenance.json", provenance(run, wall))
+    at_end = provenance(run, wall)
+    record = {**at_end, "git_commit": at_start["git_commit"], "git_dirty": at_start["git_dirty"]}
+    if at_end["git_commit"] != at_start["git_commit"]:
+        record["git_commit_at_end"] = at_end["git_commit"]  # commits landed while it ran
+    _write_json_atomic(run.run_dir / "provenance.json", record)
     status.update(run_id=run.run_id, wall_s=round(wall, 2), finished=time.strftime("%Y-%m-%dT%H:%M:%S"),
                   warnings=run.warnings)
     _write_json_atomic(run.run_dir / rr.STATUS, status)  # last: marks the run complete

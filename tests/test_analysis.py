@@ -148,3 +148,17 @@ def test_exp1_takes_its_original_space_runs_from_the_experts_where_it_has_none(t
     assert set(offline["experiment"]) == {"offline"}
     online = analysis.study_curves(tmp_path, "online")
     assert sorted(online.loc[online["variant"] == "original", "run_id"].unique()) == ["door-s0"]  # door only
+
+
+def test_expert_returns_follow_the_recorded_choice_else_seed_zero(tmp_path):
+    from laser_lib.analysis import expert_final_returns
+
+    for task, seed, final in (("door", 0, 100.0), ("door", 1, 300.0), ("wipe", 0, 40.0), ("wipe", 1, 60.0)):
+        run = tmp_path / "experts" / f"{task}-s{seed}"
+        run.mkdir(parents=True)
+        pd.DataFrame({"task": task, "seed": seed, "env_steps": [0, 100], "return_mean": [1.0, final]}).to_csv(
+            run / "curve.csv", index=False)
+    assert expert_final_returns(tmp_path) == {"door": 100.0, "wipe": 40.0}
+    pd.DataFrame({"task": ["door", "door"], "seed": [0, 1], "expert": [False, True]}).to_csv(
+        tmp_path / "experts" / "choice.csv", index=False)
+    assert expert_final_returns(tmp_path) == {"door": 300.0, "wipe": 40.0}  # wipe: no choice yet

@@ -15,12 +15,18 @@ from laser_lib.fastsim import sensor_slice
 torch.set_num_threads(1)
 
 
+MIN_STEPS = 80  # compared steps at least (episodes that end early are followed by more)
+
+
 def two_episodes(env, seed: int) -> dict[str, np.ndarray]:
-    """Observations, rewards, ends and successes of two full episodes under a fixed action sequence."""
+    """Observations, rewards, ends and successes of two full episodes (more if they end before
+    ``MIN_STEPS`` steps in all) under a fixed action sequence."""
     rng = np.random.default_rng(seed)
     out: dict[str, list] = {"obs": [], "reward": [], "terminated": [], "truncated": [], "success": []}
-    for episode in range(2):
+    episode = 0
+    while episode < 2 or len(out["reward"]) < MIN_STEPS:
         obs, _ = env.reset(seed=seed + episode)
+        episode += 1
         out["obs"].append(obs)
         done = False
         while not done:
@@ -45,7 +51,7 @@ def test_lean_step_equals_robosuite_step_over_two_episodes(task):
     assert (lean._lean.terms is not None) == (task.startswith("wipe") and task.endswith("_rs"))
     assert lean._lean.lean_policy == ("osc" not in task)
     a, b = two_episodes(stock, seed=5), two_episodes(lean, seed=5)
-    assert len(a["reward"]) == len(b["reward"]) >= 2 * 40, "episodes ended at different steps"
+    assert len(a["reward"]) == len(b["reward"]) >= MIN_STEPS, "episodes ended at different steps"
     for key in ("obs", "reward"):
         np.testing.assert_allclose(b[key], a[key], rtol=0, atol=1e-6, err_msg=key)
     for key in ("terminated", "truncated", "success"):

@@ -332,3 +332,36 @@ def test_executed_notebooks_show_each_figure_once_and_link_their_clips(smoke_res
         assert clip.stat().st_size < LARGE
     assert len([o for c in nbformat.read(qual[0], as_version=4).cells if c.cell_type == "code" for o in c.outputs
                 if "image/png" in o.get("data", {})]) == 3  # Fig. 6, Fig. 7, the alignment chart
+
+
+def test_figures_notebook_is_stripped_and_tagged():
+    nb = nbformat.read(REPO / "notebooks" / "05_figures.ipynb", as_version=4)
+    assert nb.metadata["kernelspec"]["name"] == "python3"
+    assert not any(c.get("outputs") or c.get("execution_count") for c in nb.cells if c.cell_type == "code")
+    params = sweep.notebook_parameters(REPO / "notebooks" / "05_figures.ipynb")
+    assert set(params) == {"results", "bootstrap_reps"} and all(p["help"] for p in params.values())
+    assert ast.literal_eval(params["bootstrap_reps"]["default"]) == analysis.BOOTSTRAP_REPS  # make figures' tables
+
+
+def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results, tmp_path):
+    """What `make figures` runs: the notebook rebuilds the tables, figures and report from the run
+    files and links each figure (relative to its own folder, the results root) without embedding it."""
+    import papermill as pm
+
+    results, _ = smoke_results
+    out = results / "05_figures.ipynb"
+    pm.execute_notebook(str(REPO / "notebooks/05_figures.ipynb"), str(out), parameters={"results": str(results),
+                        "bootstrap_reps": 200}, cwd=str(results), kernel_name="python3", progress_bar=False)
+    nb = nbformat.read(out, as_version=4)
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    assert not any("image/png" in o.get("data", {}) for o in outputs), "a figure is embedded"
+    text = out.read_text()
+    names = [*analysis.FIGURES.values(), "fig6_latent_dims.png", "fig7_traversals.png", "plane_alignment.png"]
+    for name in names:
+        assert f"](figures/{name})" in text, f"{name} is not shown"
+        assert (results / "figures" / name).stat().st_size > 0
+    assert "Verdict" in text or "verdict" in text  # the report is shown
+    with pytest.raises(pm.PapermillExecutionError, match="results folder not found"):
+        pm.execute_notebook(str(REPO / "notebooks/05_figures.ipynb"), str(tmp_path / "bad.ipynb"),
+                            parameters={"results": str(tmp_path / "missing")}, kernel_name="python3",
+                            progress_bar=False)

@@ -37,7 +37,30 @@ def test_door_hinge_damping_frictionloss_and_range_read_back_from_mujoco():
         assert tuple(s.sim.model.jnt_range[j]) == (0.0, 3.14)
 
 
-def test_door_starts_with_the_grip_site_on_the_handle_and_the_fingers_on_the_lever():
+def test_door_is_the_suites_door_at_the_suites_place():
+    """door_small.xml's door: its handle bar 0.48 m from the hinge (0.46 m along the panel, 0.15 m off
+    it), 10.43 kg, the hinge axis vertical at the suite's (0.775, -0.30) m from the robot base."""
+    env, s = _door()
+    model, data = s.sim.model, s.sim.data
+    j, _ = _hinge(s)
+    base = data.body_xpos[model.body_name2id(s.robots[0].robot_model.root_body)]
+    anchor, handle = data.xanchor[j], data.site_xpos[s._handle_site]
+    assert np.allclose(data.xaxis[j], (0, 0, 1))
+    assert np.allclose((anchor - base)[:2], (0.775, -0.30), atol=1e-3)
+    assert np.allclose(handle - base, (0.625, 0.16, 0.612), atol=1e-3)
+    assert np.linalg.norm((handle - anchor)[:2]) == pytest.approx(np.hypot(0.46, 0.15), abs=1e-3)
+    assert model.body_mass[model.body_name2id(s.door.door_body)] == pytest.approx(10.43455)
+
+
+def test_door_start_pose_is_the_suites_moved_onto_the_handle():
+    """The IK start pose stays within 0.11 rad per joint of door_open.py's pose."""
+    from laser_lib.paper_tasks import DOOR_START_QPOS
+
+    suite = np.array([-0.0107, -0.0560, 0.2239, -1.8200, -1.5491, 2.7222, 2.2877])
+    assert np.max(np.abs(np.array(DOOR_START_QPOS) - suite)) < 0.11
+
+
+def test_door_starts_with_the_grip_site_on_the_handle_and_the_fingers_on_the_bar():
     env, s = _door()
     handle_geom = s.sim.model.geom_name2id(s.door.naming_prefix + "handle")
     pads = {s.sim.model.geom_name2id(g) for g in s.robots[0].gripper["right"].contact_geoms}
@@ -47,13 +70,18 @@ def test_door_starts_with_the_grip_site_on_the_handle_and_the_fingers_on_the_lev
         assert np.linalg.norm(grip - handle) < 0.01, (seed, grip - handle)
         data = s.sim.data
         touching = {(data.contact.geom1[i], data.contact.geom2[i]) for i in range(data.ncon)}
-        assert any(handle_geom in pair and pads & set(pair) for pair in touching), "fingers not on the lever"
+        assert any(handle_geom in pair and pads & set(pair) for pair in touching), "fingers not on the bar"
         assert not s._check_arm_contact() and not s._check_q_limits()
         assert s.hinge_state()[0] == 0.0
-        # closing the gripper keeps it on the handle and in contact (the task state's flag)
+    # closing the gripper: the pads, pushed off the bar by the start's contact, are back on it within
+    # 5 steps and stay on it (the task state's flag), the grip site on the handle
+    flags = []
+    for _ in range(20):
         obs, _, terminated, _, _ = env.step(np.r_[np.zeros(7), 1.0].astype(np.float32))
-        assert not terminated and obs[env.layout.slices["task_state"]][0] == 1.0
-        assert np.linalg.norm(s.sim.data.site_xpos[s._grip_site] - s.sim.data.site_xpos[s._handle_site]) < 0.03
+        assert not terminated
+        flags.append(obs[env.layout.slices["task_state"]][0])
+    assert all(f == 1.0 for f in flags[5:]), flags
+    assert np.linalg.norm(s.sim.data.site_xpos[s._grip_site] - s.sim.data.site_xpos[s._handle_site]) < 0.01
 
 
 def test_door_start_with_robosuite_noise_moves_the_grip_by_centimetres():
@@ -113,7 +141,7 @@ def test_door_reward_hinge_at_the_goal_and_still_is_ten():
     assert not s._check_success()
 
 
-def _drive_into_table(env, action: np.ndarray, steps: int = 250):
+def _step_until_done(env, action: np.ndarray, steps: int = 250):
     """Step ``action`` until the episode ends; returns the last (reward, terminated)."""
     env.reset(seed=0)
     for _ in range(steps):
@@ -125,8 +153,10 @@ def _drive_into_table(env, action: np.ndarray, steps: int = 250):
 
 def test_door_arm_contact_by_driving_the_arm_ends_the_episode_with_minus_one():
     env = make_env("door", seed=0)
-    reward, terminated = _drive_into_table(env, np.r_[0, 1, 0, 1, 0, 0, 0, 0].astype(np.float32))
+    # the wrist's pitch joint driven at -1 Nm folds link 7 into link 5: an arm contact, no joint limit
+    reward, terminated = _step_until_done(env, np.r_[0, 0, 0, 0, 0, -1, 0, 0].astype(np.float32))
     assert terminated and reward == -1.0
+    assert env.sim_env._check_arm_contact() and not env.sim_env._check_q_limits()
 
 
 def test_door_joint_within_tolerance_of_its_limit_is_minus_one_and_terminates():
@@ -279,17 +309,8 @@ def test_door_goal_is_reachable_holding_the_handle():
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    from solve_start_poses import solve_site
+    from solve_start_poses import follow_handle
 
     env, s = _door()
-    model, data = s.sim.model._model, s.sim.data._data
-    start_rot, q = data.site_xmat[s._grip_site].reshape(3, 3).copy(), np.array(data.qpos[s._q_index])
-    for angle in np.linspace(0.0, 1.1, 12):
-        data.qpos[s.hinge_qpos_addr] = angle
-        mujoco.mj_kinematics(model, data)
-        yaw = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
-        q = solve_site(model, data, s._grip_site, np.array(data.site_xpos[s._handle_site]), yaw @ start_rot,
-                       s._q_index, q, q_range=np.array(s._q_range))
-        data.qpos[s._q_index] = q
-        mujoco.mj_forward(model, data)
+    for angle in follow_handle(s, np.linspace(0.0, 1.1, 12)):
         assert not s._check_arm_contact() and not s._check_q_limits(), angle

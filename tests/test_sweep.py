@@ -248,3 +248,15 @@ def test_bad_overrides_are_refused_before_any_run(tmp_path, overrides, message):
     with pytest.raises((ValueError, TypeError), match=message):
         main(path, results=results)
     assert not results.exists()
+
+
+def test_provenance_names_the_commit_the_run_started_from(tmp_path, fake_papermill, monkeypatch):
+    """A commit landing while a run trains (a campaign commits finished runs) is not credited with
+    the run: ``git_commit`` is the one at its start, the later one is ``git_commit_at_end``."""
+    experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
+    heads = iter(["a" * 40, "b" * 40])
+    real = sweep.provenance
+    monkeypatch.setattr(sweep, "provenance", lambda run, wall: {**real(run, wall), "git_commit": next(heads)})
+    assert main(experts, results=results) == 0
+    record = json.loads((results / "experts/door-s0/provenance.json").read_text())
+    assert record["git_commit"] == "a" * 40 and record["git_commit_at_end"] == "b" * 40

@@ -1,7 +1,8 @@
 """The scale of the paper's tasks: return and episode length of simple policies (README table).
 
-For ``door`` and ``wipe``: zero actions and uniform random actions, 20 episodes each (reset seeds
-0-19, the random actions seeded likewise), and the policy of any expert given with ``--expert
+For ``door`` and ``wipe``: zero actions, uniform random actions and a hand-written policy that reads
+the simulator (``tools/scripted.py``), 20 episodes each (reset seeds 0-19, the random actions seeded
+likewise), and the policy of any expert given with ``--expert
 task=path/model_final.zip`` (deterministic), so a reader sees where the paper's thresholds
 (Door 100, Wipe 300) sit. Writes ``results/measurements/task_scale.csv`` and ``.md``.
 
@@ -19,8 +20,10 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tools"))
 from laser_lib.analysis import PAPER_THRESHOLDS  # noqa: E402
 from laser_lib.envs import make_env  # noqa: E402
+from scripted import door_push, wipe_nearest_marker  # noqa: E402
 
 
 def episode(env, policy, seed: int) -> tuple[float, int, bool]:
@@ -46,6 +49,10 @@ def main(argv: list[str] | None = None) -> None:
         env = make_env(task, seed=0)
         policies = {"zero actions": lambda obs: np.zeros(env.action_space.shape, np.float32),
                     "uniform random": lambda obs: env.action_space.sample()}
+        if task == "door":
+            policies["scripted: full-torque push"] = door_push(env)
+        else:
+            policies["scripted: nearest marker"] = wipe_nearest_marker(env)
         if task in experts:
             from stable_baselines3 import SAC
 

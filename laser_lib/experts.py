@@ -1,0 +1,120 @@
+"""Which expert: whether each expert run's curve has flattened, and which seed is the task's expert.
+
+Issue 19 (item 2) asks for experts that are experts: original-space SAC trained until its curve has
+flattened, and of its seeds the best by a fresh evaluation. Both are judged here from the expert
+runs' files (``results/experts/<task>-s<seed>/``):
+
+- **flattened**: the last ``FLAT_LAST`` evaluations of the run's curve (20 episodes each in the
+  study profile) all lie within ``FLAT_TOLERANCE`` of their mean;
+- **fresh evaluation**: the run's final policy (``model_final.zip``), deterministic, on
+  ``episodes`` episodes from reset seeds ``FRESH_SEED``, ``FRESH_SEED + 1``, ... (seeds no training
+  evaluation used), on the run's own task;
+- **the expert**: of a task's seeds, the one with the highest fresh return (offline and transfer
+  take it as ``expert_seed``; set it in their params file, where a reader sees it).
+
+``python -m laser_lib.experts --results results`` writes ``<results>/experts/choice.csv`` and
+``choice.md`` (one row per run) and prints them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+FLAT_LAST = 3  # evaluations at the end of the curve that must agree
+FLAT_TOLERANCE = 0.10  # ... each within this fraction of their mean
+FRESH_SEED = 50_000  # first reset seed of the fresh evaluation (training evaluations start at seed + 10,000)
+
+
+def flattened(returns: np.ndarray, last: int = FLAT_LAST, tolerance: float = FLAT_TOLERANCE) -> tuple[bool, float]:
+    """(flattened, largest relative deviation) of the last ``last`` evaluation returns (n,).
+
+    Deviation = max |r_i - mean| / |mean| over those returns; flattened = deviation <= tolerance.
+    Fewer than ``last`` evaluations: (False, nan).
+    """
+    returns = np.asarray(returns, dtype=float)
+    if returns.ndim != 1:
+        raise ValueError(f"returns must be 1-D, got shape {returns.shape}")
+    if len(returns) < last:
+        return False, float("nan")
+    tail = returns[-last:]
+    if not np.all(np.isfinite(tail)):
+        raise ValueError(f"returns contain NaN or inf: {tail}")
+    mean = tail.mean()
+    deviation = float(np.max(np.abs(tail - mean)) / abs(mean)) if mean != 0 else float("inf")
+    return deviation <= tolerance, deviation
+
+
+def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
+    """The run's final policy on ``episodes`` fresh episodes of its task (``agents.evaluate``)."""
+    from stable_baselines3 import SAC
+
+    from laser_lib.agents import evaluate
+    from laser_lib.envs import make_env
+
+    policy = run_dir / "model_final.zip"
+    if not policy.is_file():
+        raise FileNotFoundError(f"{run_dir}: no model_final.zip (run not finished, or rebuild it with the sweep)")
+    task = json.loads((run_dir / "params.json").read_text())["task"]
+    env = make_env(task, seed=FRESH_SEED)
+    try:
+        return evaluate(SAC.load(policy, device="cpu"), env, episodes=episodes, seed=FRESH_SEED)
+    finally:
+        env.close()
+
+
+def choose(results: str | Path = "results", episodes: int = 20) -> pd.DataFrame:
+    """One row per finished expert run: task, seed, final training evaluation, flattened and its
+    deviation, the fresh evaluation (return mean/std, success rate) and ``expert`` (True on the
+    task's best seed by fresh return)."""
+    rows = []
+    for run_dir in sorted(Path(results, "experts").glob("*-s*")):
+        curve_path = run_dir / "curve.csv"
+        if not (run_dir / "model_final.zip").is_file() or not curve_path.is_file():
+            continue
+        curve = pd.read_csv(curve_path)
+        flat, deviation = flattened(curve["return_mean"].to_numpy())
+        fresh = fresh_evaluation(run_dir, episodes)
+        rows.append({"task": curve["task"].iloc[0], "seed": int(curve["seed"].iloc[0]),
+                     "env_steps": int(curve["env_steps"].iloc[-1]), "final_eval_return": curve["return_mean"].iloc[-1],
+                     "flattened": flat, "last3_deviation": deviation, "fresh_return_mean": fresh["return_mean"],
+                     "fresh_return_std": fresh["return_std"], "fresh_success_rate": fresh["success_rate"],
+                     "fresh_episodes": episodes})
+    table = pd.DataFrame(rows)
+    if not table.empty:
+        best = table.groupby("task")["fresh_return_mean"].transform("max")
+        table["expert"] = table["fresh_return_mean"] == best
+    return table
+
+
+def write_choice(table: pd.DataFrame, results: str | Path) -> Path:
+    """``choice.csv`` and ``choice.md`` under ``<results>/experts``; returns the markdown path."""
+    out = Path(results, "experts")
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / "choice.csv", index=False)
+    lines = [f"# Expert choice (`python -m laser_lib.experts`): flattened = the last {FLAT_LAST} evaluations "
+             f"within {FLAT_TOLERANCE:.0%} of their mean; expert = the best fresh return of a task's seeds", "",
+             "| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
+    lines += ["| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in row) + " |"
+              for row in table.itertuples(index=False)]
+    (out / "choice.md").write_text("\n".join(lines) + "\n")
+    return out / "choice.md"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", default="results")
+    parser.add_argument("--episodes", type=int, default=20)
+    args = parser.parse_args(argv)
+    table = choose(args.results, args.episodes)
+    if table.empty:
+        raise SystemExit(f"no finished expert run under {args.results}/experts")
+    print(write_choice(table, args.results).read_text())
+
+
+if __name__ == "__main__":
+    main()

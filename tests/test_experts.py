@@ -1,0 +1,62 @@
+"""Which expert (laser_lib.experts): the flattened rule on small arrays, and the choice over two
+untrained policies on the real Door."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from laser_lib import experts
+
+
+def test_flattened_is_the_last_three_within_ten_percent_of_their_mean():
+    assert experts.flattened(np.array([5.0, 300.0, 100.0, 105.0, 95.0])) == (True, pytest.approx(0.05))
+    flat, deviation = experts.flattened(np.array([100.0, 100.0, 130.0]))  # mean 110: 20 / 110 off
+    assert not flat and deviation == pytest.approx(20 / 110)
+    assert experts.flattened(np.array([1.0, 2.0]))[0] is False  # too few evaluations
+    assert experts.flattened(np.array([0.0, 0.0, 0.0])) == (False, float("inf"))
+
+
+def test_flattened_refuses_nan_and_wrong_shapes():
+    with pytest.raises(ValueError, match="NaN"):
+        experts.flattened(np.array([1.0, np.nan, 1.0]))
+    with pytest.raises(ValueError, match="1-D"):
+        experts.flattened(np.ones((3, 2)))
+
+
+def _fake_expert_run(root, seed: int, returns: list[float]) -> None:
+    """An expert run folder with an untrained SB3 SAC policy (tiny nets) and a curve."""
+    from stable_baselines3 import SAC
+
+    from laser_lib.envs import make_env
+
+    run_dir = root / "experts" / f"door-s{seed}"
+    run_dir.mkdir(parents=True)
+    env = make_env("door", seed=seed)
+    SAC("MlpPolicy", env, policy_kwargs={"net_arch": [8]}, seed=seed, device="cpu").save(run_dir / "model_final.zip")
+    (run_dir / "params.json").write_text(json.dumps({"task": "door", "seed": seed}))
+    pd.DataFrame({"task": "door", "seed": seed, "env_steps": np.arange(len(returns)) * 100,
+                  "return_mean": returns}).to_csv(run_dir / "curve.csv", index=False)
+
+
+def test_choice_marks_the_seed_with_the_best_fresh_return(tmp_path):
+    _fake_expert_run(tmp_path, 0, [10.0, 50.0, 52.0, 51.0])
+    _fake_expert_run(tmp_path, 1, [10.0, 20.0, 80.0])
+    table = experts.choose(tmp_path, episodes=1)
+    assert list(table["seed"]) == [0, 1] and list(table["flattened"]) == [True, False]
+    assert table["expert"].sum() == 1
+    assert table.loc[table["expert"], "fresh_return_mean"].item() == table["fresh_return_mean"].max()
+    # the fresh return is the policy's own deterministic episode from reset seed FRESH_SEED
+    again = experts.fresh_evaluation(tmp_path / "experts" / "door-s1", episodes=1)
+    assert again["return_mean"] == table.loc[table["seed"] == 1, "fresh_return_mean"].item()
+    path = experts.write_choice(table, tmp_path)
+    assert pd.read_csv(tmp_path / "experts" / "choice.csv")["expert"].sum() == 1 and "door" in path.read_text()
+
+
+def test_fresh_evaluation_of_a_run_without_a_policy_says_so(tmp_path):
+    (tmp_path / "door-s0").mkdir()
+    with pytest.raises(FileNotFoundError, match="model_final.zip"):
+        experts.fresh_evaluation(tmp_path / "door-s0")
