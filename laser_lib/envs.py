@@ -84,6 +84,18 @@ TASKS: dict[str, dict[str, str]] = {
     "wipe_osc_rs": {"env": "Wipe", "controller": "OSC_POSE", "suite": "robosuite"},
 }
 PAPER_TASKS = tuple(t for t, spec in TASKS.items() if spec["suite"] == "paper")
+# A task's definition revision: bumped whenever a change to its model, reward, start or limits changes
+# what runs on it measure, so that a run's identity (laser_lib.sweep) no longer matches the runs made
+# before. Revision 1 (every task not listed) is not hashed, so the records made before revisions
+# existed keep their identity. Door 2: the suite's own door replaced robosuite 1.5's (2026-12-13).
+TASK_REVISIONS: dict[str, int] = {"door": 2, "door_damped": 2, "door_osc": 2}
+
+
+def task_revision(task: str) -> int:
+    """The definition revision of ``task`` (``TASK_REVISIONS``; 1 if unlisted)."""
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; choose from {sorted(TASKS)}")
+    return TASK_REVISIONS.get(task, 1)
 
 # Panda actuator torque limits (Nm), from robosuite's Panda model; used to scale the stock torque range.
 PANDA_TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])

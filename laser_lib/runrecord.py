@@ -80,9 +80,11 @@ def diff(recorded: dict[str, Any], asked: dict[str, Any]) -> list[str]:
 
 
 def record_state(run_dir: Path, params: dict[str, Any], config: dict[str, Any], ident: str | None,
-                 artefacts: list[str], depends: dict[str, str] | None = None) -> tuple[str, str]:
+                 artefacts: list[str], depends: dict[str, str] | None = None,
+                 asked: dict[str, Any] | None = None) -> tuple[str, str]:
     """(state, why) of a run folder for the run asked with ``params`` (``config``: its config with
-    every field, defaults included; once its dependencies are known, ``ident`` and ``depends``).
+    every field, defaults included; once its dependencies are known, ``ident``, ``depends`` and the
+    whole request ``asked``, whose other entries, e.g. a task's revision, are named when they differ).
     state: "done", "todo" or "conflict"."""
     request = read_json(run_dir / REQUEST)
     if request is None:
@@ -97,6 +99,11 @@ def record_state(run_dir: Path, params: dict[str, Any], config: dict[str, Any], 
     if changes:
         return "conflict", "parameters changed: " + "; ".join(changes)
     if ident is not None and request.get("identity") != ident:
+        others = ("identity", "config", "depends")
+        changes = diff({k: v for k, v in request.items() if k not in others},
+                       {k: v for k, v in (asked or {}).items() if k not in others})
+        if changes:
+            return "conflict", "request changed: " + "; ".join(changes)
         changes = diff(request.get("depends", {}), depends or {})
         return "conflict", "dependencies changed: " + ("; ".join(changes) or "notebook")
     status = read_json(run_dir / STATUS)

@@ -83,8 +83,15 @@ class Run:
     warnings: list[str] = field(default_factory=list)  # e.g. skipped corrupt checkpoints, recorded in status
 
     def request(self) -> dict[str, Any]:
-        """What this run is asked to do (hashed into its identity)."""
-        return {"notebook": str(self.notebook.relative_to(REPO)), "config": self.config, "depends": self.depends}
+        """What this run is asked to do (hashed into its identity): the notebook, the config, the
+        identities of what it reads and, for a task whose definition was revised, its revision."""
+        from laser_lib.envs import task_revision
+
+        out = {"notebook": str(self.notebook.relative_to(REPO)), "config": self.config, "depends": self.depends}
+        task = self.config.get("task")
+        if task is not None and (revision := task_revision(task)) > 1:
+            out["task_revision"] = revision
+        return out
 
 
 @dataclass
@@ -472,7 +479,8 @@ def plan(sweep: Sweep, replace: bool = False, say=print) -> tuple[list[Run], lis
             say(f"[{sweep.experiment}] {run.run_id}: not run: {err}")
             continue
         run.identity = rr.identity(run.request())
-        state, why = rr.record_state(run.run_dir, run.params, run.config, run.identity, run.artefacts, run.depends)
+        state, why = rr.record_state(run.run_dir, run.params, run.config, run.identity, run.artefacts, run.depends,
+                                     run.request())
         if state == "conflict" and not replace:
             raise ChangedRunError(f"{sweep.experiment}/{run.run_id} ({run.run_dir}): {why}; nothing more was run "
                                   "(use --replace to move it aside and rerun)")

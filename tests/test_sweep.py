@@ -260,3 +260,20 @@ def test_provenance_names_the_commit_the_run_started_from(tmp_path, fake_papermi
     assert main(experts, results=results) == 0
     record = json.loads((results / "experts/door-s0/provenance.json").read_text())
     assert record["git_commit"] == "a" * 40 and record["git_commit_at_end"] == "b" * 40
+
+
+def test_a_revised_task_definition_makes_its_runs_conflict(tmp_path, fake_papermill, monkeypatch):
+    """A task whose definition changed (envs.TASK_REVISIONS bumped) no longer matches the runs made
+    on the earlier definition; revision 1 is not hashed (records from before revisions stay valid)."""
+    from laser_lib import envs
+
+    experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
+    assert main(experts, results=results) == 0
+    request = json.loads((results / "experts/door-s0" / rr.REQUEST).read_text())
+    assert request["task_revision"] == envs.task_revision("door") == 2
+    wipe = sweep.Run("wipe-s0", {}, tmp_path, REPO / "notebooks/00_experts.ipynb", config={"task": "wipe"})
+    assert "task_revision" not in wipe.request()
+    monkeypatch.setitem(envs.TASK_REVISIONS, "door", 3)
+    with pytest.raises(sweep.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
+        main(experts, results=results)
+    assert fake_papermill == ["door-s0"]
