@@ -36,8 +36,9 @@ profiles:
     # 3 seeds, at the budgets where the paper decides the claims of the original space (Door
     # reaches 100 at 500k: 600k; Wipe 300 at 1.5M, beyond the campaign: 700k). These runs are also
     # Exp1's original-space runs (same settings and seeds as offline's 'original'). Flattened =
-    # the last three evaluations (20 episodes each) within 10% of their mean; the expert is the
-    # seed with the best fresh 20-episode evaluation (offline's expert_seed). Cost at the measured
+    # the last three evaluations (20 episodes each; one on Door, below) within 10% of their mean;
+    # the expert is the seed with the best fresh 20-episode evaluation (offline's expert_seed,
+    # `python -m laser_lib.experts`). Cost at the measured
     # ~213 env steps/s of the project's path: door 3 x 600k = 2.3 h, wipe 3 x 700k = 2.7 h, plus
     # 1,000 episodes (250k env steps, no updates) per seed.
     seeds: [0, 1, 2]
@@ -47,6 +48,13 @@ profiles:
     checkpoint_every: 25000
     expert_episodes: 1000
     overrides:
+      # Door's start and the deterministic policy are the same in every evaluation episode (no init
+      # noise: door_open.py overwrites it; the door stands still): one episode measures what 20 would
+      # (tests/test_paper_tasks.py; on the earlier door, door-s0's 25 evaluations of 20 had return sd
+      # < 1e-12: results/legacy-door-lever). On the study's Door runs 20 episodes every 10k steps
+      # cost as many env steps as half the training.
+      - match: {task: door}
+        eval_episodes: 1
       - match: {task: wipe}
         total_steps: 700000
   paper:

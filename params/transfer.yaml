@@ -42,6 +42,13 @@ profiles:
     eval_episodes: 20
     checkpoint_every: 25000
     overrides:
+      # Door's start and the deterministic policy are the same in every evaluation episode (no init
+      # noise: door_open.py overwrites it; the door stands still): one episode measures what 20 would
+      # (tests/test_paper_tasks.py; on the earlier door, door-s0's 25 evaluations of 20 had return sd
+      # < 1e-12: results/legacy-door-lever). On the study's Door runs 20 episodes every 10k steps
+      # cost as many env steps as half the training.
+      - match: {task: door_damped}
+        eval_episodes: 1
       - match: {task: door_damped, variant: original}
         total_steps: 300000
         eval_every: 10000

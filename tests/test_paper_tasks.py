@@ -314,3 +314,22 @@ def test_door_goal_is_reachable_holding_the_handle():
     env, s = _door()
     for angle in follow_handle(s, np.linspace(0.0, 1.1, 12)):
         assert not s._check_arm_contact() and not s._check_q_limits(), angle
+
+
+@pytest.mark.parametrize("task", ["door", "door_damped"])
+def test_door_episodes_of_a_deterministic_policy_are_identical_whatever_the_reset_seed(task):
+    """Why the study evaluates Door on one episode: no init noise and a fixed door, so a
+    deterministic policy (here a fixed linear map of the observation) repeats the same episode."""
+    env = make_env(task, seed=0)
+    weights = np.random.default_rng(0).normal(0, 0.05, (env.action_space.shape[0], env.observation_space.shape[0]))
+    episodes = []
+    for seed in (0, 17):
+        obs, _ = env.reset(seed=seed)
+        rewards = []
+        for _ in range(60):
+            obs, reward, terminated, truncated, _ = env.step(np.clip(weights @ obs, -1, 1).astype(np.float32))
+            rewards.append(reward)
+            if terminated or truncated:
+                break
+        episodes.append(rewards)
+    assert episodes[0] == episodes[1]
