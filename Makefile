@@ -13,7 +13,7 @@ RESULTS ?= $(if $(filter study,$(PROFILE)),results,results/$(PROFILE))
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
-EXPERIMENTS := experts offline transfer online qualitative
+EXPERIMENTS := experts offline beta_kl transfer online qualitative
 
 .PHONY: reproduce figures throughput test test-slow venv clean-venv
 

@@ -282,6 +282,64 @@ def study_curves(results: Path, experiment: str) -> pd.DataFrame:
     return curves
 
 
+def plt_close(fig) -> None:
+    """Close a saved figure (a study build makes several; open figures hold memory)."""
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def latent_usage(results: str | Path) -> pd.DataFrame:
+    """The beta_kl sweep (``params/beta_kl.yaml``), one row per run: task, beta_kl, seed, active dims
+    (of the latent size), mean KL per dim (";"-joined, nats), and the final evaluated return."""
+    rows = []
+    for run_dir in sorted(Path(results, "beta_kl").glob("*-s*")):
+        activity, curve = run_dir / "latent_activity.csv", run_dir / "curve.csv"
+        if not (activity.is_file() and curve.is_file()):
+            continue
+        act, cur = pd.read_csv(activity), pd.read_csv(curve)
+        if cur.empty:
+            continue
+        rows.append({"task": cur["task"].iloc[0], "beta_kl": float(act["beta_kl"].iloc[0]),
+                     "seed": int(cur["seed"].iloc[0]), "active_dims": int(act["active"].sum()),
+                     "latent_dim": len(act), "kl_per_dim": ";".join(f"{v:.4g}" for v in act["mean_kl"]),
+                     "env_steps": int(cur["env_steps"].iloc[-1]), "final_return": float(cur["return_mean"].iloc[-1])})
+    columns = ["task", "beta_kl", "seed", "active_dims", "latent_dim", "kl_per_dim", "env_steps", "final_return"]
+    return pd.DataFrame(rows, columns=columns).sort_values(["task", "beta_kl", "seed"], ignore_index=True)
+
+
+def plot_latent_usage(usage: pd.DataFrame, path: str | Path | None = None):
+    """The beta_kl sweep: mean KL per latent dim (bars, one group per weight) and the final return
+    against the weight, one row of panels per task."""
+    import matplotlib
+
+    matplotlib.use("Agg") if path is not None else None
+    import matplotlib.pyplot as plt
+
+    tasks = sorted(usage["task"].unique())
+    fig, axes = plt.subplots(len(tasks), 2, figsize=(9, 3.2 * len(tasks) + 0.6), squeeze=False)
+    for (ax_kl, ax_ret), task in zip(axes, tasks):
+        runs = usage[usage["task"] == task]
+        betas = sorted(runs["beta_kl"].unique())
+        width = 0.8 / len(betas)
+        for i, beta in enumerate(betas):
+            kl = np.array([float(v) for v in runs[runs["beta_kl"] == beta]["kl_per_dim"].iloc[0].split(";")])
+            ax_kl.bar(np.arange(len(kl)) + (i - (len(betas) - 1) / 2) * width, kl, width, label=f"beta_kl {beta:g}")
+        ax_kl.set(title=f"{task}: LASER latent usage", xlabel="latent dim", ylabel="mean KL (nats)", yscale="log")
+        ax_kl.legend(fontsize=8)
+        ax_ret.plot(runs["beta_kl"], runs["final_return"], "o")
+        ax_ret.set(title=f"{task}: SAC in that space", xlabel="beta_kl", ylabel="final return (one run)", xscale="log")
+        ax_ret.grid(alpha=0.3)
+    fig.tight_layout(rect=(0, 0.6 / fig.get_figheight(), 1, 1))
+    fig.text(0.01, 0.01, "One CDVAE per task and KL weight (seed 0), fitted on the expert's data; left: mean over the "
+             "data of KL(N(mu, sigma) || N(0, 1)) per latent dim; right: SAC's last evaluation in that space.",
+             fontsize=7.5, wrap=True, va="bottom")
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=120)
+    return fig
+
+
 def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS) -> dict[str, pd.DataFrame]:
     """Aggregate every experiment found under ``results``: curves.parquet, summary.csv, figures."""
     import shutil
@@ -305,8 +363,12 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS) -> 
         summary = summarise(curves, budgets, thresholds, reps=reps)
         curves.to_parquet(results / experiment / "curves.parquet", index=False)
         summary.to_csv(results / experiment / "summary.csv", index=False)
-        plot_curves(curves, title=f"{experiment}: SAC return by action space", path=figures / fig_name)
+        plt_close(plot_curves(curves, title=f"{experiment}: SAC return by action space", path=figures / fig_name))
         out[experiment] = summary
+    usage = latent_usage(results)
+    if not usage.empty:
+        usage.to_csv(results / "beta_kl" / "summary.csv", index=False)
+        plt_close(plot_latent_usage(usage, figures / "beta_kl_latent_usage.png"))
     for fig in sorted((results / "qualitative").glob("*/*.png")):
         shutil.copy2(fig, figures / fig.name)
     from laser_lib.report import write_report

@@ -194,9 +194,12 @@ class OfflineConfig(RunConfig):
     laser_hidden: int = 256  # width of LASER's two hidden layers (ours)
     laser_batch_size: int = 256  # LASER batch (ours)
     laser_learning_rate: float = 1e-3  # LASER Adam lr (ours)
+    laser_beta_kl: float = 0.01  # KL weight of the variational variants (paper Sec. V-A: 0.01); AE variants have none
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if not (np.isfinite(self.laser_beta_kl) and self.laser_beta_kl >= 0):
+            raise ValueError(f"laser_beta_kl must be finite and >= 0, got {self.laser_beta_kl}")
         if self.variant not in ("original", "osc", *VARIANTS):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, osc, {list(VARIANTS)}")
         if self.uses_laser:
@@ -290,13 +293,16 @@ def fit_offline_laser(cfg: OfflineConfig) -> tuple[Laser, pd.DataFrame | None]:
                                 "`python -m laser_lib.sweep params/experts.yaml --profile quick` (minutes: it "
                                 "rolls out the committed experts) or point experts_root at expert runs")
     data = TransitionDataset.load(data_path)
+    beta_kl = cfg.laser_beta_kl if VARIANTS[cfg.variant].variational else None  # None: the AE's 0
     laser = Laser(LaserConfig(variant=cfg.variant, latent_dim=cfg.latent_dim, epochs=cfg.laser_epochs,
                               hidden_sizes=(cfg.laser_hidden, cfg.laser_hidden), batch_size=cfg.laser_batch_size,
-                              learning_rate=cfg.laser_learning_rate, seed=cfg.seed, progress=False),
+                              learning_rate=cfg.laser_learning_rate, beta_kl=beta_kl, seed=cfg.seed, progress=False),
                   action_dim=data.action_dim, robot_state_dim=data.robot_state_dim, task=data.metadata["task"])
     history = laser.fit(data)
     laser.save(cfg.laser_path)
     history.to_csv(Path(cfg.run_dir) / "laser_history.csv", index=False)
+    # latent usage (active dims, KL per dim) on the data it was fitted on: issue 19's beta_kl sweep
+    laser.latent_activity(data).assign(beta_kl=beta_kl).to_csv(Path(cfg.run_dir) / "latent_activity.csv", index=False)
     return laser, history
 
 

@@ -205,6 +205,20 @@ def runs_not_done(results: Path) -> list[str]:
     return lines
 
 
+def latent_usage_lines(results: Path) -> list[str]:
+    """The beta_kl sweep's table (``beta_kl/summary.csv``), for what the paper leaves open."""
+    path = results / "beta_kl" / "summary.csv"
+    if not path.is_file():
+        return []
+    usage = pd.read_csv(path)
+    lines = ["", "## LASER's KL weight (not in the paper): latent usage and return", "",
+             "One CDVAE run per task and weight; active = the rule of Exp4a (`Laser.latent_activity`).", "",
+             "| task | beta_kl | active dims | mean KL per dim (nats) | final return | env steps |", "|---|---|---|---|---|---|"]
+    lines += [f"| {r.task} | {r.beta_kl:g} | {r.active_dims} of {r.latent_dim} | {r.kl_per_dim.replace(';', ', ')} "
+              f"| {r.final_return:.1f} | {r.env_steps:,} |" for r in usage.itertuples()]
+    return lines
+
+
 def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
     """Write results/REPORT.md from the summary tables and Exp4's tables; return its path."""
     from laser_lib.analysis import EXPERT_FRACTION, PAPER_THRESHOLDS, iqm_ci
@@ -255,6 +269,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
                              f"original {stats['original'][0]:.3f} [{stats['original'][1]:.3f}, "
                              f"{stats['original'][2]:.3f}] (paper: approximately parallel to the table) -> "
                              f"{plane_verdict(stats['LASER'], stats['original'])}")
+    lines += latent_usage_lines(results)
     lines += runs_not_done(results)
     lines += ["", "## Figures", ""] + [f"- `figures/{p.name}`" for p in sorted((results / "figures").glob("*.png"))]
     out = results / "REPORT.md"

@@ -24,7 +24,7 @@ from laser_lib import runrecord as rr
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOK_CONFIGS = experiments.NOTEBOOK_CONFIGS
 PARAMS = sorted((REPO / "params").glob("*.yaml"))
-ORDER = ["experts", "offline", "transfer", "online", "qualitative"]  # each builds on the previous
+ORDER = ["experts", "offline", "beta_kl", "transfer", "online", "qualitative"]  # each builds on the previous
 
 
 @pytest.mark.parametrize("name", sorted(NOTEBOOK_CONFIGS))
@@ -159,7 +159,7 @@ def test_every_run_has_its_artefacts_and_provenance(smoke_results):
             assert json.loads((run.run_dir / "params.json").read_text()) == run.params
             request = json.loads((run.run_dir / "request.json").read_text())
             assert request["identity"] == sweep.run_status(run.run_dir)["identity"] == rr.identity(
-                {k: request[k] for k in ("notebook", "config", "depends")})
+                {k: v for k, v in request.items() if k != "identity"})  # notebook, config, depends, task revision
             assert set(sweep.run_status(run.run_dir)["artefacts"]) == set(run.artefacts)
             if exp != "qualitative":
                 assert list(pd.read_csv(run.run_dir / "curve.csv").columns) == analysis_columns()
@@ -186,6 +186,11 @@ def test_aggregation_tables_and_figures(smoke_results):
     assert {"online", "original"} <= set(online["variant"]), "Exp3 lacks its original-space baseline"
     for name in ("fig6_latent_dims.png", "fig7_traversals.png", "plane_alignment.png"):
         assert (results / "figures" / name).stat().st_size > 0
+    usage = pd.read_csv(results / "beta_kl" / "summary.csv")  # the KL-weight sweep (issue 19, item 4)
+    assert sorted(usage["beta_kl"]) == [0.01, 1.0] and (usage["active_dims"] <= usage["latent_dim"]).all()
+    assert all(len(kl.split(";")) == n for kl, n in zip(usage["kl_per_dim"], usage["latent_dim"]))
+    assert (results / "figures" / "beta_kl_latent_usage.png").stat().st_size > 0
+    assert "## LASER's KL weight" in (results / "REPORT.md").read_text()
     qual = results / "qualitative" / "wipe-s0"
     assert list(qual.glob("clip_*.gif")), "no rollout clip"
     alignment = pd.read_csv(qual / "plane_alignment.csv")
@@ -356,7 +361,8 @@ def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results,
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not any("image/png" in o.get("data", {}) for o in outputs), "a figure is embedded"
     text = out.read_text()
-    names = [*analysis.FIGURES.values(), "fig6_latent_dims.png", "fig7_traversals.png", "plane_alignment.png"]
+    names = [*analysis.FIGURES.values(), "fig6_latent_dims.png", "fig7_traversals.png", "plane_alignment.png",
+             "beta_kl_latent_usage.png"]
     for name in names:
         assert f"](figures/{name})" in text, f"{name} is not shown"
         assert (results / "figures" / name).stat().st_size > 0

@@ -1,0 +1,58 @@
+# What the paper leaves open (issue 19, item 4): LASER's latent usage (active dims, KL per dim:
+# each run's latent_activity.csv) and SAC's return in its space as the KL weight goes 0.01 (the
+# paper's), 0.1, 1. With 0.01 our LASER keeps all 4 dims active; the paper reports 2 on Wipe
+# (Exp4a). CDVAE only, fitted on the same expert data as offline's (experts_root, expert_seed).
+notebook: notebooks/01_offline.ipynb
+experiment: beta_kl
+sweep: [task, laser_beta_kl]
+defaults:
+  task: [door, wipe]
+  variant: CDVAE
+  laser_beta_kl: [0.01, 0.1, 1.0]
+  experts_root: "{results}/experts"
+profiles:
+  smoke:  # seconds: tiny nets, 2 envs, 20-step episodes; checks the plumbing only
+    seeds: [0]
+    task: [door]
+    laser_beta_kl: [0.01, 1.0]
+    total_steps: 200
+    n_envs: 2
+    vec_env: dummy
+    horizon: 20
+    eval_every: 100
+    eval_episodes: 1
+    checkpoint_every: 100
+    sac_hidden: 32
+    sac_batch_size: 16
+    sac_gradient_steps: 1
+    sac_learning_starts: 50
+    sac_buffer_size: 5000
+    laser_epochs: 2
+    laser_hidden: 32
+  quick:
+    # One seed of 10k env steps per weight (as offline's quick): latent usage is decided by the
+    # fit alone; the returns are early-learning only.
+    seeds: [0]
+    total_steps: 10000
+    eval_every: 2000
+    eval_episodes: 3
+    checkpoint_every: 5000
+    laser_epochs: 30
+  study:
+    # One seed per task and weight (issue 19), at the ablations' 100k env steps (Fig. 2's budget
+    # here): 6 runs, 600k env steps, ~50 min at ~200 env steps/s. The weight 0.01 run repeats
+    # offline's CDVAE s0 configuration at this budget, so the three weights compare at one budget.
+    seeds: [0]
+    total_steps: 100000
+    eval_every: 10000
+    eval_episodes: 20
+    checkpoint_every: 25000
+    overrides:
+      # Door's evaluation episodes are all the same (params/offline.yaml): one suffices.
+      - match: {task: door}
+        eval_episodes: 1
+  paper:
+    seeds: [0, 1, 2]
+    total_steps: 600000  # Wipe's LASER reaches 300 at 600k in the paper
+    eval_every: 25000
+    checkpoint_every: 50000
