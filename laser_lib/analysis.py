@@ -365,6 +365,10 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS) -> 
         summary.to_csv(results / experiment / "summary.csv", index=False)
         plt_close(plot_curves(curves, title=f"{experiment}: SAC return by action space", path=figures / fig_name))
         out[experiment] = summary
+    expert_curves = load_curves(results, "experts")
+    if not expert_curves.empty:  # the experts' own curves (issue 19: with their returns on the paper's scale)
+        plt_close(plot_curves(expert_curves, title="experts: original-space SAC (the study's expert runs)",
+                              path=figures / "experts.png", reps=reps))
     usage = latent_usage(results)
     if not usage.empty:
         usage.to_csv(results / "beta_kl" / "summary.csv", index=False)

@@ -361,8 +361,8 @@ def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results,
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not any("image/png" in o.get("data", {}) for o in outputs), "a figure is embedded"
     text = out.read_text()
-    names = [*analysis.FIGURES.values(), "fig6_latent_dims.png", "fig7_traversals.png", "plane_alignment.png",
-             "beta_kl_latent_usage.png"]
+    names = [*analysis.FIGURES.values(), "experts.png", "fig6_latent_dims.png", "fig7_traversals.png",
+             "plane_alignment.png", "beta_kl_latent_usage.png"]
     for name in names:
         assert f"](figures/{name})" in text, f"{name} is not shown"
         assert (results / "figures" / name).stat().st_size > 0

@@ -13,6 +13,7 @@ Reads the finished runs under `results` (the committed study by default) and reb
 figure and `REPORT.md` with `laser_lib.analysis.build_study`, the same call as `make figures`; then
 shows them here:
 
+- **the experts**: their curves and which seed is the expert (`python -m laser_lib.experts`);
 - **Fig. 2 (Exp1)**: SAC in the original, LASER and ablation action spaces on Door and Wipe;
 - **Fig. 3 (Exp2)**: the transfer tasks (Door damped, Wipe circles);
 - **Fig. 4 (Exp3)**: online LASER against the original space;
@@ -49,6 +50,11 @@ def show(path: Path) -> None:
     \"\"\"The figure as a link relative to the kernel's folder, where this notebook sits (Jupyter: notebooks/;
     make figures: the results root, where it writes the executed copy), so the copy holds no image.\"\"\"
     display(Markdown(f"![{path.name}]({os.path.relpath(path)})"))"""
+experts = """display(Markdown("## The experts (original-space SAC; Exp1's original-space runs)"))
+if (root / "figures" / "experts.png").is_file():
+    show(root / "figures" / "experts.png")
+if (root / "experts" / "choice.md").is_file():
+    display(Markdown((root / "experts" / "choice.md").read_text()))"""
 curves = """for experiment, figure in analysis.FIGURES.items():
     if experiment not in summaries:
         display(Markdown(f"## {experiment}: no runs yet"))
@@ -66,7 +72,7 @@ if not shown:
 report = """display(Markdown((root / "REPORT.md").read_text()))"""
 cp = nbformat.v4.new_code_cell(params); cp.metadata["tags"] = ["parameters"]
 nb.cells = [nbformat.v4.new_markdown_cell(md), cp, nbformat.v4.new_code_cell(build),
-            nbformat.v4.new_code_cell(curves), nbformat.v4.new_code_cell(qual),
+            nbformat.v4.new_code_cell(experts), nbformat.v4.new_code_cell(curves), nbformat.v4.new_code_cell(qual),
             nbformat.v4.new_markdown_cell("## The report"), nbformat.v4.new_code_cell(report)]
 for c in nb.cells:
     c.pop("id", None)
