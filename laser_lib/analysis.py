@@ -24,9 +24,22 @@ BOOTSTRAP_REPS = 2000  # stratified-bootstrap resamples for the CIs
 BOOTSTRAP_SEED = 0  # fixed random state: the same curves give the same table
 
 
+def finished_run(run_dir: Path) -> bool:
+    """Whether a run folder's curve is a finished run's: a sweep run (it has request.json) counts
+    once its status.json says done; a folder the sweep did not make (a curve.csv alone) counts."""
+    import json
+
+    if not (run_dir / "request.json").is_file():
+        return True
+    status = run_dir / "status.json"
+    return status.is_file() and json.loads(status.read_text()).get("status") == "done"
+
+
 def load_curves(results: str | Path, experiment: str) -> pd.DataFrame:
-    """All ``<results>/<experiment>/*/curve.csv`` in one DataFrame (empty frame if none)."""
-    paths = sorted(Path(results, experiment).glob("*/curve.csv"))
+    """All finished runs' ``<results>/<experiment>/*/curve.csv`` in one DataFrame (empty frame if
+    none). Runs still training, interrupted or failed are left out (``sweep status`` shows them),
+    so tables and figures never mix partial curves with finished ones."""
+    paths = sorted(p for p in Path(results, experiment).glob("*/curve.csv") if finished_run(p.parent))
     frames = [pd.read_csv(p) for p in paths]
     if not frames:
         return pd.DataFrame()
@@ -295,7 +308,7 @@ def latent_usage(results: str | Path) -> pd.DataFrame:
     rows = []
     for run_dir in sorted(Path(results, "beta_kl").glob("*-s*")):
         activity, curve = run_dir / "latent_activity.csv", run_dir / "curve.csv"
-        if not (activity.is_file() and curve.is_file()):
+        if not (activity.is_file() and curve.is_file() and finished_run(run_dir)):
             continue
         act, cur = pd.read_csv(activity), pd.read_csv(curve)
         if cur.empty:

@@ -185,11 +185,15 @@ def _provenance(results: Path) -> tuple[set[str], float, int]:
 
 
 def _training_compute(results: Path) -> tuple[int, float]:
-    """(env steps, seconds) of training summed over every run's curve: its last row's env_steps and
+    """(env steps, seconds) of training summed over every finished run's curve: its last row's env_steps and
     wall_s, which the training carries across resumes (time after a run's last checkpoint that a kill
     lost is not counted; evaluations are included, expert-data collection is not)."""
+    from laser_lib.analysis import finished_run
+
     steps, seconds = 0, 0.0
     for path in results.glob("*/*/curve.csv"):
+        if not finished_run(path.parent):
+            continue  # a run still training is counted once it finishes (the report is rebuilt then)
         curve = pd.read_csv(path)
         if len(curve):
             steps += int(curve["env_steps"].iloc[-1])

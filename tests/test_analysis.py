@@ -162,3 +162,17 @@ def test_expert_returns_follow_the_recorded_choice_else_seed_zero(tmp_path):
     pd.DataFrame({"task": ["door", "door"], "seed": [0, 1], "expert": [False, True]}).to_csv(
         tmp_path / "experts" / "choice.csv", index=False)
     assert expert_final_returns(tmp_path) == {"door": 300.0, "wipe": 40.0}  # wipe: no choice yet
+
+
+def test_curves_of_runs_not_finished_are_left_out(tmp_path):
+    import json
+
+    from laser_lib.analysis import load_curves
+
+    for name, status in (("door-s0", "done"), ("door-s1", None), ("door-s2", "failed")):
+        run = tmp_path / "experts" / name
+        _curve(run, "door", "original", int(name[-1]), [1.0, 2.0])
+        (run / "request.json").write_text("{}")
+        if status:
+            (run / "status.json").write_text(json.dumps({"status": status}))
+    assert sorted(load_curves(tmp_path, "experts")["run_id"].unique()) == ["door-s0"]
