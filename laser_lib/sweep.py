@@ -553,6 +553,23 @@ def check_writable(results: Path) -> None:
         raise PermissionError(f"results folder {results} is not writable: {err}") from None
 
 
+def only(sweep: Sweep, selections: list[str]) -> Sweep:
+    """``sweep`` with only the runs whose parameters match every ``KEY=VALUE`` (values compared as
+    text, e.g. ``task=wipe``, ``seed=0``); a key no run has, or a selection that leaves no run, is an
+    error before anything runs. The runs kept are the same runs (same identity) as in the full sweep."""
+    runs = sweep.runs
+    for selection in selections:
+        key, sep, value = selection.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--only takes KEY=VALUE, got {selection!r}")
+        if not any(key in run.params for run in sweep.runs):
+            raise ValueError(f"--only {selection}: {key!r} is not a parameter of {sweep.experiment}'s runs")
+        runs = [run for run in runs if str(run.params.get(key)) == value]
+    if selections and not runs:
+        raise ValueError(f"--only {' '.join(selections)}: no run of {sweep.experiment} matches")
+    return dataclasses.replace(sweep, runs=runs)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["status"]:
@@ -570,8 +587,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--address", default=None, help="Ray cluster address (e.g. auto); default: a new local instance")
     parser.add_argument("--replace", action="store_true",
                         help="move run folders that recorded other parameters to <results>/.replaced/ and rerun them")
+    parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE",
+                        help="run only the runs whose swept KEY (or seed) is VALUE; repeat to narrow (e.g. task=wipe)")
     args = parser.parse_args(argv)
-    sweeps = [load_sweep(p, args.profile, args.results) for p in args.params]  # all validated first
+    sweeps = [only(load_sweep(p, args.profile, args.results), args.only) for p in args.params]  # all validated first
     check_writable(_abs(args.results))
     check_requests(sweeps, args.replace)
     check_dependencies(sweeps)

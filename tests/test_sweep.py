@@ -277,3 +277,16 @@ def test_a_revised_task_definition_makes_its_runs_conflict(tmp_path, fake_paperm
     with pytest.raises(sweep.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
         main(experts, results=results)
     assert fake_papermill == ["door-s0"]
+
+
+def test_only_runs_the_selected_runs_as_the_same_runs_of_the_full_sweep(tmp_path, fake_papermill):
+    both = write_params(tmp_path, "experts", text_edit=lambda t: t.replace("task:\n  - door", "task:\n  - door\n  - wipe"))
+    results = tmp_path / "results"
+    assert [r.run_id for r in sweep.load_sweep(both, "smoke", results).runs] == ["door-s0", "wipe-s0"]
+    assert main(both, results=results, extra=("--only", "task=wipe")) == 0 and fake_papermill == ["wipe-s0"]
+    assert main(both, results=results) == 0 and fake_papermill == ["wipe-s0", "door-s0"]  # wipe-s0: done, skipped
+    for bad, message in (("colour=red", "'colour' is not a parameter"), ("task=sofa", "no run of experts matches"),
+                         ("task", "KEY=VALUE")):
+        with pytest.raises(ValueError, match=message):
+            main(both, results=results, extra=("--only", bad))
+    assert fake_papermill == ["wipe-s0", "door-s0"]
