@@ -295,6 +295,25 @@ def study_curves(results: Path, experiment: str) -> pd.DataFrame:
     return curves
 
 
+def expert_summary(curves: pd.DataFrame) -> pd.DataFrame:
+    """One row per expert run (finished runs' curves): final and best evaluation return (and where),
+    final success rate, whether the curve has flattened (``experts.flattened``) and the paper's
+    threshold for its task."""
+    from laser_lib.experts import flattened
+
+    rows = []
+    for (task, seed), run in curves.groupby(["task", "seed"]):
+        run = run.sort_values("env_steps")
+        flat, deviation = flattened(run["return_mean"].to_numpy())
+        best = run.loc[run["return_mean"].idxmax()]
+        rows.append({"task": task, "seed": int(seed), "env_steps": int(run["env_steps"].iloc[-1]),
+                     "final_return": run["return_mean"].iloc[-1], "best_return": best["return_mean"],
+                     "best_at": int(best["env_steps"]), "final_success_rate": run["success_rate"].iloc[-1],
+                     "flattened": flat, "last3_deviation": deviation,
+                     "paper_threshold": PAPER_THRESHOLDS.get(task, float("nan"))})
+    return pd.DataFrame(rows)
+
+
 def plt_close(fig) -> None:
     """Close a saved figure (a study build makes several; open figures hold memory)."""
     import matplotlib.pyplot as plt
@@ -380,6 +399,7 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS) -> 
         out[experiment] = summary
     expert_curves = load_curves(results, "experts")
     if not expert_curves.empty:  # the experts' own curves (issue 19: with their returns on the paper's scale)
+        expert_summary(expert_curves).to_csv(results / "experts" / "summary.csv", index=False)
         plt_close(plot_curves(expert_curves, title="experts: original-space SAC (the study's expert runs)",
                               path=figures / "experts.png", reps=reps))
     usage = latent_usage(results)

@@ -92,8 +92,9 @@ def test_exp4_verdicts():
     assert report.plane_verdict((0.5, 0.4, 0.6), (0.6, 0.5, 0.7)) == "not reproduced"
 
 
-TABLES = ["offline/summary.csv", "transfer/summary.csv", "online/summary.csv",
-          "offline/curves.parquet", "transfer/curves.parquet", "online/curves.parquet", "REPORT.md"]
+TABLES = ["offline/summary.csv", "transfer/summary.csv", "online/summary.csv", "experts/summary.csv",
+          "beta_kl/summary.csv", "offline/curves.parquet", "transfer/curves.parquet", "online/curves.parquet",
+          "REPORT.md"]
 
 
 def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(tmp_path):
@@ -118,6 +119,10 @@ def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(t
     analysis.build_study(copy)
     for table in TABLES:
         committed, rebuilt = repo / "results" / table, copy / table
+        # a study in progress has some experiments' tables only; the rebuild makes exactly those
+        assert rebuilt.is_file() == (f"results/{table}" in tracked), f"{table}: rebuilt or committed only"
+        if not rebuilt.is_file():
+            continue
         if table.endswith(".csv"):
             pd.testing.assert_frame_equal(pd.read_csv(rebuilt), pd.read_csv(committed), check_exact=True)
         elif table.endswith(".parquet"):
@@ -176,3 +181,13 @@ def test_curves_of_runs_not_finished_are_left_out(tmp_path):
         if status:
             (run / "status.json").write_text(json.dumps({"status": status}))
     assert sorted(load_curves(tmp_path, "experts")["run_id"].unique()) == ["door-s0"]
+
+
+def test_expert_summary_final_best_and_flattened():
+    from laser_lib.analysis import expert_summary
+
+    curves = pd.DataFrame({"task": "door", "seed": 0, "env_steps": [0, 100, 200, 300, 400],
+                           "return_mean": [250.0, 400.0, 300.0, 310.0, 305.0], "success_rate": 0.0})
+    row = expert_summary(curves).iloc[0]
+    assert (row.final_return, row.best_return, row.best_at, row.env_steps) == (305.0, 400.0, 100, 400)
+    assert bool(row.flattened) and row.paper_threshold == 100.0
