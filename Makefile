@@ -34,15 +34,16 @@ $(STAMP): environment.txt pyproject.toml
 # the aggregation into tables and figures. Finished runs are skipped, so rerunning resumes.
 reproduce: $(STAMP)
 	$(VPY) -m laser_lib.sweep $(foreach e,$(EXPERIMENTS),params/$(e).yaml) --profile $(PROFILE) --results $(RESULTS)
-	$(VPY) -m laser_lib.analysis --results $(RESULTS)
+	$(VPY) -m laser_lib.analysis --results $(RESULTS) --profile $(PROFILE)
 
 # Tables and figures from the results already on disk (seconds; no training): the committed
 # study's by default; FIGURES_FROM=results/quick for a quick run's. notebooks/05_figures.ipynb
 # rebuilds them (laser_lib.analysis.build_study) and its executed copy, beside them, shows them.
 FIGURES_FROM ?= results
+FIGURES_PROFILE ?= $(if $(filter results results/,$(FIGURES_FROM)),study,$(notdir $(FIGURES_FROM)))
 figures: $(STAMP)
 	$(VPY) -m papermill --no-progress-bar -k python3 notebooks/05_figures.ipynb $(FIGURES_FROM)/05_figures.ipynb \
-	  -p results $(abspath $(FIGURES_FROM)) --cwd $(FIGURES_FROM)
+	  -p results $(abspath $(FIGURES_FROM)) -p profile $(FIGURES_PROFILE) --cwd $(FIGURES_FROM)
 
 # Training throughput: raw MuJoCo vs stock robosuite/SB3 vs the project's path (laser_lib.bench).
 throughput: $(STAMP)

@@ -372,8 +372,10 @@ def plot_latent_usage(usage: pd.DataFrame, path: str | Path | None = None):
     return fig
 
 
-def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS) -> dict[str, pd.DataFrame]:
-    """Aggregate every experiment found under ``results``: curves.parquet, summary.csv, figures."""
+def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
+                profile: str | None = None) -> dict[str, pd.DataFrame]:
+    """Aggregate every experiment found under ``results``: curves.parquet, summary.csv, figures, and
+    REPORT.md (which, given the ``profile`` the runs were made with, lists its runs not finished)."""
     import shutil
 
     import matplotlib
@@ -410,7 +412,7 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS) -> 
         shutil.copy2(fig, figures / fig.name)
     from laser_lib.report import write_report
 
-    write_report(results, experts)
+    write_report(results, experts, profile)
     return out
 
 
@@ -419,8 +421,10 @@ def main(argv: list[str] | None = None) -> None:
 
     parser = argparse.ArgumentParser(prog="python -m laser_lib.analysis", description=build_study.__doc__)
     parser.add_argument("--results", default="results")
+    parser.add_argument("--profile", default=None, help="the profile the runs were made with (the report lists "
+                        "its runs not finished yet)")
     args = parser.parse_args(argv)
-    for experiment, summary in build_study(args.results).items():
+    for experiment, summary in build_study(args.results, profile=args.profile).items():
         print(f"== {experiment}")
         print(summary.drop(columns="values").to_string(index=False))
 

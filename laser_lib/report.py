@@ -30,6 +30,8 @@ from pathlib import Path
 
 import pandas as pd
 
+REPO = Path(__file__).resolve().parents[1]
+
 PLANE_SHARE_PARALLEL = 0.9  # Exp4b: "approximately parallel to the xy-plane"
 THRESHOLD = "steps_to[0.5x_expert]"
 # Verdict rules changed after results existed; the report prints each, so none is silent.
@@ -201,24 +203,44 @@ def _training_compute(results: Path) -> tuple[int, float]:
     return steps, seconds
 
 
-def runs_not_done(results: Path) -> list[str]:
-    """Report lines for every run that failed or did not finish (with its error), so a failure
-    shows in the report and not only in its run folder; and a count of legacy records."""
-    from laser_lib.sweep import describe_runs
+def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
+    """Report lines for every run that failed (with its error), so a failure shows in the report
+    and not only in its run folder; a count of legacy records; and, with ``profile``, every run that
+    profile's params files ask for without a finished run yet. Read from the run records alone
+    (``status.json``), not from processes or git-ignored artefacts, so the committed report
+    rebuilds equal from the committed files."""
+    import json
 
-    table = describe_runs(results)
-    lines = []
-    legacy = int((table["state"] == "legacy").sum())
+    from laser_lib.analysis import finished_run
+    from laser_lib.sweep import load_sweep
+
+    lines, failed = [], []
+    legacy = 0
+    for params_file in sorted(results.glob("*/*/params.json")):
+        run_dir = params_file.parent
+        status_path = run_dir / "status.json"
+        status = json.loads(status_path.read_text()) if status_path.is_file() else {}
+        if status.get("status") == "failed":
+            failed.append((run_dir.parent.name, run_dir.name, str(status.get("error", "")).replace("|", "/")))
+        elif status.get("status") == "done" and not (run_dir / "request.json").is_file():
+            legacy += 1
     if legacy:
         lines += ["", f"{legacy} run(s) were recorded before run identities (`legacy` in `python -m laser_lib.sweep "
                   "status`): their curves are used as they are; the next sweep reruns them."]
-    bad = table[table["state"].isin(["failed", "interrupted", "running", "pending", "incomplete"])]
-    if bad.empty:
-        return lines
-    lines += ["", "## Runs not done", "", "A failed or unfinished run's curve is missing or partial in the tables above.",
-              "", "| experiment | run | state | error |", "|---|---|---|---|"]
-    for row in bad.itertuples():
-        lines.append(f"| {row.experiment} | {row.run_id} | {row.state} | {str(row.error).replace('|', '/')} |")
+    if failed:
+        lines += ["", "## Runs that failed", "", "| experiment | run | error |", "|---|---|---|"]
+        lines += [f"| {exp} | {run} | {error} |" for exp, run, error in failed]
+    if profile is not None:
+        missing = []
+        for params_file in sorted((REPO / "params").glob("*.yaml")):
+            sweep = load_sweep(params_file, profile, results)
+            todo = [run.run_id for run in sweep.runs if not finished_run(run.run_dir) or not run.run_dir.is_dir()]
+            if todo:
+                missing.append(f"| {sweep.experiment} | {len(todo)} of {len(sweep.runs)} | {', '.join(todo)} |")
+        if missing:
+            lines += ["", f"## Runs of the `{profile}` profile not finished yet", "",
+                      "Not started, still training, or interrupted (they resume): the tables above lack their curves.",
+                      "", "| experiment | runs | not finished |", "|---|---|---|", *missing]
     return lines
 
 
@@ -236,8 +258,9 @@ def latent_usage_lines(results: Path) -> list[str]:
     return lines
 
 
-def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
-    """Write results/REPORT.md from the summary tables and Exp4's tables; return its path."""
+def write_report(results: str | Path, expert_returns: dict[str, float], profile: str | None = None) -> Path:
+    """Write results/REPORT.md from the summary tables and Exp4's tables; return its path. With
+    ``profile``, the report lists that profile's runs that are not finished yet."""
     from laser_lib.analysis import EXPERT_FRACTION, PAPER_THRESHOLDS, iqm_ci
 
     results = Path(results)
@@ -290,7 +313,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float]) -> Path:
                              f"{stats['original'][2]:.3f}] (paper: approximately parallel to the table) -> "
                              f"{plane_verdict(stats['LASER'], stats['original'])}")
     lines += latent_usage_lines(results)
-    lines += runs_not_done(results)
+    lines += runs_not_done(results, profile)
     lines += ["", "## Figures", ""] + [f"- `figures/{p.name}`" for p in sorted((results / "figures").glob("*.png"))]
     out = results / "REPORT.md"
     out.write_text("\n".join(lines) + "\n")

@@ -344,7 +344,7 @@ def test_figures_notebook_is_stripped_and_tagged():
     assert nb.metadata["kernelspec"]["name"] == "python3"
     assert not any(c.get("outputs") or c.get("execution_count") for c in nb.cells if c.cell_type == "code")
     params = sweep.notebook_parameters(REPO / "notebooks" / "05_figures.ipynb")
-    assert set(params) == {"results", "bootstrap_reps"} and all(p["help"] for p in params.values())
+    assert set(params) == {"results", "bootstrap_reps", "profile"} and all(p["help"] for p in params.values())
     assert ast.literal_eval(params["bootstrap_reps"]["default"]) == analysis.BOOTSTRAP_REPS  # make figures' tables
 
 
@@ -356,7 +356,8 @@ def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results,
     results, _ = smoke_results
     out = results / "05_figures.ipynb"
     pm.execute_notebook(str(REPO / "notebooks/05_figures.ipynb"), str(out), parameters={"results": str(results),
-                        "bootstrap_reps": 200}, cwd=str(results), kernel_name="python3", progress_bar=False)
+                        "bootstrap_reps": 200, "profile": "smoke"}, cwd=str(results), kernel_name="python3",
+                        progress_bar=False)
     nb = nbformat.read(out, as_version=4)
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not any("image/png" in o.get("data", {}) for o in outputs), "a figure is embedded"
@@ -366,7 +367,8 @@ def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results,
     for name in names:
         assert f"](figures/{name})" in text, f"{name} is not shown"
         assert (results / "figures" / name).stat().st_size > 0
-    assert "Verdict" in text or "verdict" in text  # the report is shown
+    assert "| claim | paper | statistic |" in text  # the report is shown
+    assert "profile not finished yet" not in text  # every smoke run finished (the report's section is absent)
     with pytest.raises(pm.PapermillExecutionError, match="results folder not found"):
         pm.execute_notebook(str(REPO / "notebooks/05_figures.ipynb"), str(tmp_path / "bad.ipynb"),
                             parameters={"results": str(tmp_path / "missing")}, kernel_name="python3",

@@ -221,7 +221,7 @@ def test_a_failed_notebook_shows_its_exception_on_the_console_in_status_and_in_t
     assert "FAILED door-s0: ValueError: batch_size must be positive" in err
     table = sweep.describe_runs(results)
     assert table["error"].tolist() == ["ValueError: batch_size must be positive"]
-    assert "| experts | door-s0 | failed | ValueError: batch_size must be positive |" in runs_not_done(results)
+    assert "| experts | door-s0 | ValueError: batch_size must be positive |" in runs_not_done(results)
 
 
 def test_profile_overrides_set_parameters_per_matching_run(tmp_path):
@@ -290,3 +290,16 @@ def test_only_runs_the_selected_runs_as_the_same_runs_of_the_full_sweep(tmp_path
         with pytest.raises(ValueError, match=message):
             main(both, results=results, extra=("--only", bad))
     assert fake_papermill == ["wipe-s0", "door-s0"]
+
+
+def test_the_report_lists_the_profiles_runs_not_finished_from_the_records_alone(tmp_path, fake_papermill):
+    from laser_lib.report import runs_not_done
+
+    both = write_params(tmp_path, "experts", text_edit=lambda t: t.replace("task:\n  - door", "task:\n  - door\n  - wipe"))
+    results = tmp_path / "results"
+    assert main(both, results=results, extra=("--only", "task=door")) == 0
+    lines = "\n".join(runs_not_done(results, "smoke"))
+    # the repository's params files, smoke profile: experts asks for door-s0 (done) and wipe-s0
+    assert "| experts | 1 of 2 | wipe-s0 |" in lines
+    assert "| offline | 4 of 4 | door-original-s0, door-CDVAE-s0, wipe-original-s0, wipe-CDVAE-s0 |" in lines
+    assert "not finished yet" not in "\n".join(runs_not_done(results))  # no profile: no plan

@@ -26,7 +26,8 @@ Nothing is trained or rolled out: a reader who edits `laser_lib/analysis.py` or 
 reruns this notebook to see the figures change."""
 params = """# Parameters (papermill injects a cell after this one).
 results: str = 'results'  # results root (relative to the repository root, or absolute): its runs are read, its tables/figures rebuilt
-bootstrap_reps: int = 2000  # stratified-bootstrap resamples of each IQM's 95% CI"""
+bootstrap_reps: int = 2000  # stratified-bootstrap resamples of each IQM's 95% CI
+profile: str = 'study'  # the profile the runs were made with: the report lists its runs not finished yet"""
 build = """import os
 from pathlib import Path
 
@@ -40,9 +41,9 @@ if not root.is_dir():
     raise FileNotFoundError(f"results folder not found: {root}")
 if bootstrap_reps < 100:
     raise ValueError(f"bootstrap_reps must be >= 100, got {bootstrap_reps}")
-summaries = analysis.build_study(root, reps=bootstrap_reps)
-if not summaries:
-    raise FileNotFoundError(f"no finished run with a curve under {root} (offline, transfer, online)")
+if not any(analysis.finished_run(curve.parent) for curve in root.glob("*/*/curve.csv")):
+    raise FileNotFoundError(f"no finished run with a curve under {root}")
+summaries = analysis.build_study(root, reps=bootstrap_reps, profile=profile or None)
 print("rebuilt:", ", ".join(sorted(summaries)), "| figures in", root / "figures")
 
 
