@@ -116,7 +116,7 @@ def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(t
             continue  # not read by the aggregation; the tables are what it must rebuild
         (copy / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(repo / name, copy / rel)
-    analysis.build_study(copy)
+    analysis.build_study(copy, profile="study")  # as make figures builds the committed study's
     for table in TABLES:
         committed, rebuilt = repo / "results" / table, copy / table
         # a study in progress has some experiments' tables only; the rebuild makes exactly those
