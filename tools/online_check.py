@@ -64,6 +64,7 @@ def plot(online: pd.DataFrame, original: pd.DataFrame, budget: int, path: Path) 
     axes[2].legend(fontsize=7)
     for ax in axes:
         ax.grid(alpha=0.3)
+        ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     episodes = int(online["episodes"].iloc[-1])
     fig.text(0.01, 0.01, f"Evaluations ({episodes} deterministic episodes each) of one online-LASER "
