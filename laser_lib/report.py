@@ -32,6 +32,15 @@ import pandas as pd
 
 REPO = Path(__file__).resolve().parents[1]
 
+
+def _run_files(results: Path, name: str) -> list[Path]:
+    """``<results>/<experiment>/<run>/<name>`` for the study's experiments (the ``experiment`` of each
+    params file), not other folders there (committed stock experts, legacy results, measurements)."""
+    import yaml
+
+    experiments = sorted({yaml.safe_load(p.read_text())["experiment"] for p in (REPO / "params").glob("*.yaml")})
+    return [path for e in experiments for path in sorted((results / e).glob(f"*/{name}"))]
+
 PLANE_SHARE_PARALLEL = 0.9  # Exp4b: "approximately parallel to the xy-plane"
 THRESHOLD = "steps_to[0.5x_expert]"
 # Verdict rules changed after results existed; the report prints each, so none is silent.
@@ -178,7 +187,7 @@ def _provenance(results: Path) -> tuple[set[str], float, int]:
     import json
 
     commits, wall, n = set(), 0.0, 0
-    for path in results.glob("*/*/provenance.json"):
+    for path in _run_files(results, "provenance.json"):
         prov = json.loads(path.read_text())
         commits.add(prov.get("git_commit", "")[:10] + ("+dirty" if prov.get("git_dirty") else ""))
         wall += float(prov.get("wall_s", 0))
@@ -193,7 +202,7 @@ def _training_compute(results: Path) -> tuple[int, float]:
     from laser_lib.analysis import finished_run
 
     steps, seconds = 0, 0.0
-    for path in results.glob("*/*/curve.csv"):
+    for path in _run_files(results, "curve.csv"):
         if not finished_run(path.parent):
             continue  # a run still training is counted once it finishes (the report is rebuilt then)
         curve = pd.read_csv(path)
@@ -216,7 +225,7 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
 
     lines, failed = [], []
     legacy = 0
-    for params_file in sorted(results.glob("*/*/params.json")):
+    for params_file in _run_files(results, "params.json"):
         run_dir = params_file.parent
         status_path = run_dir / "status.json"
         status = json.loads(status_path.read_text()) if status_path.is_file() else {}
@@ -295,6 +304,8 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
         lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
                      f"({claim.baseline}) | {budget:,} | {verdict} | {reason} | {judge_absolute(claim, summary)} |")
     lines += ["", "## Exp4: the latent space on Wipe", ""]
+    if not list((results / "qualitative").glob("*/latent_activity.csv")):
+        lines.append("No qualitative run yet.")
     for qual in sorted((results / "qualitative").glob("*/")):
         activity, alignment = qual / "latent_activity.csv", qual / "plane_alignment.csv"
         if activity.is_file():
