@@ -68,13 +68,15 @@ def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
 
 
 def choose(results: str | Path = "results", episodes: int = 20) -> pd.DataFrame:
-    """One row per finished expert run: task, seed, final training evaluation, flattened and its
+    """One row per finished expert run (status done, policy present): task, seed, final training evaluation, flattened and its
     deviation, the fresh evaluation (return mean/std, success rate) and ``expert`` (True on the
-    task's best seed by fresh return)."""
+    task's best seed by fresh return, the lowest seed on a tie)."""
+    from laser_lib.analysis import finished_run
+
     rows = []
     for run_dir in sorted(Path(results, "experts").glob("*-s*")):
         curve_path = run_dir / "curve.csv"
-        if not (run_dir / "model_final.zip").is_file() or not curve_path.is_file():
+        if not ((run_dir / "model_final.zip").is_file() and curve_path.is_file() and finished_run(run_dir)):
             continue
         curve = pd.read_csv(curve_path)
         flat, deviation = flattened(curve["return_mean"].to_numpy())
@@ -85,9 +87,9 @@ def choose(results: str | Path = "results", episodes: int = 20) -> pd.DataFrame:
                      "fresh_return_std": fresh["return_std"], "fresh_success_rate": fresh["success_rate"],
                      "fresh_episodes": episodes})
     table = pd.DataFrame(rows)
-    if not table.empty:
-        best = table.groupby("task")["fresh_return_mean"].transform("max")
-        table["expert"] = table["fresh_return_mean"] == best
+    if not table.empty:  # ties (Door's episodes are deterministic) go to the lowest seed
+        table = table.sort_values(["task", "seed"], ignore_index=True)
+        table["expert"] = table.index.isin(table.groupby("task")["fresh_return_mean"].idxmax())
     return table
 
 

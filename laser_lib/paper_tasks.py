@@ -45,10 +45,9 @@ Q_LIMIT_TOLERANCE = 0.1  # rad
 # (``assets/suite_door.xml``, ``SuiteDoorObject``), stands where the suite's stands relative to the robot:
 # its root body at the suite's (0.85, 0.30, 1.45) m with the suite's robot base link at (0, 0, 0.913) m,
 # i.e. (0.85, 0.30, 0.537) m from the base; robosuite 1.5's Door has its base at (-0.56, 0, 0.912) m.
-# robosuite 1.5's own door is smaller (its handle 0.32 m from the hinge, the suite's 0.46 m, and 2.4 kg
-# against 10.4 kg). With it, the hinge's 10 Nm of friction needs 31 N at the handle, about all the arm
-# makes with +-1 Nm joint torques: a Jacobian-transpose push at full torque moved it 0.1 rad in the
-# whole episode (measured), so the task could not be solved.
+# robosuite 1.5's own door differs (its lever 0.32 m from the hinge against the suite's bar at 0.48 m,
+# 2.4 kg against 10.4 kg, a horizontal lever against a vertical bar), so the suite's door itself is used.
+# Neither can be opened with the suite's +-1 Nm joint torques (``tools/door_feasibility.py``).
 DOOR_BODY_POS = (0.29, 0.30, 1.449)
 DOOR_BODY_QUAT = (1.0, 0.0, 0.0, 0.0)
 # The Door start pose (``tools/solve_start_poses.py``): the suite's start pose ``[-0.0107, -0.0560,
@@ -68,7 +67,7 @@ WIPE_START_QPOS = (0.17816, 0.99386, -0.14858, -1.81557, 0.3613, 2.78296, 0.5424
 
 
 class SuiteDoorObject(MujocoXMLObject):
-    """The suite's door (``door_small.xml``: 0.5 m panel of 10.4 kg, vertical handle bar 0.46 m from the
+    """The suite's door (``door_small.xml``: 0.5 m panel of 10.4 kg, vertical handle bar 0.48 m from the
     hinge) as a robosuite 1.5 object with the names robosuite's ``Door`` env looks up."""
 
     def __init__(self, name: str = "Door"):

@@ -60,3 +60,12 @@ def test_fresh_evaluation_of_a_run_without_a_policy_says_so(tmp_path):
     (tmp_path / "door-s0").mkdir()
     with pytest.raises(FileNotFoundError, match="model_final.zip"):
         experts.fresh_evaluation(tmp_path / "door-s0")
+
+
+def test_a_tie_goes_to_the_lowest_seed(tmp_path, monkeypatch):
+    for seed in (0, 1):
+        _fake_expert_run(tmp_path, seed, [1.0, 2.0, 3.0])
+    monkeypatch.setattr(experts, "fresh_evaluation", lambda run_dir, episodes: {
+        "return_mean": 5.0, "return_std": 0.0, "success_rate": 0.0, "episodes": episodes})
+    table = experts.choose(tmp_path, episodes=1)
+    assert table["expert"].tolist() == [True, False]
