@@ -27,12 +27,11 @@ BOOTSTRAP_SEED = 0  # fixed random state: the same curves give the same table
 def finished_run(run_dir: Path) -> bool:
     """Whether a run folder's curve is a finished run's: a sweep run (it has request.json) counts
     once its status.json says done; a folder the sweep did not make (a curve.csv alone) counts."""
-    import json
+    from laser_lib import runrecord as rr
 
-    if not (run_dir / "request.json").is_file():
+    if not (run_dir / rr.REQUEST).is_file():
         return True
-    status = run_dir / "status.json"
-    return status.is_file() and json.loads(status.read_text()).get("status") == "done"
+    return (rr.read_json(run_dir / rr.STATUS) or {}).get("status") == "done"
 
 
 def load_curves(results: str | Path, experiment: str) -> pd.DataFrame:

@@ -218,8 +218,7 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
     profile's params files ask for without a finished run yet. Read from the run records alone
     (``status.json``), not from processes or git-ignored artefacts, so the committed report
     rebuilds equal from the committed files."""
-    import json
-
+    from laser_lib import runrecord as rr
     from laser_lib.analysis import finished_run
     from laser_lib.sweep import load_sweep
 
@@ -227,11 +226,10 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
     legacy = 0
     for params_file in _run_files(results, "params.json"):
         run_dir = params_file.parent
-        status_path = run_dir / "status.json"
-        status = json.loads(status_path.read_text()) if status_path.is_file() else {}
+        status = rr.read_json(run_dir / rr.STATUS) or {}
         if status.get("status") == "failed":
             failed.append((run_dir.parent.name, run_dir.name, str(status.get("error", "")).replace("|", "/")))
-        elif status.get("status") == "done" and not (run_dir / "request.json").is_file():
+        elif status.get("status") == "done" and not (run_dir / rr.REQUEST).is_file():
             legacy += 1
     if legacy:
         lines += ["", f"{legacy} run(s) were recorded before run identities (`legacy` in `python -m laser_lib.sweep "
