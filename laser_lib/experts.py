@@ -68,28 +68,26 @@ def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
 
 
 def choose(results: str | Path = "results", episodes: int = 20) -> pd.DataFrame:
-    """One row per finished expert run (status done, policy present): task, seed, final training evaluation, flattened and its
-    deviation, the fresh evaluation (return mean/std, success rate) and ``expert`` (True on the
-    task's best seed by fresh return, the lowest seed on a tie)."""
-    from laser_lib.analysis import finished_run
+    """One row per finished expert run with its policy: ``analysis.expert_summary``'s columns (final
+    and best evaluation, flattened and its deviation), the fresh evaluation (return mean/std, success
+    rate) and ``expert`` (True on the task's best seed by fresh return, the lowest seed on a tie)."""
+    from laser_lib.analysis import expert_summary, load_curves
 
-    rows = []
-    for run_dir in sorted(Path(results, "experts").glob("*-s*")):
-        curve_path = run_dir / "curve.csv"
-        if not ((run_dir / "model_final.zip").is_file() and curve_path.is_file() and finished_run(run_dir)):
-            continue
-        curve = pd.read_csv(curve_path)
-        flat, deviation = flattened(curve["return_mean"].to_numpy())
-        fresh = fresh_evaluation(run_dir, episodes)
-        rows.append({"task": curve["task"].iloc[0], "seed": int(curve["seed"].iloc[0]),
-                     "env_steps": int(curve["env_steps"].iloc[-1]), "final_eval_return": curve["return_mean"].iloc[-1],
-                     "flattened": flat, "last3_deviation": deviation, "fresh_return_mean": fresh["return_mean"],
-                     "fresh_return_std": fresh["return_std"], "fresh_success_rate": fresh["success_rate"],
-                     "fresh_episodes": episodes})
-    table = pd.DataFrame(rows)
-    if not table.empty:  # ties (Door's episodes are deterministic) go to the lowest seed
-        table = table.sort_values(["task", "seed"], ignore_index=True)
-        table["expert"] = table.index.isin(table.groupby("task")["fresh_return_mean"].idxmax())
+    curves = load_curves(results, "experts")  # finished runs only
+    if curves.empty:
+        return pd.DataFrame()
+    table = expert_summary(curves)
+    run_dirs = [Path(results, "experts", f"{row.task}-s{row.seed}") for row in table.itertuples()]
+    has_policy = [(d / "model_final.zip").is_file() for d in run_dirs]
+    table = table[has_policy].reset_index(drop=True)
+    if table.empty:
+        return table
+    fresh = pd.DataFrame([fresh_evaluation(d, episodes) for d, ok in zip(run_dirs, has_policy) if ok])
+    table = table.assign(fresh_return_mean=fresh["return_mean"], fresh_return_std=fresh["return_std"],
+                         fresh_success_rate=fresh["success_rate"], fresh_episodes=episodes)
+    # ties (Door's episodes are deterministic) go to the lowest seed
+    table = table.sort_values(["task", "seed"], ignore_index=True)
+    table["expert"] = table.index.isin(table.groupby("task")["fresh_return_mean"].idxmax())
     return table
 
 

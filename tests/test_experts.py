@@ -39,7 +39,7 @@ def _fake_expert_run(root, seed: int, returns: list[float]) -> None:
     SAC("MlpPolicy", env, policy_kwargs={"net_arch": [8]}, seed=seed, device="cpu").save(run_dir / "model_final.zip")
     (run_dir / "params.json").write_text(json.dumps({"task": "door", "seed": seed}))
     pd.DataFrame({"task": "door", "seed": seed, "env_steps": np.arange(len(returns)) * 100,
-                  "return_mean": returns}).to_csv(run_dir / "curve.csv", index=False)
+                  "return_mean": returns, "success_rate": 0.0}).to_csv(run_dir / "curve.csv", index=False)
 
 
 def test_choice_marks_the_seed_with_the_best_fresh_return(tmp_path):
