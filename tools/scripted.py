@@ -49,6 +49,7 @@ def door_push(env) -> Policy:
 def wipe_nearest_marker(env, press: float = 0.01) -> Policy:
     s = env.sim_env
     data = s.sim.data._data
+    corners = [s.sim.model.geom_name2id(g) for g in s.robots[0].gripper["right"].important_geoms["corners"]]
     state = {}
 
     def policy(obs: np.ndarray) -> np.ndarray:
@@ -60,7 +61,6 @@ def wipe_nearest_marker(env, press: float = 0.01) -> Policy:
         if len(left):
             markers = data.xpos[s._marker_bodies[left]]
             target = markers[np.argmin(np.linalg.norm(markers[:, :2] - grip[:2], axis=1))].copy()
-        corners = [s.sim.model.geom_name2id(g) for g in s.robots[0].gripper["right"].important_geoms["corners"]]
         tool_below_grip = grip[2] - np.mean(data.geom_xpos[corners, 2])
         target[2] = data.xpos[s._marker_bodies[0]][2] + tool_below_grip - press
         quat = np.zeros(4)
