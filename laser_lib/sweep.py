@@ -478,9 +478,10 @@ def plan(sweep: Sweep, replace: bool = False, say=print) -> tuple[list[Run], lis
             settled.append({"status": "failed", "run_id": run.run_id, "error": f"DependencyError: {err}"})
             say(f"[{sweep.experiment}] {run.run_id}: not run: {err}")
             continue
-        run.identity = rr.identity(run.request())
+        request = run.request()
+        run.identity = rr.identity(request)
         state, why = rr.record_state(run.run_dir, run.params, run.config, run.identity, run.artefacts, run.depends,
-                                     run.request())
+                                     request)
         if state == "conflict" and not replace:
             raise ChangedRunError(f"{sweep.experiment}/{run.run_id} ({run.run_dir}): {why}; nothing more was run "
                                   "(use --replace to move it aside and rerun)")

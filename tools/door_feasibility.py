@@ -23,7 +23,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import mujoco
 import numpy as np
 from scipy.linalg import null_space
 from scipy.optimize import linprog
@@ -32,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 from laser_lib.envs import make_env  # noqa: E402
-from scripted import door_push  # noqa: E402
+from scripted import arm_jacobian, door_push  # noqa: E402
 from solve_start_poses import follow_handle  # noqa: E402
 
 LIMITS = (1.0, 2.0)  # Nm: the suite's +-1 (PAPER_SUITE.md) and twice it
@@ -42,10 +41,7 @@ def hinge_torque_bound(s, free_about_bar: bool) -> float:
     """Largest quasi-static hinge torque (Nm) per 1 Nm joint-torque limit at the current state."""
     model, data = s.sim.model._model, s.sim.data._data
     hinge = model.joint(s.door.hinge_joint).id
-    jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-    mujoco.mj_jacSite(model, data, jp, jr, s._grip_site)
-    dofs = np.asarray(s.robots[0]._ref_joint_vel_indexes)
-    jac = np.vstack([jp[:, dofs], jr[:, dofs]])
+    jac = np.vstack(arm_jacobian(s, s._grip_site))
     axis = data.xaxis[hinge]
     twist = np.r_[np.cross(axis, data.site_xpos[s._grip_site] - data.xanchor[hinge]), axis]
     if free_about_bar:  # the bar is vertical: rotation about world z is not transmitted

@@ -20,7 +20,7 @@ import numpy as np
 Policy = Callable[[np.ndarray], np.ndarray]
 
 
-def _jacobian(s, site: int) -> tuple[np.ndarray, np.ndarray]:
+def arm_jacobian(s, site: int) -> tuple[np.ndarray, np.ndarray]:
     """(position (3, 7), rotation (3, 7)) Jacobian of ``site`` over the arm's joints."""
     model, data = s.sim.model._model, s.sim.data._data
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
@@ -39,7 +39,7 @@ def door_push(env) -> Policy:
         mujoco.mj_jacSite(model, s.sim.data._data, jh, None, s._handle_site)
         opening = jh[:, hinge_dof] / np.linalg.norm(jh[:, hinge_dof])  # handle velocity per hinge rad
         action = np.zeros(env.action_space.shape, np.float32)
-        action[:7] = np.sign(_jacobian(s, s._grip_site)[0].T @ opening)
+        action[:7] = np.sign(arm_jacobian(s, s._grip_site)[0].T @ opening)
         action[7] = 1.0  # close the gripper
         return action
 
@@ -67,7 +67,7 @@ def wipe_nearest_marker(env, press: float = 0.01) -> Policy:
         mujoco.mju_mat2Quat(quat, (state["rot"] @ data.site_xmat[s._grip_site].reshape(3, 3).T).ravel())
         err_rot = np.zeros(3)
         mujoco.mju_quat2Vel(err_rot, quat, 1.0)
-        jp, jr = _jacobian(s, s._grip_site)
+        jp, jr = arm_jacobian(s, s._grip_site)
         dq = np.linalg.lstsq(np.vstack([jp, jr]), np.r_[target - grip, err_rot], rcond=None)[0]
         return np.clip(dq / 0.05, -1.0, 1.0).astype(np.float32)  # action 1.0 = 0.05 rad (PAPER_SUITE.md)
 
