@@ -105,6 +105,17 @@ def write_choice(table: pd.DataFrame, results: str | Path) -> Path:
     return out / "choice.md"
 
 
+def chosen_seed(experts_root: str | Path, task: str) -> int | None:
+    """The seed ``<experts_root>/choice.csv`` marks as ``task``'s expert; None when there is no choice
+    file or it has no expert row for ``task``."""
+    path = Path(experts_root) / "choice.csv"
+    if not path.is_file():
+        return None
+    table = pd.read_csv(path)
+    rows = table[(table["task"] == task) & table["expert"].astype(bool)]
+    return int(rows["seed"].iloc[0]) if len(rows) else None
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default="results")

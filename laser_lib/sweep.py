@@ -448,6 +448,30 @@ def check_dependencies(sweeps: list[Sweep]) -> None:
                                 "run:\n" + "\n".join(problems))
 
 
+def check_expert_choice(sweeps: list[Sweep]) -> None:
+    """Before any run: a LASER fitted on a base task's expert data uses the expert seed that
+    ``<experts_root>/choice.csv`` chose for that task (``python -m laser_lib.experts``), when that
+    choice exists; a params file still naming another seed is refused, naming the value to set."""
+    from laser_lib.experiments import base_task
+    from laser_lib.experts import chosen_seed
+
+    problems = []
+    for sw in sweeps:
+        for run in sw.runs:
+            cfg = run.config
+            if "expert_seed" not in cfg or cfg.get("variant") in ("original", "osc") or cfg.get("laser_from"):
+                continue  # no expert data read (original / OSC space, or a LASER reused from another run)
+            task = base_task(cfg["task"])
+            chosen = chosen_seed(_abs(cfg["experts_root"]), task)
+            if chosen is not None and chosen != cfg["expert_seed"]:
+                problems.append(f"  {sw.experiment}/{run.run_id}: expert_seed {cfg['expert_seed']}, but "
+                                f"{cfg['experts_root']}/choice.csv chose seed {chosen} for {task}")
+    if problems:
+        raise ValueError("LASER runs would be fitted on another expert than the chosen one; set expert_seed "
+                         "(an override matching the task) in their params file; nothing was run:\n"
+                         + "\n".join(problems))
+
+
 def dependency_identity(dep: str) -> str:
     """A file's ``sha256:<checksum>``, or a done run folder's identity; raises when not done."""
     full = _abs(dep)
@@ -595,6 +619,7 @@ def main(argv: list[str] | None = None) -> int:
     check_writable(_abs(args.results))
     check_requests(sweeps, args.replace)
     check_dependencies(sweeps)
+    check_expert_choice(sweeps)
     failures = []
     for sweep in sweeps:
         statuses = run_sweep(sweep, jobs=args.jobs, executor=args.executor, address=args.address,

@@ -303,3 +303,19 @@ def test_the_report_lists_the_profiles_runs_not_finished_from_the_records_alone(
     assert "| experts | 1 of 2 | wipe-s0 |" in lines
     assert "| offline | 4 of 4 | door-original-s0, door-CDVAE-s0, wipe-original-s0, wipe-CDVAE-s0 |" in lines
     assert "not finished yet" not in "\n".join(runs_not_done(results))  # no profile: no plan
+
+
+def test_a_laser_run_on_another_expert_than_the_chosen_one_is_refused_before_any_run(tmp_path, fake_papermill):
+    results = tmp_path / "results"
+    experts, offline = write_params(tmp_path, "experts"), write_params(tmp_path, "offline", variant=["original", "CDVAE"])
+    assert main(experts, results=results) == 0
+    choice = "task,seed,fresh_return_mean,expert\ndoor,0,10.0,False\ndoor,1,12.0,True\nwipe,0,5.0,True\n"
+    (results / "experts/choice.csv").write_text(choice)
+    before = snapshot(results)
+    with pytest.raises(ValueError, match=r"offline/door-CDVAE-s0: expert_seed 0, but .*choice.csv chose seed 1 for door"):
+        main(offline, results=results)
+    assert snapshot(results) == before and fake_papermill == ["door-s0"]  # nothing run, nothing touched
+    chosen = write_params(tmp_path, "offline", "chosen", variant=["CDVAE"], expert_seed=1)
+    sweep.check_expert_choice([sweep.load_sweep(chosen, "smoke", results)])  # the chosen seed passes
+    (results / "experts/choice.csv").write_text(choice.replace("door,1,12.0,True", "door,1,12.0,False"))
+    sweep.check_expert_choice([sweep.load_sweep(offline, "smoke", results)])  # no choice for door: not checked
