@@ -191,3 +191,18 @@ def test_expert_summary_final_best_and_flattened():
     row = expert_summary(curves).iloc[0]
     assert (row.final_return, row.best_return, row.best_at, row.env_steps) == (305.0, 400.0, 100, 400)
     assert bool(row.flattened) and row.paper_threshold == 100.0
+
+
+def test_the_readme_shows_the_committed_reports_claim_table(monkeypatch):
+    """Issue 19: the README's results section shows the report's claim table as committed
+    (tools/readme_results.py copies it), with no number of its own."""
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    monkeypatch.setattr(sys, "path", [str(repo / "tools"), *sys.path])
+    from readme_results import END, START, claim_table
+
+    table = claim_table((repo / "results/REPORT.md").read_text())
+    assert f"{START}\n{table}\n{END}" in (repo / "README.md").read_text(), \
+        "README's claim table differs from results/REPORT.md's: run tools/readme_results.py"
