@@ -265,6 +265,29 @@ def latent_usage_lines(results: Path) -> list[str]:
     return lines
 
 
+def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[str, float]) -> list[str]:
+    """The tasks' yardsticks (``tools/task_scale.py``: zero, random and scripted policies), and
+    which thresholds (the paper's; ``relative``: the expert-relative ones, by base task) a policy
+    that does nothing already reaches here."""
+    path = results / "measurements" / "task_scale.csv"
+    if not path.is_file():
+        return []
+    scale = pd.read_csv(path)
+    lines = ["- yardsticks (`tools/task_scale.py`, `measurements/task_scale.csv`; mean return over "
+             f"{int(scale['episodes'].max())} episodes): "
+             + "; ".join(f"{task}: " + ", ".join(f"{r.policy} {r.return_mean:.4g}" for r in rows.itertuples())
+                         for task, rows in scale.groupby("task", sort=False))]
+    for task, rows in scale.groupby("task", sort=False):
+        zero = rows[rows["policy"] == "zero actions"]["return_mean"]
+        passed = [f"{name} {value:.4g}" for name, value in (("the paper's threshold", thresholds.get(task)),
+                                                             ("the relative threshold", relative.get(task)))
+                  if value is not None and len(zero) and zero.iloc[0] >= value]
+        if passed:
+            lines.append(f"  - {task}: zero actions score {zero.iloc[0]:.4g}, at or above {' and '.join(passed)}: "
+                         "reaching it here shows nothing learnt")
+    return lines
+
+
 def write_report(results: str | Path, expert_returns: dict[str, float], profile: str | None = None) -> Path:
     """Write results/REPORT.md from the summary tables and Exp4's tables; return its path. With
     ``profile``, the report lists that profile's runs that are not finished yet."""
@@ -280,6 +303,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
              f"across resumes); run wall time of each run's last sitting, collection included: {wall / 3600:.2f} h",
              "- tasks: the paper's own Door and Wipe (`laser_lib.paper_tasks`), rewards on the paper's scale;",
              "  absolute thresholds (the paper's): " + ", ".join(f"{t} {v:g}" for t, v in PAPER_THRESHOLDS.items()),
+             *yardstick_lines(results, PAPER_THRESHOLDS, {t: EXPERT_FRACTION * r for t, r in expert_returns.items()}),
              f"- relative threshold: {EXPERT_FRACTION:g} x the expert's final return per base task: "
              + ", ".join(f"{t} {EXPERT_FRACTION * r:.3g}" for t, r in sorted(expert_returns.items())),
              "- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state).",

@@ -206,3 +206,17 @@ def test_the_readme_shows_the_committed_reports_claim_table(monkeypatch):
     table = claim_table((repo / "results/REPORT.md").read_text())
     assert f"{START}\n{table}\n{END}" in (repo / "README.md").read_text(), \
         "README's claim table differs from results/REPORT.md's: run tools/readme_results.py"
+
+
+def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_path):
+    (tmp_path / "measurements").mkdir()
+    pd.DataFrame({"task": ["door", "door", "wipe"], "policy": ["zero actions", "uniform random", "zero actions"],
+                  "episodes": 20, "return_mean": [250.0, 176.5, 24.3]}).to_csv(
+        tmp_path / "measurements/task_scale.csv", index=False)
+    lines = report.yardstick_lines(tmp_path, {"door": 100, "wipe": 300}, {"door": 300.0, "wipe": 20.0})
+    assert lines[0].endswith("door: zero actions 250, uniform random 176.5; wipe: zero actions 24.3")
+    assert lines[1:] == ["  - door: zero actions score 250, at or above the paper's threshold 100: reaching it "
+                         "here shows nothing learnt",
+                         "  - wipe: zero actions score 24.3, at or above the relative threshold 20: reaching it "
+                         "here shows nothing learnt"]
+    assert report.yardstick_lines(tmp_path / "none", {}, {}) == []  # no measurements: no line

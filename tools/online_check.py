@@ -5,7 +5,8 @@ steps (the runs may be longer or still training: their curve.csv so far is read)
 LASER's reconstruction loss (``laser_rec``, standardised units: below the action dimension means
 it reconstructs) and KL per latent dim after the warm-up, the share of the actor's action entries at
 the box's edge, and both runs' evaluation returns. Writes ``results/measurements/online_check.md``
-and ``online_check_<task>.png`` (return curves; rec; KL per dim).
+(cut at the budget) and ``online_check_<task>.png`` (return curves; rec; KL per dim: the whole
+curves so far, the budget marked).
 
     .venv/bin/python tools/online_check.py --budget 200000 \\
         --pair results/online/wipe-online-s0:results/experts/wipe-s0
@@ -45,7 +46,7 @@ def plot(online: pd.DataFrame, original: pd.DataFrame, budget: int, path: Path) 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    online, original = online[online["env_steps"] <= budget], original[original["env_steps"] <= budget]
+    # the whole curves so far, the budget marked: the table is cut there, the figure shows what came after
     task, seed = online["task"].iloc[0], int(online["seed"].iloc[0])
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.9))
     for curve, label in ((online, "online LASER"), (original, "original space")):
@@ -63,13 +64,15 @@ def plot(online: pd.DataFrame, original: pd.DataFrame, budget: int, path: Path) 
     axes[2].set(title="KL per latent dim", xlabel="env steps", ylabel="nats")
     axes[2].legend(fontsize=7)
     for ax in axes:
+        ax.axvline(budget, color="grey", ls=":", lw=1)
         ax.grid(alpha=0.3)
         ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     episodes = int(online["episodes"].iloc[-1])
     fig.text(0.01, 0.01, f"Evaluations ({episodes} deterministic episodes each) of one online-LASER "
-             f"run and the original-space run of the same seed and SAC settings, up to {budget:,} env steps; LASER "
-             "losses are means over the replay batches of its updates since the previous evaluation.",
+             f"run and the original-space run of the same seed and SAC settings, as far as each has trained; the dotted "
+             f"line is the check's budget ({budget:,} env steps), where its table is cut. LASER losses are means over "
+             "the replay batches of its updates since the previous evaluation.",
              fontsize=7.5, wrap=True, va="bottom")
     fig.savefig(path, dpi=120)
     plt.close(fig)
