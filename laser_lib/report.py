@@ -288,6 +288,37 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
     return lines
 
 
+def expert_lines(results: Path) -> list[str]:
+    """The experts' table (``experts/summary.csv``, and the fresh evaluation and choice of
+    ``experts/choice.csv`` where ``python -m laser_lib.experts`` has run)."""
+    from laser_lib.experts import FLAT_LAST, FLAT_TOLERANCE
+
+    path = results / "experts" / "summary.csv"
+    if not path.is_file():
+        return []
+    table = pd.read_csv(path)
+    choice = results / "experts" / "choice.csv"
+    if choice.is_file():
+        fresh = pd.read_csv(choice)[["task", "seed", "fresh_return_mean", "fresh_return_std", "fresh_episodes", "expert"]]
+        table = table.merge(fresh, on=["task", "seed"], how="left")
+    lines = ["", "## The experts", "",
+             f"Original-space SAC (`params/experts.yaml`, finished runs). Flattened: the last {FLAT_LAST} evaluations "
+             f"within {FLAT_TOLERANCE:.0%} of their mean. Fresh: the final policy on new episodes "
+             "(`python -m laser_lib.experts`); a task's expert is its best fresh return.", "",
+             "| task | seed | env steps | final evaluation | best (at) | flattened (last-3 deviation) | success (final) "
+             "| fresh evaluation | expert | paper's threshold |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in table.itertuples():
+        has_fresh = "fresh_return_mean" in table and pd.notna(r.fresh_return_mean)
+        fresh_s = f"{r.fresh_return_mean:.4g} +- {r.fresh_return_std:.3g} ({int(r.fresh_episodes)} episodes)" \
+            if has_fresh else "not yet"
+        expert = ("yes" if r.expert else "no") if has_fresh else "not chosen yet"
+        lines.append(f"| {r.task} | {r.seed} | {r.env_steps / 1e3:g}k | {r.final_return:.4g} | {r.best_return:.4g} "
+                     f"({r.best_at / 1e3:g}k) | {'yes' if r.flattened else 'no'} ({r.last3_deviation:.0%}) "
+                     f"| {r.final_success_rate:.0%} | {fresh_s} | {expert} | {r.paper_threshold:g} |")
+    return lines
+
+
 def write_report(results: str | Path, expert_returns: dict[str, float], profile: str | None = None) -> Path:
     """Write results/REPORT.md from the summary tables and Exp4's tables; return its path. With
     ``profile``, the report lists that profile's runs that are not finished yet."""
@@ -325,6 +356,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
         stat, ours, theirs, verdict, reason = judge(claim, summary, PAPER_THRESHOLDS.get(claim.task))
         lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
                      f"({claim.baseline}) | {budget:,} | {verdict} | {reason} | {judge_absolute(claim, summary)} |")
+    lines += expert_lines(results)
     lines += ["", "## Exp4: the latent space on Wipe", ""]
     if not list((results / "qualitative").glob("*/latent_activity.csv")):
         lines.append("No qualitative run yet.")

@@ -193,19 +193,19 @@ def test_expert_summary_final_best_and_flattened():
     assert bool(row.flattened) and row.paper_threshold == 100.0
 
 
-def test_the_readme_shows_the_committed_reports_claim_table(monkeypatch):
-    """Issue 19: the README's results section shows the report's claim table as committed
-    (tools/readme_results.py copies it), with no number of its own."""
+def test_the_readme_shows_the_committed_reports_tables(monkeypatch):
+    """Issue 19: the README's results section shows the report's claim and expert tables as
+    committed (tools/readme_results.py copies them), with no number of its own."""
     import sys
     from pathlib import Path
 
     repo = Path(__file__).resolve().parents[1]
     monkeypatch.setattr(sys, "path", [str(repo / "tools"), *sys.path])
-    from readme_results import END, START, claim_table
+    from readme_results import blocks
 
-    table = claim_table((repo / "results/REPORT.md").read_text())
-    assert f"{START}\n{table}\n{END}" in (repo / "README.md").read_text(), \
-        "README's claim table differs from results/REPORT.md's: run tools/readme_results.py"
+    readme = (repo / "README.md").read_text()
+    for block, text in blocks((repo / "results/REPORT.md").read_text()).items():
+        assert text in readme, f"README's {block} table differs from results/REPORT.md's: run tools/readme_results.py"
 
 
 def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_path):
