@@ -267,8 +267,10 @@ def latent_usage_lines(results: Path) -> list[str]:
 
 def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[str, float]) -> list[str]:
     """The tasks' yardsticks (``tools/task_scale.py``: zero, random and scripted policies), and
-    which thresholds (the paper's; ``relative``: the expert-relative ones, by base task) a policy
-    that does nothing already reaches here."""
+    which thresholds (the paper's; ``relative``: the expert-relative ones, by base task: a transfer
+    task's is its base task's) a policy that does nothing already reaches here."""
+    from laser_lib.experiments import base_task
+
     path = results / "measurements" / "task_scale.csv"
     if not path.is_file():
         return []
@@ -280,7 +282,7 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
     for task, rows in scale.groupby("task", sort=False):
         zero = rows[rows["policy"] == "zero actions"]["return_mean"]
         passed = [f"{name} {value:.4g}" for name, value in (("the paper's threshold", thresholds.get(task)),
-                                                             ("the relative threshold", relative.get(task)))
+                                                             ("the relative threshold", relative.get(base_task(task))))
                   if value is not None and len(zero) and zero.iloc[0] >= value]
         if passed:
             lines.append(f"  - {task}: zero actions score {zero.iloc[0]:.4g}, at or above {' and '.join(passed)}: "

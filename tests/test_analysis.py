@@ -210,13 +210,18 @@ def test_the_readme_shows_the_committed_reports_tables(monkeypatch):
 
 def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_path):
     (tmp_path / "measurements").mkdir()
-    pd.DataFrame({"task": ["door", "door", "wipe"], "policy": ["zero actions", "uniform random", "zero actions"],
-                  "episodes": 20, "return_mean": [250.0, 176.5, 24.3]}).to_csv(
+    pd.DataFrame({"task": ["door", "door", "wipe", "wipe_circles"],
+                  "policy": ["zero actions", "uniform random", "zero actions", "zero actions"],
+                  "episodes": 20, "return_mean": [250.0, 176.5, 24.3, 21.0]}).to_csv(
         tmp_path / "measurements/task_scale.csv", index=False)
-    lines = report.yardstick_lines(tmp_path, {"door": 100, "wipe": 300}, {"door": 300.0, "wipe": 20.0})
-    assert lines[0].endswith("door: zero actions 250, uniform random 176.5; wipe: zero actions 24.3")
+    lines = report.yardstick_lines(tmp_path, {"door": 100, "wipe": 300, "wipe_circles": 300},
+                                   {"door": 300.0, "wipe": 20.0})
+    assert lines[0].endswith("door: zero actions 250, uniform random 176.5; wipe: zero actions 24.3; "
+                             "wipe_circles: zero actions 21")
     assert lines[1:] == ["  - door: zero actions score 250, at or above the paper's threshold 100: reaching it "
                          "here shows nothing learnt",
                          "  - wipe: zero actions score 24.3, at or above the relative threshold 20: reaching it "
+                         "here shows nothing learnt",  # a transfer task is held to its base task's relative threshold
+                         "  - wipe_circles: zero actions score 21, at or above the relative threshold 20: reaching it "
                          "here shows nothing learnt"]
     assert report.yardstick_lines(tmp_path / "none", {}, {}) == []  # no measurements: no line

@@ -1,12 +1,12 @@
 """The scale of the paper's tasks: return and episode length of simple policies (README table).
 
-For ``door`` and ``wipe``: zero actions, uniform random actions and a hand-written policy that reads
+For ``door`` and ``wipe`` and their transfer variants (``door_damped``, ``wipe_circles``): zero actions, uniform random actions and a hand-written policy that reads
 the simulator (``tools/scripted.py``), 20 episodes each (reset seeds 0-19, the random actions seeded
 likewise), and the policy of any expert given with ``--expert
 task=path/model_final.zip`` (deterministic), so a reader sees where the paper's thresholds
 (Door 100, Wipe 300) sit. Writes ``results/measurements/task_scale.csv`` and ``.md``.
 
-    .venv/bin/python tools/task_scale.py [--episodes 20] [--expert door=results/.../model_final.zip]
+    .venv/bin/python tools/task_scale.py [--episodes 20] [--tasks door wipe] [--expert door=results/.../model_final.zip]
 """
 
 from __future__ import annotations
@@ -40,16 +40,17 @@ def episode(env, policy, seed: int) -> tuple[float, int, bool]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--tasks", nargs="+", default=["door", "wipe", "door_damped", "wipe_circles"])
     parser.add_argument("--expert", action="append", default=[], help="task=path to an SB3 model_final.zip")
     parser.add_argument("--out", default=str(ROOT / "results" / "measurements" / "task_scale"))
     args = parser.parse_args(argv)
     experts = dict(item.split("=", 1) for item in args.expert)
     rows = []
-    for task in ("door", "wipe"):
+    for task in args.tasks:
         env = make_env(task, seed=0)
         policies = {"zero actions": lambda obs: np.zeros(env.action_space.shape, np.float32),
                     "uniform random": lambda obs: env.action_space.sample()}
-        if task == "door":
+        if task.startswith("door"):
             policies["scripted: full-torque push"] = door_push(env)
         else:
             policies["scripted: nearest marker"] = wipe_nearest_marker(env)
