@@ -383,7 +383,9 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
     else:
         model = _sac_class(cfg).load(ckpt / "model.zip", env=venv, device="cpu")
         model.load_replay_buffer(ckpt / "replay_buffer.pkl")
-        curve_rows = pd.read_csv(ckpt / "curve.csv").to_dict("records")
+        # round_trip: the rows already written come back to the last digit (pandas' default parser
+        # may change the 17th significant digit, so a resumed curve would differ from an unbroken one)
+        curve_rows = pd.read_csv(ckpt / "curve.csv", float_precision="round_trip").to_dict("records")
         state = json.loads((ckpt / "state.json").read_text())
         state.pop("sha256", None)
     callback = _curve_callback(cfg, run_dir, eval_env, curve_rows, state)

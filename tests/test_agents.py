@@ -91,10 +91,13 @@ def test_resume_after_first_checkpoint_gives_a_complete_curve(tmp_path, monkeypa
         train(cfg)
     partial = pd.read_csv(tmp_path / "resume" / "curve.csv")
     assert partial["env_steps"].max() <= 400
+    written = (tmp_path / "resume" / "curve.csv").read_text().splitlines()
     monkeypatch.setattr(agents, "_save_checkpoint", real_save)
     curve = train(cfg, resume=True)
     check_curve(curve, cfg.total_steps)
     assert curve["env_steps"].tolist() == [0, 200, 400, 600, 800, 1000, 1200]
+    # the rows of the first sitting come back as written, to the last digit (floats read round-trip)
+    assert (tmp_path / "resume" / "curve.csv").read_text().splitlines()[:len(written)] == written
 
 
 def test_same_seed_same_curve(tmp_path):
