@@ -73,8 +73,12 @@ def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, 
 
 
 def _return_at(run: pd.DataFrame, budget: int) -> float:
+    """The return of the run's last evaluation at or before ``budget`` env steps; NaN when the run
+    stopped before ``budget`` (its return there is not known: a shorter run is not compared there)."""
     before = run[run["env_steps"] <= budget]
-    return float(before["return_mean"].iloc[-1]) if len(before) else np.nan
+    if not len(before) or run["env_steps"].max() < budget:
+        return np.nan
+    return float(before["return_mean"].iloc[-1])
 
 
 def _steps_to(run: pd.DataFrame, threshold: float) -> tuple[float, bool]:
@@ -88,9 +92,10 @@ def summarise(curves: pd.DataFrame, budgets: Iterable[int] = (),
               thresholds: dict[str, dict[str, float]] | None = None, reps: int = BOOTSTRAP_REPS) -> pd.DataFrame:
     """One row per (task, variant, statistic): iqm, ci_low, ci_high, seeds, reached, values.
 
-    Statistics: ``zero_shot`` (return at step 0), ``return@<budget>`` and ``steps_to[<name>]`` for
-    each threshold ``{name: {task: return}}`` (e.g. the paper's absolute 100 on Door, or a fraction
-    of the expert's final return); a task missing from a threshold's dict gets no such row.
+    Statistics: ``zero_shot`` (return at step 0), ``return@<budget>`` (over the runs that trained to
+    that budget; none: no row) and ``steps_to[<name>]`` for each threshold ``{name: {task: return}}``
+    (e.g. the paper's absolute 100 on Door, or a fraction of the expert's final return); a task
+    missing from a threshold's dict gets no such row.
     """
     thresholds = thresholds or {}
     rows = []
@@ -106,6 +111,9 @@ def summarise(curves: pd.DataFrame, budgets: Iterable[int] = (),
             hits = [_steps_to(r, per_task[task]) for r in runs]
             stats[f"steps_to[{name}]"] = ([h[0] for h in hits], sum(h[1] for h in hits))
         for stat, (values, reached) in stats.items():
+            values = [v for v in values if np.isfinite(v)]  # runs that stopped before a budget have none there
+            if not values:
+                continue
             iqm, lo, hi = iqm_ci(values, reps=reps)
             rows.append({"task": task, "variant": variant, "statistic": stat, "iqm": iqm, "ci_low": lo,
                          "ci_high": hi, "seeds": len(values), "reached": reached,
@@ -227,7 +235,7 @@ def plot_online_losses(curve: pd.DataFrame, path: str | Path | None = None):
 # Door 100, Wipe 300. Not for the stock *_rs tasks, whose rewards are on robosuite 1.5's scale.
 PAPER_THRESHOLDS = {"door": 100.0, "door_damped": 100.0, "wipe": 300.0, "wipe_circles": 300.0}
 EXPERT_FRACTION = 0.5  # relative threshold: half the expert's final return (survives reward changes)
-BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of the longest run
+BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of each task's longest run
 FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "online": "fig4_online.png"}
 BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe",
         "door_rs": "door_rs", "door_damped_rs": "door_rs", "wipe_rs": "wipe_rs", "wipe_circles_rs": "wipe_rs"}
@@ -371,6 +379,15 @@ def plot_latent_usage(usage: pd.DataFrame, path: str | Path | None = None):
     return fig
 
 
+def tabulated_budgets(curves: pd.DataFrame) -> list[int]:
+    """Env-step budgets at which returns are tabulated: ``BUDGET_FRACTIONS`` of each task's longest
+    run, and where each (task, variant)'s runs end (so the claims compare two sides at the largest
+    budget both reached: e.g. Wipe's CDVAE at 700k against OSC at 300k compares at 300k)."""
+    longest = curves.groupby("task")["env_steps"].max()
+    ends = curves.groupby(["task", "variant"])["env_steps"].max()
+    return sorted({int(f * n) for n in longest for f in BUDGET_FRACTIONS} | {int(n) for n in ends})
+
+
 def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
                 profile: str | None = None) -> dict[str, pd.DataFrame]:
     """Aggregate every experiment found under ``results``: curves.parquet, summary.csv, figures, and
@@ -391,8 +408,7 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         curves = study_curves(results, experiment)
         if curves.empty:
             continue
-        longest = int(curves["env_steps"].max())
-        budgets = sorted({int(f * longest) for f in BUDGET_FRACTIONS})
+        budgets = tabulated_budgets(curves)
         summary = summarise(curves, budgets, thresholds, reps=reps)
         curves.to_parquet(results / experiment / "curves.parquet", index=False)
         summary.to_csv(results / experiment / "summary.csv", index=False)

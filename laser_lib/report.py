@@ -15,7 +15,8 @@ set against the paper's absolute threshold (Door 100, Wipe 300; ``judge_absolute
   baseline meets it at step 0 in every seed; *reproduced*: LASER's CI lies below the baseline's;
   *direction only*: LASER's IQM is lower; else *not reproduced*.
 - ``final`` (Exp3, and LASER vs OSC, which the paper did not run): the return at the largest
-  budget, higher is better, CIs as above.
+  budget both sides trained to (``claim_budget``), higher is better, CIs as above.
+- Every verdict needs ``MIN_SEEDS`` finished seeds a side (rule added later, ``RULES_ADDED_LATER``).
 - Exp4a: the number of active latent dims (``Laser.latent_activity``): 2 of 4 as in the paper is
   *reproduced*, 1 or 3 *direction only* (fewer than 4), 4 *not reproduced*.
 - Exp4b: the share of end-effector displacement in the table plane: *reproduced* when LASER's CI
@@ -42,6 +43,7 @@ def _run_files(results: Path, name: str) -> list[Path]:
     return [path for e in experiments for path in sorted((results / e).glob(f"*/{name}"))]
 
 PLANE_SHARE_PARALLEL = 0.9  # Exp4b: "approximately parallel to the xy-plane"
+MIN_SEEDS = 2  # finished seeds a side needs for a verdict: a 95% CI over one seed is a single point
 THRESHOLD = "steps_to[0.5x_expert]"
 # Verdict rules changed after results existed; the report prints each, so none is silent.
 RULES_ADDED_LATER = [
@@ -52,6 +54,11 @@ RULES_ADDED_LATER = [
     "claims need LASER's IQM to reach the paper's absolute threshold (100), the number the claim names; "
     "on robosuite 1.5's stock tasks, which lack the paper's reward scale, half the expert's final "
     "return stood in for it.",
+    "when the first study runs finished (2026-12-13), before any study verdict was committed: a claim "
+    f"needs {MIN_SEEDS} finished seeds a side for a verdict, else it reads *not measured (too few seeds)*: "
+    "the first rebuild read *reproduced* for Exp3 Wipe from one run a side, whose 95% CIs are single "
+    "points. A 'final' claim compares both sides at the largest budget both trained to (it took the "
+    "experiment's longest before, which set a shorter run's end against a longer run's).",
 ]
 
 
@@ -89,11 +96,36 @@ def _row(summary: pd.DataFrame, task: str, variant: str, statistic: str) -> pd.S
     return hit.iloc[0] if len(hit) else None
 
 
+def _seeds(n: int) -> str:
+    return f"{n} seed" + ("" if n == 1 else "s")
+
+
 def _fmt(row: pd.Series | None) -> str:
     if row is None:
         return "n/a"
-    reached = "" if pd.isna(row["reached"]) else f", reached in {int(row['reached'])}/{int(row['seeds'])} seeds"
-    return f"{row['iqm']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] ({int(row['seeds'])} seeds{reached})"
+    n = int(row["seeds"])
+    reached = ""
+    if pd.notna(row["reached"]):
+        reached = f", reached in {int(row['reached'])}/{n}"
+        if int(row["reached"]) < n:
+            reached += "; a seed that did not reach it counts with its run's last step"
+    return f"{row['iqm']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] ({_seeds(n)}{reached})"
+
+
+def _budgets(summary: pd.DataFrame, task: str, variant: str) -> set[int]:
+    """The budgets B with a ``return@B`` row for (task, variant): those its runs trained to."""
+    rows = summary[(summary["task"] == task) & (summary["variant"] == variant)]
+    return {int(s.split("@")[1]) for s in rows["statistic"] if s.startswith("return@")}
+
+
+def claim_budget(claim: Claim, summary: pd.DataFrame) -> int | None:
+    """The env-step budget a claim compares at: step 0 for a zero-shot claim, else the largest budget
+    both sides trained to (their runs may differ in length: a longer run is not set against a shorter
+    one's end). None when no budget has runs of both sides."""
+    if claim.kind == "zero_shot":
+        return 0
+    common = _budgets(summary, claim.task, claim.laser) & _budgets(summary, claim.task, claim.baseline)
+    return max(common) if common else None
 
 
 def compare(laser: pd.Series, base: pd.Series, higher_is_better: bool) -> str:
@@ -146,13 +178,16 @@ def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None) ->
     elif claim.kind == "steps":
         stat = THRESHOLD
     else:
-        finals = sorted((s for s in summary["statistic"].unique() if s.startswith("return@")),
-                        key=lambda s: int(s.split("@")[1]))
-        stat = finals[-1] if finals else "return@?"
+        budget = claim_budget(claim, summary)
+        stat = f"return@{budget}" if budget is not None else "return@?"
     laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
     if laser is None or base is None:
         return stat, _fmt(laser), _fmt(base), "not measured (runs missing)", "no runs of one side"
     ours, theirs = _fmt(laser), _fmt(base)
+    if min(laser["seeds"], base["seeds"]) < MIN_SEEDS:
+        return (stat, ours, theirs, "not measured (too few seeds)",
+                f"{_seeds(int(laser['seeds']))} of LASER and {_seeds(int(base['seeds']))} of the baseline finished; "
+                f"a verdict needs {MIN_SEEDS} a side (rule added later, see above)")
     if claim.kind == "steps":
         if (laser["reached"] or 0) == 0 and (base["reached"] or 0) == 0:
             return stat, ours, theirs, "not measurable at this budget", "neither side reached the threshold"
@@ -354,10 +389,11 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
             lines.append(f"| {claim.name} | {claim.paper} | | | | | not measured | no {claim.experiment} runs | |")
             continue
         summary = pd.read_csv(path)
-        budget = max((int(s.split("@")[1]) for s in summary["statistic"] if s.startswith("return@")), default=0)
+        budget = claim_budget(claim, summary)
         stat, ours, theirs, verdict, reason = judge(claim, summary, PAPER_THRESHOLDS.get(claim.task))
         lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
-                     f"({claim.baseline}) | {budget:,} | {verdict} | {reason} | {judge_absolute(claim, summary)} |")
+                     f"({claim.baseline}) | {'n/a' if budget is None else f'{budget:,}'} | {verdict} | {reason} "
+                     f"| {judge_absolute(claim, summary)} |")
     lines += expert_lines(results)
     lines += ["", "## Exp4: the latent space on Wipe", ""]
     if not list((results / "qualitative").glob("*/latent_activity.csv")):

@@ -225,3 +225,36 @@ def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_
                          "  - wipe_circles: zero actions score 21, at or above the relative threshold 20: reaching it "
                          "here shows nothing learnt"]
     assert report.yardstick_lines(tmp_path / "none", {}, {}) == []  # no measurements: no line
+
+
+def test_a_run_has_no_return_at_a_budget_beyond_its_end_and_claims_compare_where_both_trained():
+    """Wipe's CDVAE trains to 700k and OSC to 300k (params/offline.yaml): they compare at 300k, not
+    OSC's end against CDVAE's."""
+    rows = []
+    for variant, end, slope in (("CDVAE", 700, 0.01), ("osc", 300, 0.02)):
+        for seed in range(3):
+            rows += [{"run_id": f"{variant}-s{seed}", "task": "wipe", "variant": variant, "seed": seed,
+                      "env_steps": s, "return_mean": slope * s + seed} for s in range(0, end + 1, 100)]
+    curves = pd.DataFrame(rows)
+    budgets = analysis.tabulated_budgets(curves)
+    assert budgets == [175, 300, 350, 700]  # quarters of the longest run, and where each variant ends
+    summary = analysis.summarise(curves, budgets, reps=200)
+    get = summary.set_index(["variant", "statistic"])
+    assert ("osc", "return@700") not in get.index and ("osc", "return@350") not in get.index
+    assert get.loc[("osc", "return@300"), "iqm"] == pytest.approx(0.02 * 300 + 1)
+    claim = next(c for c in report.CLAIMS if c.name == "LASER vs OSC, Wipe")
+    assert report.claim_budget(claim, summary) == 300
+    stat, _, _, verdict, _ = report.judge(claim, summary, None)
+    assert (stat, verdict) == ("return@300", "not reproduced")  # CDVAE 3+1 vs OSC 6+1 at 300
+
+
+def test_a_verdict_needs_two_finished_seeds_a_side():
+    summary = pd.DataFrame([
+        {"task": "wipe", "variant": v, "statistic": "return@700000", "iqm": r, "ci_low": r, "ci_high": r,
+         "seeds": 1, "reached": None, "values": f"{r}"} for v, r in (("online", 82.5), ("original", 71.0))])
+    claim = next(c for c in report.CLAIMS if c.name == "Exp3 online Wipe")
+    stat, ours, _, verdict, reason = report.judge(claim, summary, 300.0)
+    assert (stat, verdict) == ("return@700000", "not measured (too few seeds)")
+    assert "(1 seed)" in ours and "1 seed of LASER and 1 seed of the baseline" in reason
+    summary["seeds"] = 2
+    assert report.judge(claim, summary, 300.0)[3] == "reproduced"  # two a side: the CIs decide
