@@ -100,16 +100,25 @@ def _seeds(n: int) -> str:
     return f"{n} seed" + ("" if n == 1 else "s")
 
 
+def _num(value: float, steps: bool) -> str:
+    """A statistic's value: env steps as 700k (not 7e+05), returns to 3 significant digits."""
+    if steps:
+        return f"{value / 1e3:.4g}k" if value else "0"
+    return f"{value:.3g}"
+
+
 def _fmt(row: pd.Series | None) -> str:
+    """'iqm [ci_low, ci_high] (n seeds...)'; a steps-to-threshold row (it has ``reached``) in env steps."""
     if row is None:
         return "n/a"
-    n = int(row["seeds"])
+    n, steps = int(row["seeds"]), pd.notna(row["reached"])
     reached = ""
-    if pd.notna(row["reached"]):
+    if steps:
         reached = f", reached in {int(row['reached'])}/{n}"
         if int(row["reached"]) < n:
             reached += "; a seed that did not reach it counts with its run's last step"
-    return f"{row['iqm']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] ({_seeds(n)}{reached})"
+    values = [_num(row[k], steps) for k in ("iqm", "ci_low", "ci_high")]
+    return f"{values[0]} [{values[1]}, {values[2]}] ({_seeds(n)}{reached})"
 
 
 def _budgets(summary: pd.DataFrame, task: str, variant: str) -> set[int]:
@@ -140,14 +149,17 @@ def _compare(laser: pd.Series, base: pd.Series, higher_is_better: bool) -> tuple
         disjoint, better = laser["ci_low"] > base["ci_high"], laser["iqm"] > base["iqm"]
     else:
         disjoint, better = laser["ci_high"] < base["ci_low"], laser["iqm"] < base["iqm"]
-    ci = f"[{laser['ci_low']:.3g}, {laser['ci_high']:.3g}] vs [{base['ci_low']:.3g}, {base['ci_high']:.3g}]"
+    steps = pd.notna(laser.get("reached"))
+    ci = (f"[{_num(laser['ci_low'], steps)}, {_num(laser['ci_high'], steps)}] vs "
+          f"[{_num(base['ci_low'], steps)}, {_num(base['ci_high'], steps)}]")
     if disjoint:
         return "reproduced", f"LASER's 95% CI lies {side} the baseline's: {ci}"
     if better:
         return ("reproduced in direction only",
                 f"LASER's IQM is {'higher' if higher_is_better else 'lower'} but the CIs overlap "
                 f"({int(laser['seeds'])} vs {int(base['seeds'])} seeds): {ci}")
-    return "not reproduced", f"the baseline's IQM is as good or better: {base['iqm']:.3g} vs LASER {laser['iqm']:.3g}"
+    return ("not reproduced", f"the baseline's IQM is as good or better: {_num(base['iqm'], steps)} vs LASER "
+                              f"{_num(laser['iqm'], steps)}")
 
 
 def judge_absolute(claim: Claim, summary: pd.DataFrame) -> str:
