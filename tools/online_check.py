@@ -9,7 +9,8 @@ the box's edge, and both runs' evaluation returns. Writes ``results/measurements
 curves so far, the budget marked).
 
     .venv/bin/python tools/online_check.py --budget 200000 \\
-        --pair results/online/wipe-online-s0:results/experts/wipe-s0
+        --pair results/online/wipe-online-s0:results/experts/wipe-s0 \\
+        --pair results/online/door-online-s0:results/experts/door-s0
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def plot(online: pd.DataFrame, original: pd.DataFrame, budget: int, path: Path) 
         ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     episodes = int(online["episodes"].iloc[-1])
-    fig.text(0.01, 0.01, f"Evaluations ({episodes} deterministic episodes each) of one online-LASER "
+    fig.text(0.01, 0.01, f"Evaluations ({episodes} deterministic episode{'s' if episodes != 1 else ''} each) of one online-LASER "
              f"run and the original-space run of the same seed and SAC settings, as far as each has trained; the dotted "
              f"line is the check's budget ({budget:,} env steps), where its table is cut. LASER losses are means over "
              "the replay batches of its updates since the previous evaluation.",
