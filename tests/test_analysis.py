@@ -221,7 +221,8 @@ def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_
     assert lines[1:] == ["  - door: zero actions score 250, at or above the paper's threshold 100: reaching it "
                          "here shows nothing learnt",
                          "  - wipe: zero actions score 24.3, at or above the relative threshold 20: reaching it "
-                         "here shows nothing learnt",  # a transfer task is held to its base task's relative threshold
+                         "here shows nothing learnt",
+                         # a transfer task is held to its base task's relative threshold (wipe's 20)
                          "  - wipe_circles: zero actions score 21, at or above the relative threshold 20: reaching it "
                          "here shows nothing learnt"]
     assert report.yardstick_lines(tmp_path / "none", {}, {}) == []  # no measurements: no line

@@ -70,7 +70,8 @@ def plot(online: pd.DataFrame, original: pd.DataFrame, budget: int, path: Path) 
         ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     episodes = int(online["episodes"].iloc[-1])
-    fig.text(0.01, 0.01, f"Evaluations ({episodes} deterministic episode{'s' if episodes != 1 else ''} each) of one online-LASER "
+    each = f"{episodes} deterministic episode{'s' if episodes != 1 else ''} each"
+    fig.text(0.01, 0.01, f"Evaluations ({each}) of one online-LASER "
              f"run and the original-space run of the same seed and SAC settings, as far as each has trained; the dotted "
              f"line is the check's budget ({budget:,} env steps), where its table is cut. LASER losses are means over "
              "the replay batches of its updates since the previous evaluation.",
