@@ -8,7 +8,8 @@ set against the paper's absolute threshold (Door 100, Wipe 300; ``judge_absolute
 - ``zero_shot`` (Exp1/Exp2 Door): the step-0 return. *reproduced*: LASER's 95% CI lies above the
   baseline's and LASER's IQM reaches the paper's absolute threshold (100; see ``RULES_ADDED_LATER``:
   on robosuite 1.5's stock tasks, which lack the paper's reward scale, it was the relative one);
-  *direction only*: LASER's IQM is higher; else *not reproduced*.
+  *direction only*: LASER's IQM is higher; else *not reproduced*. *not measurable on this task*
+  (rule added later): zero actions already reach the threshold there (the task's yardstick).
 - ``steps`` (Exp1/Exp2 Wipe): env steps to reach the relative threshold. Seeds that never reach
   it count with their last step (censored). *not measurable at this budget*: neither side reached
   it in any seed, or (rule added after the first quick run, see ``RULES_ADDED_LATER``) the
@@ -59,6 +60,10 @@ RULES_ADDED_LATER = [
     "the first rebuild read *reproduced* for Exp3 Wipe from one run a side, whose 95% CIs are single "
     "points. A 'final' claim compares both sides at the largest budget both trained to (it took the "
     "experiment's longest before, which set a shorter run's end against a longer run's).",
+    "when the yardsticks of the paper's tasks were measured (2026-12-13), before any offline or transfer "
+    "run on them: a zero-shot claim on a task where zero actions already reach the paper's threshold "
+    "(`tools/task_scale.py`: Door and Door damped score 250 against 100) is *not measurable on this task*; "
+    "its reason still gives LASER's zero-shot return against the baseline's.",
 ]
 
 
@@ -182,9 +187,11 @@ def judge_absolute(claim: Claim, summary: pd.DataFrame) -> str:
     return text
 
 
-def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None) -> tuple[str, str, str, str, str]:
+def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None,
+          zero_return: float | None = None) -> tuple[str, str, str, str, str]:
     """(statistic, ours for LASER, ours for the baseline, verdict, reason) of one claim; zero-shot
-    claims need LASER's IQM at or above ``paper_threshold`` (the paper's absolute one) to be reproduced."""
+    claims need LASER's IQM at or above ``paper_threshold`` (the paper's absolute one) to be reproduced,
+    and are not measurable on a task where zero actions (``zero_return``, the task's yardstick) reach it."""
     if claim.kind == "zero_shot":
         stat = "zero_shot"
     elif claim.kind == "steps":
@@ -209,6 +216,12 @@ def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None) ->
         verdict, reason = _compare(laser, base, higher_is_better=False)
     else:
         verdict, reason = _compare(laser, base, higher_is_better=True)
+        if claim.kind == "zero_shot" and paper_threshold is not None and zero_return is not None \
+                and zero_return >= paper_threshold:
+            return (stat, ours, theirs, "not measurable on this task",
+                    f"zero actions score {zero_return:.4g}, at or above the paper's threshold {paper_threshold:g}, "
+                    f"so reaching it shows nothing learnt (rule added later, see above); LASER against the "
+                    f"baseline: {verdict}: {reason}")
         if claim.kind == "zero_shot" and verdict == "reproduced" and paper_threshold is not None \
                 and laser["iqm"] < paper_threshold:
             # better, but below the threshold the paper's claim names
@@ -312,6 +325,16 @@ def latent_usage_lines(results: Path) -> list[str]:
     return lines
 
 
+def zero_action_returns(results: Path) -> dict[str, float]:
+    """Task -> mean return of zero actions (``measurements/task_scale.csv``; empty without it)."""
+    path = results / "measurements" / "task_scale.csv"
+    if not path.is_file():
+        return {}
+    scale = pd.read_csv(path)
+    zero = scale[scale["policy"] == "zero actions"]
+    return dict(zip(zero["task"], zero["return_mean"].astype(float)))
+
+
 def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[str, float]) -> list[str]:
     """The tasks' yardsticks (``tools/task_scale.py``: zero, random and scripted policies), and
     which thresholds (the paper's; ``relative``: the expert-relative ones, by base task: a transfer
@@ -374,6 +397,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
     from laser_lib.analysis import EXPERT_FRACTION, PAPER_THRESHOLDS, iqm_ci
 
     results = Path(results)
+    zero_returns = zero_action_returns(results)
     commits, wall, n_runs = _provenance(results)
     trained_steps, trained_s = _training_compute(results)
     lines = ["# LASER reproduction: report", "",
@@ -402,7 +426,8 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
             continue
         summary = pd.read_csv(path)
         budget = claim_budget(claim, summary)
-        stat, ours, theirs, verdict, reason = judge(claim, summary, PAPER_THRESHOLDS.get(claim.task))
+        stat, ours, theirs, verdict, reason = judge(claim, summary, PAPER_THRESHOLDS.get(claim.task),
+                                                    zero_returns.get(claim.task))
         lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
                      f"({claim.baseline}) | {'n/a' if budget is None else f'{budget:,}'} | {verdict} | {reason} "
                      f"| {judge_absolute(claim, summary)} |")

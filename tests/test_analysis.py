@@ -81,6 +81,10 @@ def test_zero_shot_below_the_threshold_is_direction_only():
     claim = next(c for c in report.CLAIMS if c.name == "Exp1 Door")
     assert report.judge(claim, summary, paper_threshold=50.0)[3] == "reproduced in direction only"
     assert report.judge(claim, summary, paper_threshold=3.0)[3] == "reproduced"
+    # where doing nothing reaches the threshold, the claim is not measurable; the reason keeps the comparison
+    _, _, _, verdict, reason = report.judge(claim, summary, paper_threshold=3.0, zero_return=4.0)
+    assert verdict == "not measurable on this task" and "zero actions score 4" in reason and "reproduced: " in reason
+    assert report.judge(claim, summary, paper_threshold=3.0, zero_return=2.0)[3] == "reproduced"
 
 
 def test_exp4_verdicts():
