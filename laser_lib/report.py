@@ -349,13 +349,12 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
              f"{int(scale['episodes'].max())} episodes): "
              + "; ".join(f"{task}: " + ", ".join(f"{r.policy} {r.return_mean:.4g}" for r in rows.itertuples())
                          for task, rows in scale.groupby("task", sort=False))]
-    for task, rows in scale.groupby("task", sort=False):
-        zero = rows[rows["policy"] == "zero actions"]["return_mean"]
+    for task, zero in zero_action_returns(results).items():
         passed = [f"{name} {value:.4g}" for name, value in (("the paper's threshold", thresholds.get(task)),
                                                              ("the relative threshold", relative.get(base_task(task))))
-                  if value is not None and len(zero) and zero.iloc[0] >= value]
+                  if value is not None and zero >= value]
         if passed:
-            lines.append(f"  - {task}: zero actions score {zero.iloc[0]:.4g}, at or above {' and '.join(passed)}: "
+            lines.append(f"  - {task}: zero actions score {zero:.4g}, at or above {' and '.join(passed)}: "
                          "reaching it here shows nothing learnt")
     return lines
 
