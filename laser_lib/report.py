@@ -198,7 +198,8 @@ def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None,
         stat = THRESHOLD
     else:
         budget = claim_budget(claim, summary)
-        stat = f"return@{budget}" if budget is not None else "return@?"
+        # no budget yet: one side has no finished run (the row then reads "runs missing")
+        stat = f"return@{budget}" if budget is not None else "final return"
     laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
     if laser is None or base is None:
         return stat, _fmt(laser), _fmt(base), "not measured (runs missing)", "no runs of one side"
@@ -325,6 +326,39 @@ def latent_usage_lines(results: Path) -> list[str]:
     return lines
 
 
+ABLATIONS = ["CDVAE", "CDAE", "CVAE", "CAE", "DVAE", "DAE", "VAE", "AE"]  # LASER and its ablations (paper Sec. V-A)
+
+
+def ablation_lines(results: Path) -> list[str]:
+    """Exp1's ablations (paper Fig. 2; its text states no claim on them): per task, each LASER variant's
+    zero-shot return and its return at the largest budget every variant with runs trained to, beside
+    the original space and OSC at that budget. No verdict: the paper names no threshold or order."""
+    path = results / "offline" / "summary.csv"
+    if not path.is_file():
+        return []
+    summary = pd.read_csv(path)
+    lines = []
+    for task in sorted(summary["task"].unique()):
+        variants = [v for v in ABLATIONS if _budgets(summary, task, v)]
+        if not variants:
+            continue
+        common = set.intersection(*(_budgets(summary, task, v) for v in variants))
+        if not common:
+            continue
+        budget = max(common)
+        rows = [(v, _row(summary, task, v, "zero_shot"), _row(summary, task, v, f"return@{budget}"))
+                for v in [*variants, "osc", "original"]]
+        if not lines:
+            lines = ["", "## Exp1: LASER's ablations (paper Fig. 2)", "",
+                     "The paper plots the ablations (C: state-conditioned decoder, D: dynamics loss, VAE: KL term) "
+                     "without a claim in its text, so there is no verdict here: IQM [95% CI] over seeds.", ""]
+        lines += [f"{task}: return at {budget:,} env steps, the largest budget every LASER variant with runs trained to.", "",
+                  "| variant | zero-shot return | return at the budget |", "|---|---|---|"]
+        lines += [f"| {v} | {_fmt(zero)} | {_fmt(at)} |" for v, zero, at in rows if zero is not None or at is not None]
+        lines.append("")
+    return lines[:-1] if lines else lines
+
+
 def zero_action_returns(results: Path) -> dict[str, float]:
     """Task -> mean return of zero actions (``measurements/task_scale.csv``; empty without it)."""
     path = results / "measurements" / "task_scale.csv"
@@ -430,6 +464,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
         lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
                      f"({claim.baseline}) | {'n/a' if budget is None else f'{budget:,}'} | {verdict} | {reason} "
                      f"| {judge_absolute(claim, summary)} |")
+    lines += ablation_lines(results)
     lines += expert_lines(results)
     lines += ["", "## Exp4: the latent space on Wipe", ""]
     if not list((results / "qualitative").glob("*/latent_activity.csv")):

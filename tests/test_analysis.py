@@ -263,3 +263,24 @@ def test_a_verdict_needs_two_finished_seeds_a_side():
     assert "(1 seed)" in ours and "1 seed of LASER and 1 seed of the baseline" in reason
     summary["seeds"] = 2
     assert report.judge(claim, summary, 300.0)[3] == "reproduced"  # two a side: the CIs decide
+
+
+def test_the_ablations_table_compares_every_laser_variant_where_all_trained(tmp_path):
+    """Door's CDVAE trains to 200k, its ablations to 100k, the original space to 600k
+    (params/offline.yaml, experts.yaml): the table sets them all at 100k, the ablations' end."""
+    rows = []
+    for variant, end in (("CDVAE", 200), ("CDAE", 100), ("AE", 100), ("original", 600)):
+        for seed in range(2):
+            rows += [{"run_id": f"{variant}-s{seed}", "task": "door", "variant": variant, "seed": seed,
+                      "env_steps": s, "return_mean": float(s + seed)} for s in range(0, end + 1, 50)]
+    curves = pd.DataFrame(rows)
+    (tmp_path / "offline").mkdir()
+    analysis.summarise(curves, analysis.tabulated_budgets(curves), reps=200).to_csv(
+        tmp_path / "offline/summary.csv", index=False)
+    lines = report.ablation_lines(tmp_path)
+    assert "door: return at 100 env steps" in lines[5]
+    table = [line for line in lines if line.startswith("| ") and not line.startswith("| variant")]
+    # in ABLATIONS' order, then the original space; OSC has no runs and no row
+    assert [line.split(" | ")[0] for line in table] == ["| CDVAE", "| CDAE", "| AE", "| original"]
+    assert all(line.endswith("[100, 101] (2 seeds) |") for line in table)  # seeds 0, 1 at step 100
+    assert report.ablation_lines(tmp_path / "none") == []  # no offline runs: no section
