@@ -359,10 +359,20 @@ def ablation_lines(results: Path) -> list[str]:
     return lines[:-1] if lines else lines
 
 
+def task_scale_path(results: Path) -> Path | None:
+    """The tasks' yardsticks (``tools/task_scale.py``): ``<results>/measurements/task_scale.csv``, else
+    the committed study's (a quick or smoke root has none of its own; the yardsticks are the tasks',
+    whatever profile trains on them); None when neither exists."""
+    for path in (results / "measurements" / "task_scale.csv", REPO / "results" / "measurements" / "task_scale.csv"):
+        if path.is_file():
+            return path
+    return None
+
+
 def zero_action_returns(results: Path) -> dict[str, float]:
-    """Task -> mean return of zero actions (``measurements/task_scale.csv``; empty without it)."""
-    path = results / "measurements" / "task_scale.csv"
-    if not path.is_file():
+    """Task -> mean return of zero actions (``task_scale_path``; empty without one)."""
+    path = task_scale_path(results)
+    if path is None:
         return {}
     scale = pd.read_csv(path)
     zero = scale[scale["policy"] == "zero actions"]
@@ -375,11 +385,12 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
     task's is its base task's) a policy that does nothing already reaches here."""
     from laser_lib.experiments import base_task
 
-    path = results / "measurements" / "task_scale.csv"
-    if not path.is_file():
+    path = task_scale_path(results)
+    if path is None:
         return []
     scale = pd.read_csv(path)
-    lines = ["- yardsticks (`tools/task_scale.py`, `measurements/task_scale.csv`; mean return over "
+    shown = path.relative_to(results) if path.is_relative_to(results) else path.relative_to(REPO)
+    lines = [f"- yardsticks (`tools/task_scale.py`, `{shown}`; mean return over "
              f"{int(scale['episodes'].max())} episodes): "
              + "; ".join(f"{task}: " + ", ".join(f"{r.policy} {r.return_mean:.4g}" for r in rows.itertuples())
                          for task, rows in scale.groupby("task", sort=False))]

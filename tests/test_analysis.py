@@ -212,7 +212,7 @@ def test_the_readme_shows_the_committed_reports_tables(monkeypatch):
         assert text in readme, f"README's {block} table differs from results/REPORT.md's: run tools/readme_results.py"
 
 
-def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_path):
+def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_path, monkeypatch):
     (tmp_path / "measurements").mkdir()
     pd.DataFrame({"task": ["door", "door", "wipe", "wipe_circles"],
                   "policy": ["zero actions", "uniform random", "zero actions", "zero actions"],
@@ -229,7 +229,12 @@ def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_
                          # a transfer task is held to its base task's relative threshold (wipe's 20)
                          "  - wipe_circles: zero actions score 21, at or above the relative threshold 20: reaching it "
                          "here shows nothing learnt"]
-    assert report.yardstick_lines(tmp_path / "none", {}, {}) == []  # no measurements: no line
+    # a root without measurements of its own (a quick run's) takes the committed study's yardsticks
+    quick = tmp_path / "quick"
+    assert "`results/measurements/task_scale.csv`" in report.yardstick_lines(quick, {}, {})[0]
+    assert report.zero_action_returns(quick)["door"] == 250.0  # tools/task_scale.py's measurement
+    monkeypatch.setattr(report, "REPO", tmp_path / "no-repo")
+    assert report.yardstick_lines(quick, {}, {}) == []  # no measurements anywhere: no line
 
 
 def test_a_run_has_no_return_at_a_budget_beyond_its_end_and_claims_compare_where_both_trained():
