@@ -135,13 +135,20 @@ def curve_bands(curves: pd.DataFrame, reps: int = 500) -> pd.DataFrame:
 def curves_caption(curves: pd.DataFrame, what: str) -> str:
     """The caption under a curve figure: what it shows, how many seeds, what the line and band are."""
     seeds = curves.groupby(["task", "variant"])["seed"].nunique()
-    episodes = curves["episodes"].dropna().unique() if "episodes" in curves else []
-    per_point = (f"each point the mean return of {int(episodes[0])} deterministic evaluation episodes"
-                 if len(episodes) == 1 else "each point a deterministic evaluation of the policy")
+    per_task = curves.dropna(subset=["episodes"]).groupby("task")["episodes"].unique() if "episodes" in curves else []
+    if len(per_task) and all(len(e) == 1 for e in per_task):
+        counts = {task: int(e[0]) for task, e in per_task.items()}
+        n = set(counts.values())
+        per_point = ("each point the mean return of " + (f"{n.pop()}" if len(n) == 1 else ", ".join(
+            f"{c} ({task})" for task, c in counts.items()))
+                     + (" deterministic evaluation episode" if set(counts.values()) == {1} else " deterministic evaluation episodes"))
+    else:
+        per_point = "each point a deterministic evaluation of the policy"
     if seeds.max() == 1:
         body = "one run per action space (no band: a single seed)"
     else:
-        body = (f"{seeds.min()}-{seeds.max()} seeds per action space (n in the legend); line: interquartile "
+        n_seeds = f"{seeds.min()}" if seeds.min() == seeds.max() else f"{seeds.min()}-{seeds.max()}"
+        body = (f"{n_seeds} seeds per action space (n in the legend); line: interquartile "
                 "mean over seeds, band: its 95% stratified-bootstrap CI; a variant with one seed has no band")
     return f"{what}: {per_point}; {body}."
 

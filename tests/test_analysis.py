@@ -289,3 +289,14 @@ def test_the_ablations_table_compares_every_laser_variant_where_all_trained(tmp_
     assert [line.split(" | ")[0] for line in table] == ["| CDVAE", "| CDAE", "| AE", "| original"]
     assert all(line.endswith("[100, 101] (2 seeds) |") for line in table)  # seeds 0, 1 at step 100
     assert report.ablation_lines(tmp_path / "none") == []  # no offline runs: no section
+
+
+def test_curve_captions_give_each_tasks_evaluation_episodes_and_the_seed_count():
+    curves = pd.DataFrame({"task": ["door"] * 2 + ["wipe"] * 2, "variant": "CDVAE", "seed": [0, 1, 0, 1],
+                           "episodes": [1, 1, 20, 20]})
+    caption = analysis.curves_caption(curves, "offline")
+    assert "mean return of 1 (door), 20 (wipe) deterministic evaluation episodes; 2 seeds per" in caption
+    one_seed = analysis.curves_caption(curves[curves["seed"] == 0], "offline")
+    assert "one run per action space" in one_seed
+    mixed = analysis.curves_caption(curves.iloc[:3], "offline")  # wipe has one seed, door two
+    assert "1-2 seeds per action space" in mixed
