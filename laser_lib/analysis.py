@@ -154,9 +154,11 @@ def curves_caption(curves: pd.DataFrame, what: str) -> str:
 
 
 def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500,
-                caption: str | None = None):
+                caption: str | None = None, zero_actions: dict[str, float] | None = None):
     """Return curves, one panel per task: IQM over seeds with its 95% CI band per variant (a single
-    run's line is that run's return), with ``caption`` (default ``curves_caption``) under the panels."""
+    run's line is that run's return), with ``caption`` (default ``curves_caption``) under the panels
+    and, per task in ``zero_actions``, a dashed line at the return of holding still (the yardstick of
+    ``tools/task_scale.py``: on Door it is 250, above the paper's threshold of 100)."""
     import matplotlib
 
     matplotlib.use("Agg") if path is not None else None
@@ -171,6 +173,8 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
             line, = ax.plot(g["env_steps"], g["iqm"], label=f"{variant} (n={g['seeds'].max()})")
             if g["seeds"].max() > 1:
                 ax.fill_between(g["env_steps"], g["ci_low"], g["ci_high"], color=line.get_color(), alpha=0.2)
+        if zero_actions and task in zero_actions:
+            ax.axhline(zero_actions[task], color="grey", linestyle="--", linewidth=1, label="zero actions")
         single = panel["seeds"].max() == 1
         ax.set(title=task, xlabel="env steps", ylabel="return (one run)" if single else "return (IQM over seeds)")
         ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
@@ -178,8 +182,11 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
         ax.legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.text(0.01, 0.01, caption if caption is not None else curves_caption(curves, title or "return curves"),
-             fontsize=7.5, wrap=True, va="bottom")
+    if caption is None:
+        caption = curves_caption(curves, title or "return curves")
+        if zero_actions and set(zero_actions) & set(tasks):
+            caption = caption[:-1] + "; dashed: the return of zero actions (tools/task_scale.py)."
+    fig.text(0.01, 0.01, caption, fontsize=7.5, wrap=True, va="bottom")
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=120)
@@ -410,6 +417,9 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
     experts = expert_final_returns(results)
     thresholds = {"paper": PAPER_THRESHOLDS,
                   f"{EXPERT_FRACTION:g}x_expert": {t: EXPERT_FRACTION * experts[b] for t, b in BASE.items() if b in experts}}
+    from laser_lib.report import write_report, zero_action_returns
+
+    zero = zero_action_returns(results)  # the yardstick line in every curve figure
     out = {}
     for experiment, fig_name in FIGURES.items():
         curves = study_curves(results, experiment)
@@ -419,21 +429,25 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         summary = summarise(curves, budgets, thresholds, reps=reps)
         curves.to_parquet(results / experiment / "curves.parquet", index=False)
         summary.to_csv(results / experiment / "summary.csv", index=False)
-        plt_close(plot_curves(curves, title=f"{experiment}: SAC return by action space", path=figures / fig_name))
+        plt_close(plot_curves(curves, title=f"{experiment}: SAC return by action space", path=figures / fig_name,
+                              zero_actions=zero))
         out[experiment] = summary
     expert_curves = load_curves(results, "experts")
     if not expert_curves.empty:  # the experts' own curves (issue 19: with their returns on the paper's scale)
         expert_summary(expert_curves).to_csv(results / "experts" / "summary.csv", index=False)
-        plt_close(plot_curves(expert_curves, title="experts: original-space SAC (the study's expert runs)",
-                              path=figures / "experts.png", reps=reps))
+        # one line per seed: a task's expert is one of them (the best fresh evaluation), not their IQM
+        per_seed = expert_curves.assign(variant="seed " + expert_curves["seed"].astype(str))
+        caption = (curves_caption(expert_curves, "experts").split(";")[0] + "; each line one original-space "
+                   "SAC run (its seed in the legend); the task's expert is the seed with the best fresh evaluation "
+                   "(REPORT.md); dashed: the return of zero actions.")
+        plt_close(plot_curves(per_seed, title="experts: original-space SAC (the study's expert runs)",
+                              path=figures / "experts.png", reps=reps, caption=caption, zero_actions=zero))
     usage = latent_usage(results)
     if not usage.empty:
         usage.to_csv(results / "beta_kl" / "summary.csv", index=False)
         plt_close(plot_latent_usage(usage, figures / "beta_kl_latent_usage.png"))
     for fig in sorted((results / "qualitative").glob("*/*.png")):
         shutil.copy2(fig, figures / fig.name)
-    from laser_lib.report import write_report
-
     write_report(results, experts, profile)
     return out
 
