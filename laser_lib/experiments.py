@@ -258,8 +258,20 @@ def expert_files(expert_dir: str | Path) -> tuple[Path, Path]:
     return Path(expert_dir) / "model_final.zip", Path(expert_dir) / "expert.npz"
 
 
+def training_finished(run_dir: str | Path, total_steps: int) -> bool:
+    """Whether ``run_dir`` holds a finished training: the final policy (``agents.train`` writes it
+    after the last update) and a curve that reached ``total_steps``. A fresh clone has both for a
+    committed expert, whose git-ignored episodes then need collecting again, not hours of training."""
+    model, curve = expert_files(run_dir)[0], Path(run_dir) / "curve.csv"
+    if not (model.is_file() and curve.is_file()):
+        return False
+    steps = pd.read_csv(curve)["env_steps"]
+    return len(steps) > 0 and int(steps.iloc[-1]) >= total_steps
+
+
 def run_expert(cfg: ExpertConfig) -> dict[str, Any]:
-    """Train (or reuse) the expert, then roll it out; returns {"curve", "data"} (curve may be None)."""
+    """Train (or reuse) the expert, then roll it out; returns {"curve", "data"} (curve may be None).
+    A run whose training finished before (``training_finished``) only rolls its policy out again."""
     model_path, data_path = expert_files(cfg.run_dir)
     Path(cfg.run_dir).mkdir(parents=True, exist_ok=True)
     curve = None
@@ -271,6 +283,8 @@ def run_expert(cfg: ExpertConfig) -> dict[str, Any]:
         (Path(cfg.run_dir) / "expert_source.json").write_text(json.dumps({"reused": str(reuse)}))
         reused_curve = reuse.parent / "curve.csv"
         curve = pd.read_csv(reused_curve) if reused_curve.is_file() else None
+    elif training_finished(cfg.run_dir, cfg.total_steps):  # e.g. a fresh clone of a committed expert
+        curve = pd.read_csv(Path(cfg.run_dir) / "curve.csv")
     else:
         curve = train(cfg.train_config(), resume=True)
     overrides = {"horizon": cfg.horizon} if cfg.horizon else {}

@@ -69,3 +69,30 @@ def test_a_tie_goes_to_the_lowest_seed(tmp_path, monkeypatch):
         "return_mean": 5.0, "return_std": 0.0, "success_rate": 0.0, "episodes": episodes})
     table = experts.choose(tmp_path, episodes=1)
     assert table["expert"].tolist() == [True, False]
+
+
+def test_a_finished_expert_whose_episodes_are_missing_is_rolled_out_again_not_retrained(tmp_path, monkeypatch):
+    """A fresh clone has a committed expert's policy and curve but not its episodes (expert.npz is
+    git-ignored): the rebuild collects the same episodes again instead of training for an hour."""
+    from laser_lib import experiments as ex
+
+    cfg = ex.ExpertConfig(task="door", seed=0, run_dir=str(tmp_path / "door-s0"), total_steps=200, n_envs=2,
+                          vec_env="dummy", horizon=20, eval_every=100, eval_episodes=1, checkpoint_every=100,
+                          sac_hidden=32, sac_batch_size=16, sac_gradient_steps=1, sac_learning_starts=50,
+                          sac_buffer_size=5000, expert_episodes=3)  # params/experts.yaml's smoke profile
+    assert not ex.training_finished(cfg.run_dir, cfg.total_steps)
+    first = ex.run_expert(cfg)
+    model, data = ex.expert_files(cfg.run_dir)
+    assert ex.training_finished(cfg.run_dir, cfg.total_steps)
+    assert not ex.training_finished(cfg.run_dir, cfg.total_steps + 100)  # a longer run is not finished
+    policy = model.read_bytes()
+    data.unlink()
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("a finished expert was trained again")
+
+    monkeypatch.setattr(ex, "train", no_training)
+    again = ex.run_expert(cfg)
+    assert model.read_bytes() == policy and data.is_file()
+    np.testing.assert_array_equal(again["data"].action, first["data"].action)  # same seed, same episodes
+    assert again["curve"]["env_steps"].iloc[-1] == 200
