@@ -13,7 +13,8 @@ runs' files (``results/experts/<task>-s<seed>/``):
   take it as ``expert_seed``; set it in their params file, where a reader sees it).
 
 ``python -m laser_lib.experts --results results`` writes ``<results>/experts/choice.csv`` and
-``choice.md`` (one row per run) and prints them.
+``choice.md`` (one row per run) and prints them; a task gets its expert once every seed the
+``--profile`` (default ``study``) asks for has finished.
 """
 
 from __future__ import annotations
@@ -67,10 +68,25 @@ def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
         env.close()
 
 
-def choose(results: str | Path = "results", episodes: int = 20) -> pd.DataFrame:
+def pending_seeds(results: str | Path, profile: str) -> dict[str, list[int]]:
+    """Task -> the seeds ``params/experts.yaml``'s ``profile`` asks for whose run has not finished."""
+    from laser_lib.analysis import finished_run
+    from laser_lib.sweep import REPO, load_sweep
+
+    pending: dict[str, list[int]] = {}
+    for run in load_sweep(REPO / "params" / "experts.yaml", profile, results).runs:
+        if not run.run_dir.is_dir() or not finished_run(run.run_dir):
+            pending.setdefault(run.config["task"], []).append(int(run.config["seed"]))
+    return pending
+
+
+def choose(results: str | Path = "results", episodes: int = 20,
+           pending: dict[str, list[int]] | None = None) -> pd.DataFrame:
     """One row per finished expert run with its policy: ``analysis.expert_summary``'s columns (final
     and best evaluation, flattened and its deviation), the fresh evaluation (return mean/std, success
-    rate) and ``expert`` (True on the task's best seed by fresh return, the lowest seed on a tie)."""
+    rate), ``expert`` (True on the task's best seed by fresh return, the lowest seed on a tie) and
+    ``seeds_pending``: a task with seeds in ``pending`` (task -> seeds not finished) gets no expert
+    yet, since the best of its seeds is not known (issue 19: the best of its seeds)."""
     from laser_lib.analysis import expert_summary, load_curves
 
     curves = load_curves(results, "experts")  # finished runs only
@@ -88,6 +104,9 @@ def choose(results: str | Path = "results", episodes: int = 20) -> pd.DataFrame:
     # ties (Door's episodes are deterministic) go to the lowest seed
     table = table.sort_values(["task", "seed"], ignore_index=True)
     table["expert"] = table.index.isin(table.groupby("task")["fresh_return_mean"].idxmax())
+    waiting = {task: ", ".join(map(str, seeds)) for task, seeds in (pending or {}).items() if seeds}
+    table["seeds_pending"] = table["task"].map(waiting).fillna("")
+    table.loc[table["seeds_pending"] != "", "expert"] = False
     return table
 
 
@@ -120,8 +139,10 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default="results")
     parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--profile", default="study", help="the profile of params/experts.yaml whose seeds "
+                        "must all have finished before a task's expert is chosen")
     args = parser.parse_args(argv)
-    table = choose(args.results, args.episodes)
+    table = choose(args.results, args.episodes, pending_seeds(args.results, args.profile))
     if table.empty:
         raise SystemExit(f"no finished expert run under {args.results}/experts")
     print(write_choice(table, args.results).read_text())

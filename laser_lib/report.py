@@ -415,8 +415,11 @@ def expert_lines(results: Path) -> list[str]:
     table = pd.read_csv(path)
     choice = results / "experts" / "choice.csv"
     if choice.is_file():
-        fresh = pd.read_csv(choice)[["task", "seed", "fresh_return_mean", "fresh_return_std", "fresh_episodes", "expert"]]
-        table = table.merge(fresh, on=["task", "seed"], how="left")
+        fresh = pd.read_csv(choice, dtype={"seeds_pending": str})
+        if "seeds_pending" in fresh:
+            fresh["seeds_pending"] = fresh["seeds_pending"].fillna("")
+        keep = ["task", "seed", "fresh_return_mean", "fresh_return_std", "fresh_episodes", "expert", "seeds_pending"]
+        table = table.merge(fresh[[c for c in keep if c in fresh]], on=["task", "seed"], how="left")
     lines = ["", "## The experts", "",
              f"Original-space SAC (`params/experts.yaml`, finished runs). Flattened: the last {FLAT_LAST} evaluations "
              f"within {FLAT_TOLERANCE:.0%} of their mean. Fresh: the final policy on new episodes "
@@ -428,7 +431,9 @@ def expert_lines(results: Path) -> list[str]:
         has_fresh = "fresh_return_mean" in table and pd.notna(r.fresh_return_mean)
         fresh_s = f"{r.fresh_return_mean:.4g} +- {r.fresh_return_std:.3g} ({int(r.fresh_episodes)} episodes)" \
             if has_fresh else "not yet"
-        expert = ("yes" if r.expert else "no") if has_fresh else "not chosen yet"
+        pending = str(getattr(r, "seeds_pending", "") or "") if has_fresh else ""
+        expert = "not chosen yet" if not has_fresh else (
+            f"not chosen yet (seeds {pending} not finished)" if pending else ("yes" if r.expert else "no"))
         lines.append(f"| {r.task} | {r.seed} | {r.env_steps / 1e3:g}k | {r.final_return:.4g} | {r.best_return:.4g} "
                      f"({r.best_at / 1e3:g}k) | {'yes' if r.flattened else 'no'} ({r.last3_deviation:.0%}) "
                      f"| {r.final_success_rate:.0%} | {fresh_s} | {expert} | {r.paper_threshold:g} |")

@@ -96,3 +96,33 @@ def test_a_finished_expert_whose_episodes_are_missing_is_rolled_out_again_not_re
     assert model.read_bytes() == policy and data.is_file()
     np.testing.assert_array_equal(again["data"].action, first["data"].action)  # same seed, same episodes
     assert again["curve"]["env_steps"].iloc[-1] == 200
+
+
+def test_a_task_with_seeds_still_training_gets_no_expert_yet(tmp_path, monkeypatch):
+    """Issue 19: the expert is the best of a task's seeds, so none is chosen before all have finished."""
+    from laser_lib import report
+
+    for seed in (0, 1):
+        _fake_expert_run(tmp_path, seed, [1.0, 2.0, 3.0 + seed])
+    monkeypatch.setattr(experts, "fresh_evaluation", lambda run_dir, episodes: {
+        "return_mean": float(run_dir.name[-1]), "return_std": 0.0, "success_rate": 0.0, "episodes": episodes})
+    waiting = experts.choose(tmp_path, episodes=1, pending={"door": [2]})
+    assert not waiting["expert"].any() and set(waiting["seeds_pending"]) == {"2"}
+    experts.write_choice(waiting, tmp_path)
+    assert experts.chosen_seed(tmp_path / "experts", "door") is None
+    done = experts.choose(tmp_path, episodes=1, pending={})
+    assert done["expert"].tolist() == [False, True] and set(done["seeds_pending"]) == {""}
+    experts.write_choice(done, tmp_path)
+    assert experts.chosen_seed(tmp_path / "experts", "door") == 1
+    # the report's experts table says why there is no expert yet
+    analysis_summary = pd.DataFrame({"task": "door", "seed": [0, 1], "env_steps": 300, "final_return": [3.0, 4.0],
+                                     "best_return": [3.0, 4.0], "best_at": 300, "flattened": False,
+                                     "last3_deviation": 0.5, "final_success_rate": 0.0, "paper_threshold": 100.0})
+    analysis_summary.to_csv(tmp_path / "experts" / "summary.csv", index=False)
+    experts.write_choice(waiting, tmp_path)
+    assert "not chosen yet (seeds 2 not finished)" in "\n".join(report.expert_lines(tmp_path))
+
+
+def test_pending_seeds_are_the_profiles_seeds_without_a_finished_run(tmp_path):
+    pending = experts.pending_seeds(tmp_path, "study")  # nothing run under tmp_path
+    assert pending == {"door": [0, 1, 2], "wipe": [0, 1, 2]}  # params/experts.yaml's study seeds
