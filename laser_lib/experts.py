@@ -135,6 +135,19 @@ def chosen_seed(experts_root: str | Path, task: str) -> int | None:
     return int(rows["seed"].iloc[0]) if len(rows) else None
 
 
+def seeds_pending(experts_root: str | Path, task: str) -> str:
+    """The seeds ``<experts_root>/choice.csv`` lists as not finished for ``task`` ("1, 2"): its expert
+    is not chosen yet; "" when there is no choice file, no row for ``task`` or nothing pending."""
+    path = Path(experts_root) / "choice.csv"
+    if not path.is_file():
+        return ""
+    table = pd.read_csv(path, dtype={"seeds_pending": str})
+    if "seeds_pending" not in table:
+        return ""
+    rows = table.loc[table["task"] == task, "seeds_pending"].dropna()
+    return str(rows.iloc[0]) if len(rows) else ""
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default="results")

@@ -451,9 +451,10 @@ def check_dependencies(sweeps: list[Sweep]) -> None:
 def check_expert_choice(sweeps: list[Sweep]) -> None:
     """Before any run: a LASER fitted on a base task's expert data uses the expert seed that
     ``<experts_root>/choice.csv`` chose for that task (``python -m laser_lib.experts``), when that
-    choice exists; a params file still naming another seed is refused, naming the value to set."""
+    choice exists; a params file still naming another seed is refused, naming the value to set, and
+    so is a task whose choice is still waiting for seeds to finish."""
     from laser_lib.experiments import base_task
-    from laser_lib.experts import chosen_seed
+    from laser_lib.experts import chosen_seed, seeds_pending
 
     problems = []
     for sw in sweeps:
@@ -463,13 +464,18 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
                 continue  # no expert data read (original / OSC space, or a LASER reused from another run)
             task = base_task(cfg["task"])
             chosen = chosen_seed(_abs(cfg["experts_root"]), task)
-            if chosen is not None and chosen != cfg["expert_seed"]:
+            pending = seeds_pending(_abs(cfg["experts_root"]), task)
+            if pending:  # the best of the task's seeds is not known yet
+                problems.append(f"  {sw.experiment}/{run.run_id}: {cfg['experts_root']}/choice.csv has no expert for "
+                                f"{task} yet (seeds {pending} not finished; rerun `python -m laser_lib.experts` "
+                                "once they have)")
+            elif chosen is not None and chosen != cfg["expert_seed"]:
                 problems.append(f"  {sw.experiment}/{run.run_id}: expert_seed {cfg['expert_seed']}, but "
                                 f"{cfg['experts_root']}/choice.csv chose seed {chosen} for {task}")
     if problems:
-        raise ValueError("LASER runs would be fitted on another expert than the chosen one; set expert_seed "
-                         "(an override matching the task) in their params file; nothing was run:\n"
-                         + "\n".join(problems))
+        raise ValueError("LASER runs would be fitted on another expert than the chosen one, or before one is "
+                         "chosen; set expert_seed (an override matching the task) in their params file, or wait "
+                         "for the choice; nothing was run:\n" + "\n".join(problems))
 
 
 def dependency_identity(dep: str) -> str:

@@ -319,3 +319,21 @@ def test_a_laser_run_on_another_expert_than_the_chosen_one_is_refused_before_any
     sweep.check_expert_choice([sweep.load_sweep(chosen, "smoke", results)])  # the chosen seed passes
     (results / "experts/choice.csv").write_text(choice.replace("door,1,12.0,True", "door,1,12.0,False"))
     sweep.check_expert_choice([sweep.load_sweep(offline, "smoke", results)])  # no choice for door: not checked
+
+
+def test_a_laser_run_whose_task_still_waits_for_its_expert_choice_is_refused(tmp_path, fake_papermill):
+    """Door's seeds 1 and 2 still training: its LASER runs wait (its original-space runs need no expert)."""
+    results = tmp_path / "results"
+    experts, offline = write_params(tmp_path, "experts"), write_params(tmp_path, "offline", variant=["original", "CDVAE"])
+    assert main(experts, results=results) == 0
+    (results / "experts/choice.csv").write_text(
+        "task,seed,fresh_return_mean,expert,seeds_pending\ndoor,0,10.0,False,\"1, 2\"\nwipe,0,5.0,True,\n")
+    with pytest.raises(ValueError, match=r"offline/door-CDVAE-s0: .*choice.csv has no expert for door yet "
+                                         r"\(seeds 1, 2 not finished"):
+        main(offline, results=results)
+    assert fake_papermill == ["door-s0"]  # nothing run
+    original = write_params(tmp_path, "offline", "original", variant=["original"])
+    sweep.check_expert_choice([sweep.load_sweep(original, "smoke", results)])  # no expert data read: goes
+    (results / "experts/choice.csv").write_text(
+        "task,seed,fresh_return_mean,expert,seeds_pending\ndoor,0,10.0,True,\n")
+    sweep.check_expert_choice([sweep.load_sweep(offline, "smoke", results)])  # chosen: goes
