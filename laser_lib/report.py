@@ -429,8 +429,9 @@ def expert_lines(results: Path) -> list[str]:
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
         has_fresh = "fresh_return_mean" in table and pd.notna(r.fresh_return_mean)
-        fresh_s = f"{r.fresh_return_mean:.4g} +- {r.fresh_return_std:.3g} ({int(r.fresh_episodes)} episodes)" \
-            if has_fresh else "not yet"
+        # Door's episodes are all alike: an sd of 1e-14 is the float sum's rounding, shown as 0
+        sd = f"{r.fresh_return_std:.3g}" if has_fresh and r.fresh_return_std > 1e-9 else "0"
+        fresh_s = f"{r.fresh_return_mean:.4g} +- {sd} ({int(r.fresh_episodes)} episodes)" if has_fresh else "not yet"
         pending = str(getattr(r, "seeds_pending", "") or "") if has_fresh else ""
         expert = "not chosen yet" if not has_fresh else (
             f"not chosen yet (seeds {pending} not finished)" if pending else ("yes" if r.expert else "no"))
