@@ -132,25 +132,30 @@ def curve_bands(curves: pd.DataFrame, reps: int = 500) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def curves_caption(curves: pd.DataFrame, what: str) -> str:
-    """The caption under a curve figure: what it shows, how many seeds, what the line and band are."""
-    seeds = curves.groupby(["task", "variant"])["seed"].nunique()
+def evaluation_caption(curves: pd.DataFrame) -> str:
+    """What each point of a curve is: the mean return of N deterministic evaluation episodes, N per
+    task where the tasks differ (the study: Door 1, Wipe 20)."""
     per_task = curves.dropna(subset=["episodes"]).groupby("task")["episodes"].unique() if "episodes" in curves else []
-    if len(per_task) and all(len(e) == 1 for e in per_task):
-        counts = {task: int(e[0]) for task, e in per_task.items()}
-        n = set(counts.values())
-        per_point = ("each point the mean return of " + (f"{n.pop()}" if len(n) == 1 else ", ".join(
-            f"{c} ({task})" for task, c in counts.items()))
-                     + (" deterministic evaluation episode" if set(counts.values()) == {1} else " deterministic evaluation episodes"))
-    else:
-        per_point = "each point a deterministic evaluation of the policy"
+    if not len(per_task) or any(len(e) != 1 for e in per_task):
+        return "each point a deterministic evaluation of the policy"
+    counts = {task: int(e[0]) for task, e in per_task.items()}
+    n = set(counts.values())
+    what = f"{min(n)}" if len(n) == 1 else ", ".join(f"{c} ({task})" for task, c in counts.items())
+    return f"each point the mean return of {what} deterministic evaluation episode{'' if n == {1} else 's'}"
+
+
+def curves_caption(curves: pd.DataFrame, what: str, zero_actions: bool = False) -> str:
+    """The caption under a curve figure: what it shows, how many seeds, what the line and band are,
+    and with ``zero_actions`` the dashed line of ``plot_curves``."""
+    seeds = curves.groupby(["task", "variant"])["seed"].nunique()
     if seeds.max() == 1:
         body = "one run per action space (no band: a single seed)"
     else:
         n_seeds = f"{seeds.min()}" if seeds.min() == seeds.max() else f"{seeds.min()}-{seeds.max()}"
         body = (f"{n_seeds} seeds per action space (n in the legend); line: interquartile "
                 "mean over seeds, band: its 95% stratified-bootstrap CI; a variant with one seed has no band")
-    return f"{what}: {per_point}; {body}."
+    dashed = "; dashed: the return of zero actions (tools/task_scale.py)" if zero_actions else ""
+    return f"{what}: {evaluation_caption(curves)}; {body}{dashed}."
 
 
 def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500,
@@ -183,9 +188,7 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
     fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
     if caption is None:
-        caption = curves_caption(curves, title or "return curves")
-        if zero_actions and set(zero_actions) & set(tasks):
-            caption = caption[:-1] + "; dashed: the return of zero actions (tools/task_scale.py)."
+        caption = curves_caption(curves, title or "return curves", zero_actions=bool(set(zero_actions or {}) & set(tasks)))
     fig.text(0.01, 0.01, caption, fontsize=7.5, wrap=True, va="bottom")
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -258,11 +261,10 @@ BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "
 def _expert_runs(results: Path) -> list[Path]:
     """Each base task's expert run: the seed ``laser_lib.experts`` chose (``experts/choice.csv``)
     where a choice was made, else seed 0."""
-    chosen = {}
-    choice = results / "experts" / "choice.csv"
-    if choice.is_file():
-        table = pd.read_csv(choice)
-        chosen = {row.task: row.seed for row in table[table["expert"]].itertuples()}
+    from laser_lib.experts import read_choice
+
+    table = read_choice(results / "experts")
+    chosen = {} if table is None else {row.task: row.seed for row in table[table["expert"]].itertuples()}
     runs = [results / "experts" / f"{task}-s{seed}" for task, seed in chosen.items()]
     return runs + [d for d in sorted((results / "experts").glob("*-s0")) if d.name.rsplit("-s", 1)[0] not in chosen]
 
@@ -437,7 +439,7 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         expert_summary(expert_curves).to_csv(results / "experts" / "summary.csv", index=False)
         # one line per seed: a task's expert is one of them (the best fresh evaluation), not their IQM
         per_seed = expert_curves.assign(variant="seed " + expert_curves["seed"].astype(str))
-        caption = (curves_caption(expert_curves, "experts").split(";")[0] + "; each line one original-space "
+        caption = ("experts: " + evaluation_caption(expert_curves) + "; each line one original-space "
                    "SAC run (its seed in the legend); the task's expert is the seed with the best fresh evaluation "
                    "(REPORT.md); dashed: the return of zero actions.")
         plt_close(plot_curves(per_seed, title="experts: original-space SAC (the study's expert runs)",

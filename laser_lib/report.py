@@ -407,17 +407,14 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
 def expert_lines(results: Path) -> list[str]:
     """The experts' table (``experts/summary.csv``, and the fresh evaluation and choice of
     ``experts/choice.csv`` where ``python -m laser_lib.experts`` has run)."""
-    from laser_lib.experts import FLAT_LAST, FLAT_TOLERANCE
+    from laser_lib.experts import FLAT_LAST, FLAT_TOLERANCE, read_choice
 
     path = results / "experts" / "summary.csv"
     if not path.is_file():
         return []
     table = pd.read_csv(path)
-    choice = results / "experts" / "choice.csv"
-    if choice.is_file():
-        fresh = pd.read_csv(choice, dtype={"seeds_pending": str})
-        if "seeds_pending" in fresh:
-            fresh["seeds_pending"] = fresh["seeds_pending"].fillna("")
+    fresh = read_choice(results / "experts")
+    if fresh is not None:
         keep = ["task", "seed", "fresh_return_mean", "fresh_return_std", "fresh_episodes", "expert", "seeds_pending"]
         table = table.merge(fresh[[c for c in keep if c in fresh]], on=["task", "seed"], how="left")
     lines = ["", "## The experts", "",
@@ -432,7 +429,7 @@ def expert_lines(results: Path) -> list[str]:
         # Door's episodes are all alike: an sd of 1e-14 is the float sum's rounding, shown as 0
         sd = f"{r.fresh_return_std:.3g}" if has_fresh and r.fresh_return_std > 1e-9 else "0"
         fresh_s = f"{r.fresh_return_mean:.4g} +- {sd} ({int(r.fresh_episodes)} episodes)" if has_fresh else "not yet"
-        pending = str(getattr(r, "seeds_pending", "") or "") if has_fresh else ""
+        pending = r.seeds_pending if has_fresh else ""
         expert = "not chosen yet" if not has_fresh else (
             f"not chosen yet (seeds {pending} not finished)" if pending else ("yes" if r.expert else "no"))
         lines.append(f"| {r.task} | {r.seed} | {r.env_steps / 1e3:g}k | {r.final_return:.4g} | {r.best_return:.4g} "

@@ -454,7 +454,7 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
     choice exists; a params file still naming another seed is refused, naming the value to set, and
     so is a task whose choice is still waiting for seeds to finish."""
     from laser_lib.experiments import base_task
-    from laser_lib.experts import chosen_seed, seeds_pending
+    from laser_lib.experts import task_choice
 
     problems = []
     for sw in sweeps:
@@ -463,8 +463,7 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
             if "expert_seed" not in cfg or cfg.get("variant") in ("original", "osc") or cfg.get("laser_from"):
                 continue  # no expert data read (original / OSC space, or a LASER reused from another run)
             task = base_task(cfg["task"])
-            chosen = chosen_seed(_abs(cfg["experts_root"]), task)
-            pending = seeds_pending(_abs(cfg["experts_root"]), task)
+            chosen, pending = task_choice(_abs(cfg["experts_root"]), task)
             if pending:  # the best of the task's seeds is not known yet
                 problems.append(f"  {sw.experiment}/{run.run_id}: {cfg['experts_root']}/choice.csv has no expert for "
                                 f"{task} yet (seeds {pending} not finished; rerun `python -m laser_lib.experts` "
