@@ -374,7 +374,11 @@ def zero_action_returns(results: Path) -> dict[str, float]:
     path = task_scale_path(results)
     if path is None:
         return {}
-    scale = pd.read_csv(path)
+    return _zero_actions(pd.read_csv(path))
+
+
+def _zero_actions(scale: pd.DataFrame) -> dict[str, float]:
+    """Task -> mean return of zero actions, from a ``task_scale.csv`` table."""
     zero = scale[scale["policy"] == "zero actions"]
     return dict(zip(zero["task"], zero["return_mean"].astype(float)))
 
@@ -394,7 +398,7 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
              f"{int(scale['episodes'].max())} episodes): "
              + "; ".join(f"{task}: " + ", ".join(f"{r.policy} {r.return_mean:.4g}" for r in rows.itertuples())
                          for task, rows in scale.groupby("task", sort=False))]
-    for task, zero in zero_action_returns(results).items():
+    for task, zero in _zero_actions(scale).items():  # the table read above, not the file again
         passed = [f"{name} {value:.4g}" for name, value in (("the paper's threshold", thresholds.get(task)),
                                                              ("the relative threshold", relative.get(base_task(task))))
                   if value is not None and zero >= value]
