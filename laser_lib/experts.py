@@ -70,13 +70,11 @@ def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
 
 def pending_seeds(results: str | Path, profile: str) -> dict[str, list[int]]:
     """Task -> the seeds ``params/experts.yaml``'s ``profile`` asks for whose run has not finished."""
-    from laser_lib.analysis import finished_run
-    from laser_lib.sweep import REPO, load_sweep
+    from laser_lib.sweep import REPO, load_sweep, unfinished
 
     pending: dict[str, list[int]] = {}
-    for run in load_sweep(REPO / "params" / "experts.yaml", profile, results).runs:
-        if not run.run_dir.is_dir() or not finished_run(run.run_dir):
-            pending.setdefault(run.config["task"], []).append(int(run.config["seed"]))
+    for run in unfinished(load_sweep(REPO / "params" / "experts.yaml", profile, results)):
+        pending.setdefault(run.config["task"], []).append(int(run.config["seed"]))
     return pending
 
 

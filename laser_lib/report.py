@@ -280,8 +280,7 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
     (``status.json``), not from processes or git-ignored artefacts, so the committed report
     rebuilds equal from the committed files."""
     from laser_lib import runrecord as rr
-    from laser_lib.analysis import finished_run
-    from laser_lib.sweep import load_sweep
+    from laser_lib.sweep import load_sweep, unfinished
 
     lines, failed = [], []
     legacy = 0
@@ -302,7 +301,7 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
         missing = []
         for params_file in sorted((REPO / "params").glob("*.yaml")):
             sweep = load_sweep(params_file, profile, results)
-            todo = [run.run_id for run in sweep.runs if not finished_run(run.run_dir) or not run.run_dir.is_dir()]
+            todo = [run.run_id for run in unfinished(sweep)]
             if todo:
                 missing.append(f"| {sweep.experiment} | {len(todo)} of {len(sweep.runs)} | {', '.join(todo)} |")
         if missing:

@@ -583,6 +583,14 @@ def check_writable(results: Path) -> None:
         raise PermissionError(f"results folder {results} is not writable: {err}") from None
 
 
+def unfinished(sweep: Sweep) -> list[Run]:
+    """The runs of ``sweep`` without a finished run folder (not started, training, interrupted or
+    failed), as the report's list of runs not done and the expert choice's pending seeds read it."""
+    from laser_lib.analysis import finished_run
+
+    return [run for run in sweep.runs if not run.run_dir.is_dir() or not finished_run(run.run_dir)]
+
+
 def only(sweep: Sweep, selections: list[str]) -> Sweep:
     """``sweep`` with only the runs whose parameters match every ``KEY=VALUE`` (values compared as
     text, e.g. ``task=wipe``, ``seed=0``); a key no run has, or a selection that leaves no run, is an
