@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from laser_lib.agents import SACConfig, TrainConfig, collect, train
+from laser_lib.agents import SACConfig, TrainConfig, collect, latest_checkpoint, train
 from laser_lib.laser import VARIANTS, Laser, LaserConfig
 
 # Python types of the annotations the configs use (annotations are strings under PEP 563).
@@ -294,6 +294,31 @@ def run_expert(cfg: ExpertConfig) -> dict[str, Any]:
     return {"curve": curve, "data": data}
 
 
+def _fitted_laser(cfg: OfflineConfig, unfitted: Laser) -> tuple[Laser, pd.DataFrame] | None:
+    """The LASER this run fitted before it was interrupted (run_dir's laser.pt and laser_history.csv,
+    same config, dims and task as ``unfitted``), or None when there is none yet.
+
+    A resumed run reuses it instead of fitting again: the fit is seeded and gives the same bits
+    (tools/thread_check.py), so refitting only cost minutes at each resume (8.5 min on Door's
+    250k rows). A laser.pt with another config beside SAC checkpoints is an error: those
+    checkpoints were trained in its action space.
+    """
+    history_path = Path(cfg.run_dir) / "laser_history.csv"
+    if not (cfg.laser_path.is_file() and history_path.is_file()):
+        return None
+    stored = Laser.load(cfg.laser_path)
+    same = ({**stored.config.to_dict(), "progress": False} == unfitted.config.to_dict()
+            and (stored.action_dim, stored.robot_state_dim, stored.task)
+            == (unfitted.action_dim, unfitted.robot_state_dim, unfitted.task))
+    if same:
+        return stored, pd.read_csv(history_path)
+    if latest_checkpoint(Path(cfg.run_dir)) is not None:
+        raise ValueError(f"{cfg.laser_path} was fitted with another LASER config than {cfg.run_dir}'s request "
+                         "asks for, and the run's SAC checkpoints were trained in its action space: "
+                         "use a new run_dir (or delete this one)")
+    return None
+
+
 def fit_offline_laser(cfg: OfflineConfig) -> tuple[Laser, pd.DataFrame | None]:
     """The LASER for ``cfg``: loaded when reused (``laser_from``), else fitted on the expert data
     and saved to run_dir/laser.pt with its training history (laser_history.csv)."""
@@ -312,6 +337,9 @@ def fit_offline_laser(cfg: OfflineConfig) -> tuple[Laser, pd.DataFrame | None]:
                               hidden_sizes=(cfg.laser_hidden, cfg.laser_hidden), batch_size=cfg.laser_batch_size,
                               learning_rate=cfg.laser_learning_rate, beta_kl=beta_kl, seed=cfg.seed, progress=False),
                   action_dim=data.action_dim, robot_state_dim=data.robot_state_dim, task=data.metadata["task"])
+    fitted = _fitted_laser(cfg, laser)
+    if fitted is not None:
+        return fitted
     history = laser.fit(data)
     laser.save(cfg.laser_path)
     history.to_csv(Path(cfg.run_dir) / "laser_history.csv", index=False)

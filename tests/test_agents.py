@@ -304,3 +304,38 @@ def test_bf16_update_runs_and_moves_the_weights():
     after = torch.cat([p.detach().flatten() for p in model.policy.parameters()])
     assert set(means) == {"actor_loss", "critic_loss", "ent_coef_loss", "ent_coef"}
     assert all(np.isfinite(v) for v in means.values()) and not torch.equal(before, after)
+
+
+def test_a_resumed_laser_run_reuses_its_fitted_laser_and_refuses_one_of_another_config(tmp_path, experts,
+                                                                                        monkeypatch):
+    import dataclasses
+
+    from laser_lib import experiments
+    from laser_lib.laser import Laser
+
+    expert_dir = tmp_path / "experts" / "door-s0"
+    collect(experts["door"], "door", episodes=3, n_envs=2, progress=False, **SHORT).save(expert_dir / "expert.npz")
+    cfg = experiments.OfflineConfig(task="door", run_dir=str(tmp_path / "run"), experts_root=str(tmp_path / "experts"),
+                                    laser_epochs=2, laser_hidden=16, laser_batch_size=32)
+    first, history = experiments.fit_offline_laser(cfg)
+    weights = {k: v.clone() for k, v in first.state_dict().items()}
+
+    def no_fit(self, data):
+        raise AssertionError("fitted again")
+
+    with monkeypatch.context() as m:  # a resume: the run's laser.pt is read, not fitted again
+        m.setattr(Laser, "fit", no_fit)
+        again, history_again = experiments.fit_offline_laser(cfg)
+    assert all(torch.equal(weights[k], v) for k, v in again.state_dict().items())
+    pd.testing.assert_frame_equal(history, history_again)
+    cfg.laser_path.unlink()  # the reuse rests on this: a refit of the same config gives the same bits
+    refit, _ = experiments.fit_offline_laser(cfg)
+    assert all(torch.equal(weights[k], v) for k, v in refit.state_dict().items())
+
+    other = dataclasses.replace(cfg, laser_epochs=3)
+    with monkeypatch.context() as m:  # SAC checkpoints trained in the old space: refuse
+        m.setattr(experiments, "latest_checkpoint", lambda run_dir: run_dir / "checkpoints" / "step_1")
+        with pytest.raises(ValueError, match="another LASER config"):
+            experiments.fit_offline_laser(other)
+    refitted, _ = experiments.fit_offline_laser(other)  # no checkpoint yet: fitted anew
+    assert refitted.config.epochs == 3 and Laser.load(cfg.laser_path).config.epochs == 3
