@@ -298,16 +298,21 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
         lines += ["", "## Runs that failed", "", "| experiment | run | error |", "|---|---|---|"]
         lines += [f"| {exp} | {run} | {error} |" for exp, run, error in failed]
     if profile is not None:
-        missing = []
+        missing, left = [], 0
         for params_file in sorted((REPO / "params").glob("*.yaml")):
             sweep = load_sweep(params_file, profile, results)
-            todo = [run.run_id for run in unfinished(sweep)]
+            todo = unfinished(sweep)
             if todo:
-                missing.append(f"| {sweep.experiment} | {len(todo)} of {len(sweep.runs)} | {', '.join(todo)} |")
+                steps = sum(int(run.params.get("total_steps", 0)) for run in todo)  # qualitative: none
+                left += steps
+                missing.append(f"| {sweep.experiment} | {len(todo)} of {len(sweep.runs)} | "
+                               f"{f'{steps:,}' if steps else '-'} | {', '.join(r.run_id for r in todo)} |")
         if missing:
             lines += ["", f"## Runs of the `{profile}` profile not finished yet", "",
-                      "Not started, still training, or interrupted (they resume): the tables above lack their curves.",
-                      "", "| experiment | runs | not finished |", "|---|---|---|", *missing]
+                      "Not started, still training, or interrupted (they resume): the tables above lack their curves. "
+                      f"Their budgets add up to {left:,} env steps of training (a run still training has "
+                      "done part of its budget; its curve is not committed until it finishes).",
+                      "", "| experiment | runs | env steps (budgets) | not finished |", "|---|---|---|---|", *missing]
     return lines
 
 

@@ -47,7 +47,9 @@ profiles:
     # original-space side is the experts' study runs (params/experts.yaml: same SAC, same seeds,
     # 600k / 700k), which the analysis joins as variant 'original' instead of training them twice.
     # Cost at ~200 env steps/s (measured with the bitwise LeanUpdate path): door 2 x 3 x 200k +
-    # 7 x 3 x 100k = 3.3M (4.6 h), wipe 3 x (700k + 300k) + 2.1M = 5.1M (7.1 h).
+    # 7 x 3 x 100k = 3.3M (4.6 h), wipe 3 x (700k + 300k) + 2.1M = 5.1M (7.1 h). Plus one LASER
+    # fit per LASER run, 24 a task: 8.5 min each for CDVAE on Door's 250k rows (50 epochs, beside
+    # another training; door-CDVAE-s0), ~3.4 h a task; a resumed run reuses its fit.
     seeds: [0, 1, 2]
     variant: [CDVAE, osc, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]
     total_steps: 100000

@@ -300,8 +300,10 @@ def test_the_report_lists_the_profiles_runs_not_finished_from_the_records_alone(
     assert main(both, results=results, extra=("--only", "task=door")) == 0
     lines = "\n".join(runs_not_done(results, "smoke"))
     # the repository's params files, smoke profile: experts asks for door-s0 (done) and wipe-s0
-    assert "| experts | 1 of 2 | wipe-s0 |" in lines
-    assert "| offline | 4 of 4 | door-original-s0, door-CDVAE-s0, wipe-original-s0, wipe-CDVAE-s0 |" in lines
+    # with their budgets' env steps (smoke: 200 a run)
+    assert "| experts | 1 of 2 | 200 | wipe-s0 |" in lines
+    assert "| offline | 4 of 4 | 800 | door-original-s0, door-CDVAE-s0, wipe-original-s0, wipe-CDVAE-s0 |" in lines
+    assert "| qualitative | 1 of 1 | - | wipe-s0 |" in lines  # no training budget
     assert "not finished yet" not in "\n".join(runs_not_done(results))  # no profile: no plan
 
 
