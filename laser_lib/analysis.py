@@ -158,6 +158,24 @@ def curves_caption(curves: pd.DataFrame, what: str, zero_actions: bool = False) 
     return f"{what}: {evaluation_caption(curves)}; {body}{dashed}."
 
 
+def place_caption(fig, caption: str, top: float = 1.0, fontsize: float = 7.5) -> None:
+    """Lay ``fig`` out with ``caption`` under its axes: the text is wrapped to the figure's width
+    (the caption's own rendered character width), and the axes (``tight_layout``) end above it, so
+    no caption line covers an axis label however long the caption is. ``top``: the layout's upper
+    edge (figure fraction), below a suptitle that tight_layout does not see."""
+    import textwrap
+
+    probe = fig.text(0, 0, caption, fontsize=fontsize)
+    renderer = fig.canvas.get_renderer()
+    char_px = probe.get_window_extent(renderer).width / max(len(caption), 1)
+    probe.remove()
+    width_px = 0.88 * fig.get_figwidth() * fig.dpi  # text renders up to ~8% wider at savefig dpi
+    lines = textwrap.wrap(caption, max(20, int(width_px / char_px)))
+    height_in = (len(lines) * 1.25 * fontsize + 6) / 72  # line spacing 1.25, 6 pt of margin
+    fig.tight_layout(rect=(0, height_in / fig.get_figheight(), 1, top))
+    fig.text(0.01, 2 / 72 / fig.get_figheight(), "\n".join(lines), fontsize=fontsize, va="bottom")
+
+
 def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500,
                 caption: str | None = None, zero_actions: dict[str, float] | None = None):
     """Return curves, one panel per task: IQM over seeds with its 95% CI band per variant (a single
@@ -186,10 +204,9 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
     if caption is None:
         caption = curves_caption(curves, title or "return curves", zero_actions=bool(set(zero_actions or {}) & set(tasks)))
-    fig.text(0.01, 0.01, caption, fontsize=7.5, wrap=True, va="bottom")
+    place_caption(fig, caption)
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=120)
@@ -385,10 +402,8 @@ def plot_latent_usage(usage: pd.DataFrame, path: str | Path | None = None):
         ax_ret.plot(runs["beta_kl"], runs["final_return"], "o")
         ax_ret.set(title=f"{task}: SAC in that space", xlabel="beta_kl", ylabel="final return (one run)", xscale="log")
         ax_ret.grid(alpha=0.3)
-    fig.tight_layout(rect=(0, 0.6 / fig.get_figheight(), 1, 1))
-    fig.text(0.01, 0.01, "One CDVAE per task and KL weight (seed 0), fitted on the expert's data; left: mean over the "
-             "data of KL(N(mu, sigma) || N(0, 1)) per latent dim; right: SAC's last evaluation in that space.",
-             fontsize=7.5, wrap=True, va="bottom")
+    place_caption(fig, "One CDVAE per task and KL weight (seed 0), fitted on the expert's data; left: mean over the "
+                  "data of KL(N(mu, sigma) || N(0, 1)) per latent dim; right: SAC's last evaluation in that space.")
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=120)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from laser_lib.analysis import place_caption
 from laser_lib.envs import TASKS, make_env, robot_state
 
 
@@ -83,10 +84,6 @@ def plane_share(paths: np.ndarray) -> np.ndarray:
     return np.where(total > 0, (sq[:, 0] + sq[:, 1]) / np.maximum(total, 1e-300), np.nan)
 
 
-def _caption(fig, text: str) -> None:
-    fig.text(0.01, 0.01, text, fontsize=7.5, wrap=True, va="bottom")
-
-
 def plot_encoder_means(means: pd.DataFrame, path: str | Path | None = None):
     """Fig. 6: mean of each latent dim's encoder mu per expert rollout, one column of points per dim
     (the rollouts are separate episodes: points, no lines), legend outside the axes."""
@@ -102,8 +99,7 @@ def plot_encoder_means(means: pd.DataFrame, path: str | Path | None = None):
     ax.set(xticks=range(len(dims)), xticklabels=[f"dim {d}" for d in dims], ylabel="mean of encoder mu",
            title="Exp4a: latent dims over expert rollouts")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
-    _caption(fig, f"Each point: one expert rollout's mean of the encoder's mu in that latent dim "
+    place_caption(fig, f"Each point: one expert rollout's mean of the encoder's mu in that latent dim "
                   f"({means['rollout'].nunique()} rollouts, spread sideways within each dim). A dim whose "
                   "points sit at 0 is unused.")
     if path is not None:
@@ -135,9 +131,8 @@ def plot_traversals(paths: np.ndarray, table_z: float | None = None, path: str |
     fig.suptitle(title)
     fig.colorbar(ScalarMappable(norm=norm, cmap="viridis"), ax=ax, shrink=0.6, pad=0.1,
                  label="time (s)" if dt else "time (control step)")
-    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
-    _caption(fig, f"{len(paths)} traversals of {n_steps} steps each; the shaded plane is the table top"
-             if table_z is not None else f"{len(paths)} traversals of {n_steps} steps each")
+    caption = f"{len(paths)} traversals of {n_steps} steps each"
+    place_caption(fig, caption + ("; the shaded plane is the table top" if table_z is not None else ""), top=0.95)
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
@@ -158,8 +153,7 @@ def plot_plane_share(shares: dict[str, np.ndarray], path: str | Path | None = No
     ax.set(xticks=range(len(shares)), xticklabels=list(shares), ylim=(0, 1.05),
            ylabel="share of displacement in xy-plane", title="Exp4b: end-effector motion in the table plane")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
-    _caption(fig, "Bars: interquartile mean over traversals of the share of squared end-effector displacement "
+    place_caption(fig, "Bars: interquartile mean over traversals of the share of squared end-effector displacement "
                   "in the table's xy-plane; error bars: its 95% stratified-bootstrap CI. Isotropic motion gives 2/3.")
     if path is not None:
         fig.savefig(path, dpi=120)

@@ -300,3 +300,19 @@ def test_curve_captions_give_each_tasks_evaluation_episodes_and_the_seed_count()
     assert "one run per action space" in one_seed
     mixed = analysis.curves_caption(curves.iloc[:3], "offline")  # wipe has one seed, door two
     assert "1-2 seeds per action space" in mixed
+
+
+@pytest.mark.parametrize("words", [10, 60, 150])
+def test_a_caption_of_any_length_sits_under_the_axes_within_the_figure(words):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    curves = synthetic_curves()
+    fig = analysis.plot_curves(curves[curves["task"] == curves["task"].iloc[0]], title="t", reps=50,
+                               caption=" ".join(["caption"] * words))
+    fig.set_dpi(120)  # the dpi the figures are saved at
+    renderer = fig.canvas.get_renderer()
+    text = fig.texts[-1].get_window_extent(renderer)
+    axes_bottom = min(ax.get_tightbbox(renderer).y0 for ax in fig.axes)  # tick and axis labels included
+    assert text.y1 <= axes_bottom, "the caption covers the axes' labels"
+    assert text.x0 >= 0 and text.x1 <= fig.get_figwidth() * fig.dpi, "the caption runs off the figure"
