@@ -1,0 +1,82 @@
+#!/bin/bash
+# The study campaign (issue 19) as it runs on a 2-core machine: the sweeps of `make reproduce
+# PROFILE=study`, split by `--only` into two lanes that run side by side (two sweeps do 1.59x the
+# work of one: results/measurements/concurrency.md). `--only` keeps each run's identity, so a run
+# is the same run whichever command trains it (tests/test_sweep.py). Each session restarts it:
+# finished runs are skipped, interrupted ones resume from their last checkpoint.
+#
+#   tools/campaign.sh start      # both lanes in the background; logs in campaign-logs/
+#   tools/campaign.sh stop       # stop both lanes (their runs resume at the next start)
+#   tools/campaign.sh finished   # finished run folders git does not track yet (to commit)
+#   tools/campaign.sh report     # after committing them: REPORT.md, tables and figures rebuilt from
+#                                # a clean clone of HEAD (committed files only), copied back here
+#
+# The order is issue 19's: Door's claims first. Wipe's LASER runs wait for Wipe's expert choice:
+# lane B reruns `python -m laser_lib.experts` once Wipe's experts finish, and a sweep refuses a
+# LASER run while its task's choice is pending (or names another seed than its params file), so a
+# lane that reaches Wipe's LASER runs too early stops there with that message and nothing is run.
+set -u
+cd "$(dirname "$0")/.."
+export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1  # as the Makefile: SAC's learn holds 1 thread anyway
+LOGS=campaign-logs
+
+sweep() { .venv/bin/python -m laser_lib.sweep "$1" --profile study --results results "${@:2}"; }
+
+lane_a() {  # Door's offline, transfer and beta_kl runs, then Wipe's LASER runs and Exp4
+  sweep params/offline.yaml --only task=door
+  sweep params/transfer.yaml --only task=door_damped
+  sweep params/beta_kl.yaml --only task=door
+  sweep params/offline.yaml --only task=wipe
+  sweep params/transfer.yaml --only task=wipe_circles --only variant=CDVAE
+  sweep params/beta_kl.yaml --only task=wipe
+  sweep params/qualitative.yaml
+}
+
+lane_b() {  # Door's online runs, Wipe's experts and their choice, then Wipe's runs without LASER data
+  sweep params/online.yaml --only task=door
+  sweep params/experts.yaml --only task=wipe
+  .venv/bin/python -m laser_lib.experts --results results
+  sweep params/online.yaml --only task=wipe
+  sweep params/transfer.yaml --only task=wipe_circles --only variant=original
+}
+
+case "${1:-}" in
+  start)
+    mkdir -p "$LOGS"
+    for lane in a b; do
+      if pgrep -f "campaign.sh lane_$lane" >/dev/null; then echo "lane $lane is already running"; continue; fi
+      echo "=== start $(date -u +%FT%TZ) at $(git rev-parse --short HEAD)" >> "$LOGS/lane_$lane.log"
+      nohup "$0" "lane_$lane" >> "$LOGS/lane_$lane.log" 2>&1 &
+      echo "lane $lane: pid $!, log $LOGS/lane_$lane.log"
+    done ;;
+  lane_a) lane_a ;;
+  lane_b) lane_b ;;
+  stop)
+    # the lanes, their sweeps, and each sweep's kernel with its env workers (papermill starts a
+    # kernel in a process group of its own, so the group is stopped, not only the kernel)
+    sweeps=$(pgrep -f "laser_lib.sweep .*--profile study")
+    kernels=$(for s in $sweeps; do pgrep -P "$s" -f ipykernel_launcher; done)
+    pkill -TERM -f "campaign.sh lane_"
+    for s in $sweeps; do kill -TERM "$s"; done
+    for k in $kernels; do kill -TERM -- "-$k"; done
+    sleep 5
+    pgrep -af ipykernel_launcher && echo "kernels left (kill them: kill -- -PID)" || echo "stopped" ;;
+  finished)
+    for d in results/*/*/; do
+      d=${d%/}
+      grep -qs '"done"' "$d/status.json" || continue
+      git ls-files --error-unmatch "$d/curve.csv" >/dev/null 2>&1 || echo "$d"
+    done ;;
+  report)
+    # what `make figures` does, in a clone of HEAD, so nothing uncommitted enters the report
+    clean=$(mktemp -d)
+    git clone -q . "$clean"
+    (cd "$clean" && PYTHONPATH="$clean" "$OLDPWD/.venv/bin/python" -m papermill --no-progress-bar -k python3 \
+       notebooks/05_figures.ipynb results/05_figures.ipynb -p results "$clean/results" -p profile study \
+       --cwd results) || exit 1
+    changed=$(cd "$clean" && git status --short --untracked-files=all results | awk '{print $2}')
+    for f in $changed; do mkdir -p "$(dirname "$f")"; cp "$clean/$f" "$f"; echo "rebuilt $f"; done
+    rm -rf "$clean"
+    .venv/bin/python tools/readme_results.py ;;
+  *) sed -n '2,17p' "$0"; exit 2 ;;
+esac
