@@ -153,7 +153,11 @@ class RunConfig(NotebookConfig):
             raise ValueError(f"unknown vec_env {self.vec_env!r}; valid: workers, subproc, dummy")
 
     def artefacts(self) -> list[str]:
-        return ["curve.csv", "model_final.zip"]  # the analysis reads the curve; rollout clips the policy
+        # The analysis reads the curve. The final policy (model_final.zip, git-ignored like the
+        # checkpoints) is not required: a fresh clone of a committed run is done without it, instead
+        # of training hours again for a file only Exp4's rollout clips read; those clip runs' policies
+        # are committed (.gitignore) and run_qualitative checks them before any work.
+        return ["curve.csv"]
 
 
 @dataclass
@@ -411,6 +415,11 @@ def run_qualitative(cfg: QualitativeConfig) -> dict[str, Any]:
     from laser_lib import qualitative as q
     from laser_lib.data import TransitionDataset
 
+    missing = [str(Path(r) / "model_final.zip") for r in cfg.clip_runs if not (Path(r) / "model_final.zip").is_file()]
+    if missing:
+        raise FileNotFoundError(f"the rollout clips need these runs' final policies, which are not here: {missing} "
+                                "(git keeps a run's model_final.zip only where .gitignore lets it: the study's "
+                                "clip runs); rerun those runs or drop them from clip_runs")
     out = Path(cfg.run_dir)
     out.mkdir(parents=True, exist_ok=True)
     laser = Laser.load(cfg.laser_path)

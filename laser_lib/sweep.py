@@ -338,7 +338,7 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
         status = run_status(run_dir)
         running = run_dir / "running.json"
         if status is not None and status["status"] == "done":
-            ident, why = rr.done_identity(run_dir)
+            ident, why = rr.done_identity(run_dir, own_artefacts(run_dir))
             legacy = not (run_dir / rr.REQUEST).is_file()
             state = "done" if ident else "legacy" if legacy else "incomplete"
             status = status if ident or legacy else {**status, "error": why}
@@ -438,7 +438,7 @@ def check_dependencies(sweeps: list[Sweep]) -> None:
                 full = _abs(dep)
                 if full in made or full.is_file():
                     continue
-                ident, why = rr.done_identity(full)
+                ident, why = rr.done_identity(full, own_artefacts(full))
                 if ident is None:
                     problems.append(f"  {dep} (read by {sw.experiment}/{run.run_id}): {why}")
         made |= {run.run_dir for run in sw.runs}
@@ -477,12 +477,28 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
                          "for the choice; nothing was run:\n" + "\n".join(problems))
 
 
+def own_artefacts(run_dir: Path) -> list[str] | None:
+    """The artefacts a done run folder must hold: its notebook config's ``artefacts()``, the config
+    rebuilt from its request.json, as ``record_state`` checks a run of the current sweep; None (every
+    artefact its status recorded) for a record without a typed config or one that no longer builds."""
+    from laser_lib.experiments import NOTEBOOK_CONFIGS
+
+    request = rr.read_json(run_dir / rr.REQUEST) or {}
+    cls = NOTEBOOK_CONFIGS.get(Path(str(request.get("notebook", ""))).name)
+    if cls is None or not isinstance(request.get("config"), dict):
+        return None
+    try:
+        return cls.from_params(request["config"]).artefacts()
+    except (TypeError, ValueError):
+        return None
+
+
 def dependency_identity(dep: str) -> str:
     """A file's ``sha256:<checksum>``, or a done run folder's identity; raises when not done."""
     full = _abs(dep)
     if full.is_file():
         return "sha256:" + rr.sha256(full)
-    ident, why = rr.done_identity(full)
+    ident, why = rr.done_identity(full, own_artefacts(full))
     if ident is None:
         raise FileNotFoundError(f"{dep} is not done: {why}")
     return ident

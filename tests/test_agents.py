@@ -339,3 +339,13 @@ def test_a_resumed_laser_run_reuses_its_fitted_laser_and_refuses_one_of_another_
             experiments.fit_offline_laser(other)
     refitted, _ = experiments.fit_offline_laser(other)  # no checkpoint yet: fitted anew
     assert refitted.config.epochs == 3 and Laser.load(cfg.laser_path).config.epochs == 3
+
+
+def test_rollout_clips_of_runs_without_their_final_policy_are_refused_before_any_work(tmp_path):
+    from laser_lib import experiments
+
+    cfg = experiments.QualitativeConfig(run_dir=str(tmp_path / "qual"), laser_path=str(tmp_path / "none.pt"),
+                                        clip_runs=[str(tmp_path / "offline/door-CDVAE-s0")])
+    with pytest.raises(FileNotFoundError, match="door-CDVAE-s0/model_final.zip"):
+        experiments.run_qualitative(cfg)
+    assert not (tmp_path / "qual").exists()  # refused before anything was computed or written

@@ -85,3 +85,12 @@ def test_a_fresh_clone_rebuilds_what_git_lacks_and_skips_only_what_it_has(tmp_pa
     assert rerun.returncode == 0, rerun.stderr[-3000:]
     assert rerun.stderr.count("skipped") == 2 and "not started" not in rerun.stderr
     assert json.loads((run_dir / "status.json").read_text())["finished"] == again["finished"]
+
+    # The LASER run is committed too (curve, records, laser.pt; its final policy stays git-ignored):
+    # a third clone finds it done, not a run to train again for want of model_final.zip.
+    git(second, "add", "-A", "results/tiny")
+    git(second, "commit", "--quiet", "-m", "tiny LASER run")
+    assert "results/tiny/offline/door-CDVAE-s0/model_final.zip" not in git(second, "ls-files", "results/tiny").split()
+    third = clone(second, tmp_path / "third")
+    rows = {line.split()[1]: line.split()[2] for line in sweep(third, "status", "results/tiny").stdout.splitlines()[1:]}
+    assert rows["door-CDVAE-s0"] == "done" and rows["door-s0"] == "incomplete"  # the expert lacks its episodes

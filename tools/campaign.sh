@@ -23,6 +23,9 @@ LOGS=campaign-logs
 sweep() { .venv/bin/python -m laser_lib.sweep "$1" --profile study --results results "${@:2}"; }
 
 lane_a() {  # Door's offline, transfer and beta_kl runs, then Wipe's LASER runs and Exp4
+  # Door's chosen expert first: done here; on a new machine its git-ignored episodes (expert.npz,
+  # which Door's LASER runs read) are collected again from the committed policy (~17 min).
+  sweep params/experts.yaml --only task=door --only seed=0
   sweep params/offline.yaml --only task=door
   sweep params/transfer.yaml --only task=door_damped
   sweep params/beta_kl.yaml --only task=door
