@@ -9,7 +9,7 @@
 #   tools/campaign.sh stop       # stop both lanes (their runs resume at the next start)
 #   tools/campaign.sh finished   # finished run folders git does not track yet (to commit)
 #   tools/campaign.sh report     # after committing them: REPORT.md, tables and figures rebuilt from
-#                                # a clean clone of HEAD (committed files only), copied back here
+#                                # a clean clone of HEAD (committed files only), copied back, staged
 #
 # The order is issue 19's: Door's claims first. Wipe's LASER runs wait for Wipe's expert choice:
 # lane B reruns `python -m laser_lib.experts` once Wipe's experts finish, and a sweep refuses a
@@ -80,6 +80,8 @@ case "${1:-}" in
     changed=$(cd "$clean" && git status --short --untracked-files=all results | awk '{print $2}')
     for f in $changed; do mkdir -p "$(dirname "$f")"; cp "$clean/$f" "$f"; echo "rebuilt $f"; done
     rm -rf "$clean"
-    .venv/bin/python tools/readme_results.py ;;
+    .venv/bin/python tools/readme_results.py
+    # staged: exactly the rebuilt files and the README (not the folders of runs still training)
+    git add README.md $changed && echo "staged; commit them" ;;
   *) sed -n '2,17p' "$0"; exit 2 ;;
 esac
