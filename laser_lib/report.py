@@ -387,6 +387,31 @@ def _zero_actions(scale: pd.DataFrame) -> dict[str, float]:
     return dict(zip(zero["task"], zero["return_mean"].astype(float)))
 
 
+def evaluation_swing(curves: pd.DataFrame) -> pd.DataFrame:
+    """Per task: the median over runs of a run's mean |change of return| between consecutive
+    evaluations (``swing``) and the number of runs (``runs``). Descriptive only: no verdict reads it."""
+    per_run = (curves.sort_values("env_steps").groupby(["task", "run_id"])["return_mean"]
+               .apply(lambda r: r.diff().abs().mean()).dropna().rename("swing").reset_index())
+    return per_run.groupby("task")["swing"].agg(swing="median", runs="size").reset_index()
+
+
+def evaluation_swing_lines(results: Path) -> list[str]:
+    """The report's line on how far a run's return moves from one evaluation to the next, over the
+    finished runs of every experiment (none when there are none)."""
+    from laser_lib.analysis import load_curves
+
+    frames = [load_curves(results, d.name) for d in sorted(results.iterdir()) if (d / "summary.csv").is_file()]
+    frames = [f for f in frames if not f.empty]
+    if not frames:
+        return []
+    swing = evaluation_swing(pd.concat(frames, ignore_index=True))
+    return ["- evaluation swing (descriptive; no verdict uses it): a run's mean change of return between consecutive "
+            "evaluations, median over the finished runs: "
+            + ", ".join(f"{r.task} {r.swing:.3g} ({r.runs} runs)" for r in swing.itertuples())
+            + ". A 'final' claim compares one evaluation per seed: a difference below this is within a run's own "
+            "swing."]
+
+
 def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[str, float]) -> list[str]:
     """The tasks' yardsticks (``tools/task_scale.py``: zero, random and scripted policies), and
     which thresholds (the paper's; ``relative``: the expert-relative ones, by base task: a transfer
@@ -466,6 +491,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
              f"- relative threshold: {EXPERT_FRACTION:g} x the expert's final return per base task: "
              + ", ".join(f"{t} {EXPERT_FRACTION * r:.3g}" for t, r in sorted(expert_returns.items())),
              "- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state).",
+             *evaluation_swing_lines(results),
              "- chosen by us, not given in the paper: network sizes, learning rates, SAC settings, LASER epochs,",
              "  the online schedule, the latent box, and how the suite's tasks were carried over to robosuite 1.5",
              "  (`laser_lib/paper_tasks.py`); see `params/` and `laser_lib/`.",

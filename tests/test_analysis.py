@@ -316,3 +316,14 @@ def test_a_caption_of_any_length_sits_under_the_axes_within_the_figure(words):
     axes_bottom = min(ax.get_tightbbox(renderer).y0 for ax in fig.axes)  # tick and axis labels included
     assert text.y1 <= axes_bottom, "the caption covers the axes' labels"
     assert text.x0 >= 0 and text.x1 <= fig.get_figwidth() * fig.dpi, "the caption runs off the figure"
+
+
+def test_evaluation_swing_is_the_median_over_runs_of_the_mean_step_to_step_change():
+    curves = pd.DataFrame({"task": ["door"] * 9 + ["wipe"] * 3,
+                           "run_id": ["a"] * 3 + ["b"] * 3 + ["c"] * 3 + ["w"] * 3,
+                           "env_steps": [0, 10, 20] * 4,
+                           "return_mean": [0, 10, 0, 5, 5, 5, 100, 0, 100, 1, 2, 4]})
+    swing = report.evaluation_swing(curves.sample(frac=1, random_state=0)).set_index("task")  # order-free
+    # door: run a moves 10 a step, b 0, c 100: median 10; wipe: (1 + 2) / 2
+    assert swing.loc["door", "swing"] == 10 and swing.loc["door", "runs"] == 3
+    assert swing.loc["wipe", "swing"] == 1.5 and swing.loc["wipe", "runs"] == 1
