@@ -452,7 +452,8 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
     """Before any run: a LASER fitted on a base task's expert data uses the expert seed that
     ``<experts_root>/choice.csv`` chose for that task (``python -m laser_lib.experts``), when that
     choice exists; a params file still naming another seed is refused, naming the value to set, and
-    so is a task whose choice is still waiting for seeds to finish."""
+    so is a task whose choice is still waiting for seeds to finish. Exp4's ``expert_dir`` (the expert
+    it rolls out, ``<experts_root>/<task>-s<seed>``) is held to the same choice."""
     from laser_lib.experiments import base_task
     from laser_lib.experts import task_choice
 
@@ -460,7 +461,13 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
     for sw in sweeps:
         for run in sw.runs:
             cfg = run.config
-            if "expert_seed" not in cfg or cfg.get("variant") in ("original", "osc") or cfg.get("laser_from"):
+            if "expert_dir" in cfg:  # Exp4 rolls out the expert whose data its LASER was fitted on
+                expert = Path(cfg["expert_dir"])
+                task, _, seed = expert.name.rpartition("-s")
+                if not seed.isdigit():
+                    continue  # not an experts run folder (<task>-s<seed>): nothing to compare
+                cfg = {"task": task, "experts_root": str(expert.parent), "expert_seed": int(seed)}
+            elif "expert_seed" not in cfg or cfg.get("variant") in ("original", "osc") or cfg.get("laser_from"):
                 continue  # no expert data read (original / OSC space, or a LASER reused from another run)
             task = base_task(cfg["task"])
             chosen, pending = task_choice(_abs(cfg["experts_root"]), task)
@@ -469,12 +476,15 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
                                 f"{task} yet (seeds {pending} not finished; rerun `python -m laser_lib.experts` "
                                 "once they have)")
             elif chosen is not None and chosen != cfg["expert_seed"]:
-                problems.append(f"  {sw.experiment}/{run.run_id}: expert_seed {cfg['expert_seed']}, but "
+                what = f"expert_dir {run.config['expert_dir']}" if "expert_dir" in run.config else \
+                    f"expert_seed {cfg['expert_seed']}"
+                problems.append(f"  {sw.experiment}/{run.run_id}: {what}, but "
                                 f"{cfg['experts_root']}/choice.csv chose seed {chosen} for {task}")
     if problems:
-        raise ValueError("LASER runs would be fitted on another expert than the chosen one, or before one is "
-                         "chosen; set expert_seed (an override matching the task) in their params file, or wait "
-                         "for the choice; nothing was run:\n" + "\n".join(problems))
+        raise ValueError("LASER runs would be fitted on (or Exp4 would roll out) another expert than the chosen "
+                         "one, or before one is chosen; set expert_seed (an override matching the task) or "
+                         "expert_dir in their params file, or wait for the choice; nothing was run:\n"
+                         + "\n".join(problems))
 
 
 def own_artefacts(run_dir: Path) -> list[str] | None:

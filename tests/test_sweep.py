@@ -339,3 +339,19 @@ def test_a_laser_run_whose_task_still_waits_for_its_expert_choice_is_refused(tmp
     (results / "experts/choice.csv").write_text(
         "task,seed,fresh_return_mean,expert,seeds_pending\ndoor,0,10.0,True,\n")
     sweep.check_expert_choice([sweep.load_sweep(offline, "smoke", results)])  # chosen: goes
+
+
+def test_exp4_on_another_expert_than_the_chosen_one_or_before_the_choice_is_refused(tmp_path):
+    results = tmp_path / "results"
+    (results / "experts").mkdir(parents=True)
+    qualitative = sweep.load_sweep(REPO / "params/qualitative.yaml", "smoke", results)  # expert_dir: wipe-s0
+    (results / "experts/choice.csv").write_text("task,seed,fresh_return_mean,expert\nwipe,0,5.0,False\n"
+                                                "wipe,1,6.0,True\n")
+    with pytest.raises(ValueError, match=r"qualitative/wipe-s0: expert_dir .*wipe-s0, but .*chose seed 1 for wipe"):
+        sweep.check_expert_choice([qualitative])
+    (results / "experts/choice.csv").write_text("task,seed,fresh_return_mean,expert,seeds_pending\n"
+                                                "wipe,0,5.0,False,\"1, 2\"\n")
+    with pytest.raises(ValueError, match=r"qualitative/wipe-s0: .*no expert for wipe yet"):
+        sweep.check_expert_choice([qualitative])
+    (results / "experts/choice.csv").write_text("task,seed,fresh_return_mean,expert\nwipe,0,5.0,True\n")
+    sweep.check_expert_choice([qualitative])  # the chosen seed passes
