@@ -307,17 +307,27 @@ def checkpoint_warnings(run: Run) -> list[str]:
     return out
 
 
-def _pid_alive(pid: int) -> bool:
-    """Whether process ``pid`` runs on this host (a killed, not yet reaped zombie does not)."""
+def _pid_alive(pid: int, started: str | None = None) -> bool:
+    """Whether process ``pid`` runs on this host (a killed, not yet reaped zombie does not) and, given
+    ``started`` (running.json's local ``%Y-%m-%dT%H:%M:%S``), began by then: after a reboot or a new
+    session the number may belong to another process (seen: a kernel worker thread)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    try:  # Linux: the state letter follows the parenthesised command name
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
+    try:  # Linux: the state letter follows the parenthesised command name; field 22 the start time
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        if fields[0] == "Z":
+            return False
+        if started is None:
+            return True
+        boot = next(float(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
+                    if line.startswith("btime"))
+        began = boot + int(fields[19]) / os.sysconf("SC_CLK_TCK")
+        return began <= time.mktime(time.strptime(started, "%Y-%m-%dT%H:%M:%S")) + 5  # 5 s: rounding, clock
+    except (OSError, IndexError, ValueError, StopIteration):
         return True
 
 
@@ -346,7 +356,7 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
             state = status["status"]
         elif running.is_file():
             info = json.loads(running.read_text())
-            alive = info.get("host") == platform.node() and _pid_alive(int(info["pid"]))
+            alive = info.get("host") == platform.node() and _pid_alive(int(info["pid"]), info.get("started"))
             state = "running" if alive else "interrupted"
         else:
             state = "pending"

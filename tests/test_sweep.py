@@ -4,6 +4,7 @@ writes each run's artefacts (milliseconds a run), and papermill itself where a n
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -355,3 +356,12 @@ def test_exp4_on_another_expert_than_the_chosen_one_or_before_the_choice_is_refu
         sweep.check_expert_choice([qualitative])
     (results / "experts/choice.csv").write_text("task,seed,fresh_return_mean,expert\nwipe,0,5.0,True\n")
     sweep.check_expert_choice([qualitative])  # the chosen seed passes
+
+
+def test_a_recorded_pid_that_another_process_took_over_reads_as_not_alive():
+    import time
+
+    now = time.strftime("%Y-%m-%dT%H:%M:%S")
+    assert sweep._pid_alive(os.getpid(), now)  # this process began before now: it is the run's
+    assert not sweep._pid_alive(os.getpid(), "2000-01-01T00:00:00")  # began after the run started: not it
+    assert sweep._pid_alive(os.getpid())  # no start time recorded: the pid alone
