@@ -45,6 +45,7 @@ lane_b() {  # Door's online runs, Wipe's experts and their choice, then Wipe's r
 
 case "${1:-}" in
   start)
+    make --no-print-directory venv >/dev/null || exit 1  # a new machine: .venv from environment.txt first
     mkdir -p "$LOGS"
     for lane in a b; do
       if pgrep -f "campaign.sh lane_$lane" >/dev/null; then echo "lane $lane is already running"; continue; fi
