@@ -365,3 +365,26 @@ def test_a_recorded_pid_that_another_process_took_over_reads_as_not_alive():
     assert sweep._pid_alive(os.getpid(), now)  # this process began before now: it is the run's
     assert not sweep._pid_alive(os.getpid(), "2000-01-01T00:00:00")  # began after the run started: not it
     assert sweep._pid_alive(os.getpid())  # no start time recorded: the pid alone
+
+
+def test_the_campaign_lanes_cover_every_run_of_the_study_profile_once():
+    """tools/campaign.sh splits `make reproduce PROFILE=study` by --only: together its lanes run
+    every study run of every params file (the Makefile's experiments) once, except Door's experts of
+    seeds 1 and 2: finished and committed, not chosen, so no run reads their (git-ignored) episodes,
+    which a new machine would otherwise collect again for nothing."""
+    import re
+
+    script = (REPO / "tools/campaign.sh").read_text()
+    calls = re.findall(r"^\s*sweep (params/\S+\.yaml)((?: --only \S+)*)\s*$", script, flags=re.M)
+    assert calls, "no sweep lines found in tools/campaign.sh"
+    covered: dict[str, list[str]] = {}
+    for params, only in calls:
+        sw = sweep.only(sweep.load_sweep(REPO / params, "study", "results"), only.split()[1::2])
+        covered.setdefault(sw.experiment, []).extend(run.run_id for run in sw.runs)
+    makefile = (REPO / "Makefile").read_text()
+    experiments = re.search(r"^EXPERIMENTS := (.+)$", makefile, flags=re.M).group(1).split()
+    for experiment in experiments:
+        runs = [run.run_id for run in sweep.load_sweep(REPO / f"params/{experiment}.yaml", "study", "results").runs]
+        if experiment == "experts":
+            runs = [r for r in runs if r not in ("door-s1", "door-s2")]
+        assert sorted(covered.get(experiment, [])) == sorted(runs), experiment

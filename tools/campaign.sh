@@ -24,7 +24,8 @@ sweep() { .venv/bin/python -m laser_lib.sweep "$1" --profile study --results res
 
 lane_a() {  # Door's offline, transfer and beta_kl runs, then Wipe's LASER runs and Exp4
   # Door's chosen expert first: done here; on a new machine its git-ignored episodes (expert.npz,
-  # which Door's LASER runs read) are collected again from the committed policy (~17 min).
+  # which Door's LASER runs read) are collected again from the committed policy (~17 min). Seeds 1
+  # and 2 are finished and not chosen: no run reads their episodes (tests/test_sweep.py).
   sweep params/experts.yaml --only task=door --only seed=0
   sweep params/offline.yaml --only task=door
   sweep params/transfer.yaml --only task=door_damped
