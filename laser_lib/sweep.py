@@ -37,12 +37,18 @@ fresh clone lacks the git-ignored ones, so their runs are rebuilt). A folder tha
 parameters is refused before any run starts, naming what differs; ``--replace`` moves it to
 ``<results>/.replaced/`` and reruns. A failed run does not stop the others; the exit status is
 non-zero when any run failed. Long runs resume from their own checkpoints (``resume=True``).
+
+Sweeps may run side by side with overlapping runs (the study's campaign runs several): a run is
+executed only by the process that holds its folder's ``run.lock`` (``flock``, released when that
+process ends, however it ends); another sweep that reaches it meanwhile leaves it alone and says
+so (exit status non-zero: not every run it was asked for is done).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import fcntl
 import itertools
 import json
 import os
@@ -63,6 +69,7 @@ from laser_lib import runrecord as rr
 
 REPO = Path(__file__).resolve().parents[1]
 RESERVED = {"seeds", "overrides"}
+LOCK = "run.lock"  # in each run folder: held by the process executing the run (``hold``)
 PACKAGES = ("laser_lib", "torch", "robosuite", "mujoco", "stable_baselines3", "gymnasium", "numpy",
             "pandas", "papermill", "rliable")
 
@@ -259,11 +266,36 @@ def error_line(err: BaseException) -> str:
     return " ".join(f"{name}: {message}".split())[:2000]
 
 
+def hold(run_dir: Path):
+    """``run_dir/run.lock`` opened and exclusively locked (the run is this process's while the file
+    stays open), or None when another process holds it. flock, not a pid file: the lock goes with
+    its process, so a killed sweep leaves nothing stale behind."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    lock = open(run_dir / LOCK, "a")  # noqa: SIM115 - held open for the run's whole execution
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.close()
+        return None
+    return lock
+
+
 def execute_run(run: Run) -> dict[str, Any]:
-    """Execute one run's notebook; never raises: the status says done or failed (with traceback)."""
+    """Execute one run's notebook; never raises: the status says done or failed (with traceback),
+    or held when another process is executing the run (its folder is left as it is)."""
+    lock = hold(run.run_dir)
+    if lock is None:
+        info = rr.read_json(run.run_dir / "running.json") if (run.run_dir / "running.json").is_file() else {}
+        return {"status": "held", "run_id": run.run_id,
+                "error": f"HeldRun: another process (pid {info.get('pid', '?')}) is executing it; not run here"}
+    with lock:
+        return _execute_held(run)
+
+
+def _execute_held(run: Run) -> dict[str, Any]:
+    """execute_run's work, once the run's lock is held."""
     import papermill as pm
 
-    run.run_dir.mkdir(parents=True, exist_ok=True)
     (run.run_dir / rr.STATUS).unlink(missing_ok=True)
     _write_json_atomic(run.run_dir / "params.json", run.params)
     _write_json_atomic(run.run_dir / rr.REQUEST, {"identity": run.identity, **run.request()})
@@ -569,6 +601,8 @@ def _report(sweep: Sweep, status: dict[str, Any], say) -> None:
     """One console line per finished run: done, or failed with the error."""
     if status.get("status") == "done":
         say(f"[{sweep.experiment}] {status['run_id']}: done in {status.get('wall_s', 0):.0f} s")
+    elif status.get("status") == "held":
+        say(f"[{sweep.experiment}] {status['run_id']}: {status['error']}")
     else:
         say(f"[{sweep.experiment}] {status['run_id']}: FAILED after {status.get('wall_s', 0):.0f} s: "
             f"{status.get('error', '')[:500]}")
@@ -674,9 +708,11 @@ def main(argv: list[str] | None = None) -> int:
         statuses = run_sweep(sweep, jobs=args.jobs, executor=args.executor, address=args.address,
                              replace=args.replace)
         failures += [s for s in statuses if s.get("status") != "done"]
+    held = [f for f in failures if f.get("status") == "held"]
     for f in failures:
-        print(f"FAILED {f['run_id']}: {f.get('error', '')[:300]}", file=sys.stderr)
-    print(f"{sum(len(s.runs) for s in sweeps) - len(failures)} runs done, {len(failures)} failed")
+        print(f"{'HELD' if f in held else 'FAILED'} {f['run_id']}: {f.get('error', '')[:300]}", file=sys.stderr)
+    print(f"{sum(len(s.runs) for s in sweeps) - len(failures)} runs done, {len(failures) - len(held)} failed"
+          + (f", {len(held)} held by another process" if held else ""))
     return 1 if failures else 0
 
 

@@ -358,6 +358,31 @@ def test_exp4_on_another_expert_than_the_chosen_one_or_before_the_choice_is_refu
     sweep.check_expert_choice([qualitative])  # the chosen seed passes
 
 
+def test_a_run_another_process_is_executing_is_left_alone_until_that_process_ends(tmp_path, fake_papermill,
+                                                                                   capsys):
+    """Two sweeps over one run (the campaign's lanes overlap): the second leaves the first's run
+    folder untouched and says so; once the first is killed (SIGKILL: no clean-up), the run is free."""
+    experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
+    run_dir = results / "experts/door-s0"
+    run_dir.mkdir(parents=True)
+    holder = subprocess.Popen(  # another sweep in the middle of the run: lock held, running.json written
+        [sys.executable, "-c", "import fcntl, json, os, sys, time; d = sys.argv[1]; "
+         "lock = open(d + '/run.lock', 'a'); fcntl.flock(lock, fcntl.LOCK_EX); "
+         "json.dump({'pid': os.getpid()}, open(d + '/running.json', 'w')); print('held', flush=True); time.sleep(120)",
+         str(run_dir)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        before = snapshot(results)
+        assert main(experts, results=results) == 1
+        assert fake_papermill == [] and snapshot(results) == before
+        err = capsys.readouterr().err
+        assert f"HELD door-s0: HeldRun: another process (pid {holder.pid}) is executing it" in err
+    finally:
+        holder.kill()
+        holder.wait()
+    assert main(experts, results=results) == 0 and fake_papermill == ["door-s0"]
+
+
 def test_a_recorded_pid_that_another_process_took_over_reads_as_not_alive():
     import time
 

@@ -73,12 +73,14 @@ case "${1:-}" in
       git ls-files --error-unmatch "$d/curve.csv" >/dev/null 2>&1 || echo "$d"
     done ;;
   report)
-    # what `make figures` does, in a clone of HEAD, so nothing uncommitted enters the report
+    # in a clone of HEAD, so nothing uncommitted enters the report
     clean=$(mktemp -d)
     git clone -q . "$clean"
-    (cd "$clean" && PYTHONPATH="$clean" "$OLDPWD/.venv/bin/python" -m papermill --no-progress-bar -k python3 \
-       notebooks/05_figures.ipynb results/05_figures.ipynb -p results "$clean/results" -p profile study \
-       --cwd results) || exit 1
+    # `make figures` itself, run with this tree's .venv (-o: a clone's files are newer than its stamp,
+    # which must not trigger a reinstall) and the clone's laser_lib (PYTHONPATH: .venv's editable
+    # install points at this tree)
+    venv="$PWD/.venv"
+    (cd "$clean" && PYTHONPATH="$clean" make --no-print-directory -o "$venv/.installed" figures VENV="$venv") || exit 1
     changed=$(cd "$clean" && git status --short --untracked-files=all results | awk '{print $2}')
     for f in $changed; do mkdir -p "$(dirname "$f")"; cp "$clean/$f" "$f"; echo "rebuilt $f"; done
     rm -rf "$clean"
