@@ -392,16 +392,18 @@ def test_a_recorded_pid_that_another_process_took_over_reads_as_not_alive():
     assert sweep._pid_alive(os.getpid())  # no start time recorded: the pid alone
 
 
-def test_the_campaign_lanes_cover_every_run_of_the_study_profile_once():
+def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
     """tools/campaign.sh splits `make reproduce PROFILE=study` by --only: together its lanes run
-    every study run of every params file (the Makefile's experiments) once, except Door's experts of
+    every study run of every params file (the Makefile's experiments), except Door's experts of
     seeds 1 and 2: finished and committed, not chosen, so no run reads their (git-ignored) episodes,
-    which a new machine would otherwise collect again for nothing."""
+    which a new machine would otherwise collect again for nothing. Both lanes end with the same
+    sweeps (run.lock shares their runs out), so a run may be named twice, and nothing else."""
     import re
 
     script = (REPO / "tools/campaign.sh").read_text()
-    calls = re.findall(r"^\s*sweep (params/\S+\.yaml)((?: --only \S+)*)\s*$", script, flags=re.M)
+    calls = re.findall(r"^\s*sweep (params/\S+\.yaml)((?: --only \S+)*)\s*(?:#.*)?$", script, flags=re.M)
     assert calls, "no sweep lines found in tools/campaign.sh"
+    assert len(calls) == len(re.findall(r"^\s*sweep ", script, flags=re.M)), "a sweep line the test cannot read"
     covered: dict[str, list[str]] = {}
     for params, only in calls:
         sw = sweep.only(sweep.load_sweep(REPO / params, "study", "results"), only.split()[1::2])
@@ -412,4 +414,4 @@ def test_the_campaign_lanes_cover_every_run_of_the_study_profile_once():
         runs = [run.run_id for run in sweep.load_sweep(REPO / f"params/{experiment}.yaml", "study", "results").runs]
         if experiment == "experts":
             runs = [r for r in runs if r not in ("door-s1", "door-s2")]
-        assert sorted(covered.get(experiment, [])) == sorted(runs), experiment
+        assert sorted(set(covered.get(experiment, []))) == sorted(runs), experiment

@@ -11,10 +11,16 @@
 #   tools/campaign.sh report     # after committing them: REPORT.md, tables and figures rebuilt from
 #                                # a clean clone of HEAD (committed files only), copied back, staged
 #
-# The order is issue 19's: Door's claims first. Wipe's LASER runs wait for Wipe's expert choice:
-# lane B reruns `python -m laser_lib.experts` once Wipe's experts finish, and a sweep refuses a
-# LASER run while its task's choice is pending (or names another seed than its params file), so a
-# lane that reaches Wipe's LASER runs too early stops there with that message and nothing is run.
+# The order is issue 19's: Door's claims first. Each lane has Door's runs of its own, then both
+# run the same rest, Wipe's: a run one lane is executing, the other leaves alone (laser_lib.sweep:
+# run.lock) and moves on, so whichever lane is free takes the next run. Wipe's LASER runs wait
+# for Wipe's expert choice: lane B reruns `python -m laser_lib.experts` once Wipe's experts
+# finish, and a sweep refuses a LASER run while its task's choice is pending (or names another
+# seed than its params file), so a lane that reaches them too early skips that sweep with that
+# message and nothing of it is run (a later start picks it up).
+#
+# A lane runs a copy of this script (campaign-logs/lane_<x>.sh): bash reads a script as it goes,
+# so editing or checking out this file must not change what a running lane executes next.
 set -u
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1  # as the Makefile: SAC's learn holds 1 thread anyway
@@ -22,26 +28,34 @@ LOGS=campaign-logs
 
 sweep() { .venv/bin/python -m laser_lib.sweep "$1" --profile study --results results "${@:2}"; }
 
-lane_a() {  # Door's offline, transfer and beta_kl runs, then Wipe's LASER runs and Exp4
+lane_a() {  # Door's offline runs and beta_kl Door, then the rest
   # Door's chosen expert first: done here; on a new machine its git-ignored episodes (expert.npz,
   # which Door's LASER runs read) are collected again from the committed policy (~17 min). Seeds 1
   # and 2 are finished and not chosen: no run reads their episodes (tests/test_sweep.py).
   sweep params/experts.yaml --only task=door --only seed=0
   sweep params/offline.yaml --only task=door
-  sweep params/transfer.yaml --only task=door_damped
   sweep params/beta_kl.yaml --only task=door
-  sweep params/offline.yaml --only task=wipe
-  sweep params/transfer.yaml --only task=wipe_circles --only variant=CDVAE
-  sweep params/beta_kl.yaml --only task=wipe
-  sweep params/qualitative.yaml
+  rest
 }
 
-lane_b() {  # Door's online runs, Wipe's experts and their choice, then Wipe's runs without LASER data
+lane_b() {  # Door's online runs, Wipe's experts and their choice, Door's transfer, then the rest
   sweep params/online.yaml --only task=door
   sweep params/experts.yaml --only task=wipe
   .venv/bin/python -m laser_lib.experts --results results
+  sweep params/transfer.yaml --only task=door_damped
+  rest
+}
+
+rest() {  # Wipe's runs, claims before ablations, then Exp4 (its clips need both transfer tasks' CDVAE)
+  sweep params/offline.yaml --only task=wipe --only variant=CDVAE
+  sweep params/offline.yaml --only task=wipe --only variant=osc
   sweep params/online.yaml --only task=wipe
   sweep params/transfer.yaml --only task=wipe_circles --only variant=original
+  sweep params/transfer.yaml --only task=wipe_circles --only variant=CDVAE  # reads offline/wipe-CDVAE-s*
+  sweep params/beta_kl.yaml --only task=wipe
+  sweep params/offline.yaml --only task=wipe  # the ablations
+  sweep params/transfer.yaml --only task=door_damped  # lane A: what lane B has not finished of it
+  sweep params/qualitative.yaml
 }
 
 case "${1:-}" in
@@ -49,9 +63,10 @@ case "${1:-}" in
     make --no-print-directory venv >/dev/null || exit 1  # a new machine: .venv from environment.txt first
     mkdir -p "$LOGS"
     for lane in a b; do
-      if pgrep -f "campaign.sh lane_$lane" >/dev/null; then echo "lane $lane is already running"; continue; fi
+      if pgrep -f "lane_$lane.sh lane_$lane" >/dev/null; then echo "lane $lane is already running"; continue; fi
+      cp "$0" "$LOGS/.lane_$lane.sh" && mv "$LOGS/.lane_$lane.sh" "$LOGS/lane_$lane.sh"  # a new file: see above
       echo "=== start $(date -u +%FT%TZ) at $(git rev-parse --short HEAD)" >> "$LOGS/lane_$lane.log"
-      nohup "$0" "lane_$lane" >> "$LOGS/lane_$lane.log" 2>&1 &
+      nohup bash "$LOGS/lane_$lane.sh" "lane_$lane" >> "$LOGS/lane_$lane.log" 2>&1 &
       echo "lane $lane: pid $!, log $LOGS/lane_$lane.log"
     done ;;
   lane_a) lane_a ;;
@@ -61,7 +76,7 @@ case "${1:-}" in
     # kernel in a process group of its own, so the group is stopped, not only the kernel)
     sweeps=$(pgrep -f "laser_lib.sweep .*--profile study")
     kernels=$(for s in $sweeps; do pgrep -P "$s" -f ipykernel_launcher; done)
-    pkill -TERM -f "campaign.sh lane_"
+    pkill -TERM -f "campaign.sh lane_[ab]|lane_[ab].sh lane_[ab]"
     for s in $sweeps; do kill -TERM "$s"; done
     for k in $kernels; do kill -TERM -- "-$k"; done
     sleep 5
@@ -87,5 +102,5 @@ case "${1:-}" in
     .venv/bin/python tools/readme_results.py
     # staged: exactly the rebuilt files and the README (not the folders of runs still training)
     git add README.md $changed && echo "staged; commit them" ;;
-  *) sed -n '2,17p' "$0"; exit 2 ;;
+  *) sed -n '2,12p' "$0"; exit 2 ;;
 esac
