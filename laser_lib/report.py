@@ -217,6 +217,10 @@ def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None,
         verdict, reason = _compare(laser, base, higher_is_better=False)
     else:
         verdict, reason = _compare(laser, base, higher_is_better=True)
+        if claim.kind != "zero_shot" and zero_return is not None and max(laser["iqm"], base["iqm"]) < zero_return:
+            # context, not a rule: the verdict stands; a reader should know neither side beats doing nothing
+            reason += (f"; both IQMs are below the return of zero actions ({zero_return:.4g}): neither "
+                       "space's policy does better than doing nothing (descriptive; the verdict is unchanged)")
         if claim.kind == "zero_shot" and paper_threshold is not None and zero_return is not None \
                 and zero_return >= paper_threshold:
             return (stat, ours, theirs, "not measurable on this task",

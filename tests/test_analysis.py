@@ -268,6 +268,10 @@ def test_a_verdict_needs_two_finished_seeds_a_side():
     assert "(1 seed)" in ours and "1 seed of LASER and 1 seed of the baseline" in reason
     summary["seeds"] = 2
     assert report.judge(claim, summary, 300.0)[3] == "reproduced"  # two a side: the CIs decide
+    # where zero actions score more than both sides, the reason says so; the verdict is the CIs' still
+    _, _, _, verdict, reason = report.judge(claim, summary, 300.0, zero_return=90.0)
+    assert verdict == "reproduced" and "below the return of zero actions (90)" in reason
+    assert "zero actions" not in report.judge(claim, summary, 300.0, zero_return=80.0)[4]  # online's 82.5 beats it
 
 
 def test_the_ablations_table_compares_every_laser_variant_where_all_trained(tmp_path):
