@@ -91,7 +91,10 @@ CLAIMS = [
           "online LASER converges faster than the original space"),
     Claim("Exp3 online Wipe", "online", "wipe", "online", "original", "final",
           "online LASER converges faster than the original space"),
-    Claim("LASER vs OSC, Door", "offline", "door", "CDVAE", "osc", "final", "not compared in the paper"),
+    # OSC's joint torques are bounded by the Panda's actuator limits (80/12 Nm, robosuite's OSC_POSE), the
+    # torque spaces' by the suite's +-1 Nm, which cannot open the door (README): said beside the claim
+    Claim("LASER vs OSC, Door", "offline", "door", "CDVAE", "osc", "final",
+          "not compared in the paper; OSC's torques reach the Panda's limits (80/12 Nm), the torque spaces' +-1 Nm"),
     Claim("LASER vs OSC, Wipe", "offline", "wipe", "CDVAE", "osc", "final", "not compared in the paper"),
 ]
 
