@@ -415,3 +415,28 @@ def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
         if experiment == "experts":
             runs = [r for r in runs if r not in ("door-s1", "door-s2")]
         assert sorted(set(covered.get(experiment, []))) == sorted(runs), experiment
+
+
+def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_path):
+    """`tools/campaign.sh prune` (run by `start`): a done run whose files are committed loses its
+    checkpoints; a done run not committed yet, and a run still training, keep theirs."""
+    (tmp_path / "tools").mkdir()
+    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    runs = {"done-committed": '{"status": "done"}', "done-uncommitted": '{"status": "done"}', "training": None}
+    for name, status in runs.items():
+        run = tmp_path / "results/offline" / name
+        (run / "checkpoints/step_0000000100").mkdir(parents=True)
+        (run / "checkpoints/step_0000000100/model.zip").write_text("weights")
+        (run / "curve.csv").write_text("env_steps\n0\n")
+        if status:
+            (run / "status.json").write_text(status)
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(tmp_path)]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "results/offline/done-committed/curve.csv", "results/offline/done-committed/status.json"],
+                   check=True)
+    subprocess.run([*git, "commit", "-qm", "run"], check=True)
+    out = subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "prune"], capture_output=True, text=True,
+                         check=True).stdout
+    assert "pruned results/offline/done-committed/checkpoints" in out
+    assert [name for name in runs if (tmp_path / "results/offline" / name / "checkpoints").is_dir()] == \
+        ["done-uncommitted", "training"]

@@ -10,6 +10,8 @@
 #   tools/campaign.sh finished   # finished run folders git does not track yet (to commit)
 #   tools/campaign.sh report     # after committing them: REPORT.md, tables and figures rebuilt from
 #                                # a clean clone of HEAD (committed files only), copied back, staged
+#   tools/campaign.sh prune      # delete the SAC checkpoints of done runs whose files are committed
+#                                # (0.6-1.2 GB a run; `start` prunes first: ~90 runs would fill the disk)
 #
 # The order is issue 19's: Door's claims first. Each lane has Door's runs of its own, then both
 # run the same rest, Wipe's: a run one lane is executing, the other leaves alone (laser_lib.sweep:
@@ -61,6 +63,7 @@ rest() {  # Wipe's runs, claims before ablations, then Exp4 (its clips need both
 case "${1:-}" in
   start)
     make --no-print-directory venv >/dev/null || exit 1  # a new machine: .venv from environment.txt first
+    "$0" prune
     mkdir -p "$LOGS"
     for lane in a b; do
       if pgrep -f "lane_$lane.sh lane_$lane" >/dev/null; then echo "lane $lane is already running"; continue; fi
@@ -87,6 +90,18 @@ case "${1:-}" in
       grep -qs '"done"' "$d/status.json" || continue
       git ls-files --error-unmatch "$d/curve.csv" >/dev/null 2>&1 || echo "$d"
     done ;;
+  prune)
+    # A done run's checkpoints serve nothing (a run resumes from them only until it is done), and
+    # once its small files are committed nothing of it is lost with them.
+    freed=0
+    for d in results/*/*/; do
+      d=${d%/}
+      [ -d "$d/checkpoints" ] && grep -qs '"done"' "$d/status.json" || continue
+      git ls-files --error-unmatch "$d/curve.csv" "$d/status.json" >/dev/null 2>&1 || continue
+      kb=$(du -sk "$d/checkpoints" | cut -f1); rm -rf "$d/checkpoints"; freed=$((freed + kb))
+      echo "pruned $d/checkpoints ($((kb / 1024)) MB)"
+    done
+    echo "freed $((freed / 1024)) MB" ;;
   report)
     # in a clone of HEAD, so nothing uncommitted enters the report
     clean=$(mktemp -d)
@@ -102,5 +117,5 @@ case "${1:-}" in
     .venv/bin/python tools/readme_results.py
     # staged: exactly the rebuilt files and the README (not the folders of runs still training)
     git add README.md $changed && echo "staged; commit them" ;;
-  *) sed -n '2,12p' "$0"; exit 2 ;;
+  *) sed -n '2,14p' "$0"; exit 2 ;;
 esac
