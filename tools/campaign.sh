@@ -7,6 +7,7 @@
 #
 #   tools/campaign.sh start      # both lanes in the background; logs in campaign-logs/
 #   tools/campaign.sh stop       # stop both lanes (their runs resume at the next start)
+#   tools/campaign.sh status     # the runs not done (running, interrupted, failed); lanes running?
 #   tools/campaign.sh finished   # finished run folders git does not track yet (to commit)
 #   tools/campaign.sh report     # after committing them: REPORT.md, tables and figures rebuilt from
 #                                # a clean clone of HEAD (committed files only), copied back, staged
@@ -84,6 +85,12 @@ case "${1:-}" in
     for k in $kernels; do kill -TERM -- "-$k"; done
     sleep 5
     pgrep -af ipykernel_launcher && echo "kernels left (kill them: kill -- -PID)" || echo "stopped" ;;
+  status)
+    .venv/bin/python -m laser_lib.sweep status results | awk 'NR == 1 || $3 != "done"'
+    for lane in a b; do
+      pgrep -f "lane_$lane.sh lane_$lane" >/dev/null && state=running || state=stopped
+      echo "lane $lane: $state (log $LOGS/lane_$lane.log)"
+    done ;;
   finished)
     for d in results/*/*/; do
       d=${d%/}
@@ -117,5 +124,5 @@ case "${1:-}" in
     .venv/bin/python tools/readme_results.py
     # staged: exactly the rebuilt files and the README (not the folders of runs still training)
     git add README.md $changed && echo "staged; commit them" ;;
-  *) sed -n '2,14p' "$0"; exit 2 ;;
+  *) sed -n '2,15p' "$0"; exit 2 ;;
 esac
