@@ -177,11 +177,15 @@ def place_caption(fig, caption: str, top: float = 1.0, fontsize: float = 7.5) ->
 
 
 def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500,
-                caption: str | None = None, zero_actions: dict[str, float] | None = None):
+                caption: str | None = None, zero_actions: dict[str, float] | None = None,
+                own_panel: Iterable[str] = ()):
     """Return curves, one panel per task: IQM over seeds with its 95% CI band per variant (a single
     run's line is that run's return), with ``caption`` (default ``curves_caption``) under the panels
     and, per task in ``zero_actions``, a dashed line at the return of holding still (the yardstick of
-    ``tools/task_scale.py``: on Door it is 250, above the paper's threshold of 100)."""
+    ``tools/task_scale.py``: on Door it is 250, above the paper's threshold of 100). Variants in
+    ``own_panel`` get a panel of their own beside their task's (a row per task then): OSC, whose
+    Door returns are ~10x the torque spaces', would flatten every other curve. A variant keeps its
+    colour in every panel."""
     import matplotlib
 
     matplotlib.use("Agg") if path is not None else None
@@ -189,24 +193,37 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
 
     bands = curve_bands(curves, reps=reps)
     tasks = sorted(bands["task"].unique())
-    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 4.0), squeeze=False)
-    for ax, task in zip(axes[0], tasks):
-        panel = bands[bands["task"] == task]
+    own = [v for v in own_panel if v in set(bands["variant"])]
+    colour = {v: f"C{i}" for i, v in enumerate(sorted(bands["variant"].unique()))}
+    panels = [(task, bands[(bands["task"] == task) & ~bands["variant"].isin(own)], task) for task in tasks]
+    if own:  # a row per task: its panel, then its own-scale variants' panel (empty where it has none)
+        panels = [p for task, main, name in panels
+                  for p in ((task, main, name), (task, bands[(bands["task"] == task) & bands["variant"].isin(own)],
+                                                  f"{task}: {', '.join(own)} (own scale)"))]
+    rows, cols = (len(tasks), 2) if own else (1, len(tasks))
+    fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 4.0 * rows), squeeze=False)
+    for ax, (task, panel, name) in zip(axes.flat, panels):
+        if panel.empty:
+            ax.set_axis_off()
+            continue
         for variant, g in panel.groupby("variant"):
-            line, = ax.plot(g["env_steps"], g["iqm"], label=f"{variant} (n={g['seeds'].max()})")
+            ax.plot(g["env_steps"], g["iqm"], color=colour[variant], label=f"{variant} (n={g['seeds'].max()})")
             if g["seeds"].max() > 1:
-                ax.fill_between(g["env_steps"], g["ci_low"], g["ci_high"], color=line.get_color(), alpha=0.2)
+                ax.fill_between(g["env_steps"], g["ci_low"], g["ci_high"], color=colour[variant], alpha=0.2)
         if zero_actions and task in zero_actions:
             ax.axhline(zero_actions[task], color="grey", linestyle="--", linewidth=1, label="zero actions")
         single = panel["seeds"].max() == 1
-        ax.set(title=task, xlabel="env steps", ylabel="return (one run)" if single else "return (IQM over seeds)")
+        ax.set(title=name, xlabel="env steps", ylabel="return (one run)" if single else "return (IQM over seeds)")
         ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title)
     if caption is None:
         caption = curves_caption(curves, title or "return curves", zero_actions=bool(set(zero_actions or {}) & set(tasks)))
-    place_caption(fig, caption)
+        if own:
+            caption = caption[:-1] + (f"; {', '.join(own)} in a panel of its own beside each task's, on its own "
+                                      "y scale, which would flatten the other curves.")
+    place_caption(fig, caption, top=0.95 if rows > 1 else 1.0)
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=120)
@@ -271,6 +288,9 @@ PAPER_THRESHOLDS = {"door": 100.0, "door_damped": 100.0, "wipe": 300.0, "wipe_ci
 EXPERT_FRACTION = 0.5  # relative threshold: half the expert's final return (survives reward changes)
 BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of each task's longest run
 FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "online": "fig4_online.png"}
+# Variants drawn on a panel of their own: OSC (not in the paper) opens the Door, which the +-1 Nm
+# torque spaces cannot (README), so its returns (~3,000) would flatten the paper's curves (~250).
+OWN_PANEL = ("osc",)
 BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe",
         "door_rs": "door_rs", "door_damped_rs": "door_rs", "wipe_rs": "wipe_rs", "wipe_circles_rs": "wipe_rs"}
 
@@ -447,7 +467,7 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         curves.to_parquet(results / experiment / "curves.parquet", index=False)
         summary.to_csv(results / experiment / "summary.csv", index=False)
         plt_close(plot_curves(curves, title=f"{experiment}: SAC return by action space", path=figures / fig_name,
-                              zero_actions=zero))
+                              zero_actions=zero, own_panel=OWN_PANEL))
         out[experiment] = summary
     expert_curves = load_curves(results, "experts")
     if not expert_curves.empty:  # the experts' own curves (issue 19: with their returns on the paper's scale)

@@ -322,6 +322,21 @@ def test_a_caption_of_any_length_sits_under_the_axes_within_the_figure(words):
     assert text.x0 >= 0 and text.x1 <= fig.get_figwidth() * fig.dpi, "the caption runs off the figure"
 
 
+def test_an_own_panel_variant_is_drawn_beside_its_task_in_its_own_colour_everywhere():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    curves = synthetic_curves()
+    wipe = curves[curves["variant"] == "slow"].assign(task="wipe")  # a task without the own-panel variant
+    fig = analysis.plot_curves(pd.concat([curves, wipe]), title="t", reps=50, own_panel=("fast", "absent"))
+    drawn = {ax.get_title(): {line.get_label().split(" (")[0]: line.get_color() for line in ax.get_lines()}
+             for ax in fig.axes if ax.axison}
+    assert drawn == {"door": {"slow": "C1"}, "door: fast (own scale)": {"fast": "C0"}, "wipe": {"slow": "C1"}}
+    assert "fast in a panel of its own" in fig.texts[-1].get_text()
+    plain = analysis.plot_curves(curves, title="t", reps=50)  # no own panel: one panel per task, as before
+    assert [ax.get_title() for ax in plain.axes] == ["door"] and "own" not in plain.texts[-1].get_text()
+
+
 def test_evaluation_swing_is_the_median_over_runs_of_the_mean_step_to_step_change():
     curves = pd.DataFrame({"task": ["door"] * 9 + ["wipe"] * 3,
                            "run_id": ["a"] * 3 + ["b"] * 3 + ["c"] * 3 + ["w"] * 3,
