@@ -49,9 +49,13 @@ figures: $(STAMP)
 throughput: $(STAMP)
 	$(VPY) -m laser_lib.bench --out results/benchmarks
 
-# Default test tier: everything not marked slow.
+# Default test tier: everything not marked slow, in TEST_JOBS processes (pytest-xdist). A test file
+# stays in one process (--dist loadfile): test_notebooks.py's smoke sweep of every notebook, a
+# session fixture, is then built once. Measured from a fresh clone, nothing else running: 829 s of
+# tests at 1 process, TEST_JOBS_MEASURED at 2 (2026-12-14).
+TEST_JOBS ?= 2
 test: $(STAMP)
-	$(VPY) -m pytest -q
+	$(VPY) -m pytest -q -n $(TEST_JOBS) --dist loadfile
 
 test-slow: $(STAMP)
 	$(VPY) -m pytest -q -m slow
