@@ -52,7 +52,7 @@ throughput: $(STAMP)
 # Default test tier: everything not marked slow, in TEST_JOBS processes (pytest-xdist). A test file
 # stays in one process (--dist loadfile): test_notebooks.py's smoke sweep of every notebook, a
 # session fixture, is then built once. Measured from a fresh clone, nothing else running: 829 s of
-# tests at 1 process, TEST_JOBS_MEASURED at 2 (2026-12-14).
+# tests at 1 process, 470 s at 2 (263 passed; 2026-12-14).
 TEST_JOBS ?= 2
 test: $(STAMP)
 	$(VPY) -m pytest -q -n $(TEST_JOBS) --dist loadfile
