@@ -598,7 +598,7 @@ def plan(sweep: Sweep, replace: bool = False, say=print) -> tuple[list[Run], lis
 
 
 def _report(sweep: Sweep, status: dict[str, Any], say) -> None:
-    """One console line per finished run: done, or failed with the error."""
+    """One console line per run executed or tried: done, held by another process, or failed with the error."""
     if status.get("status") == "done":
         say(f"[{sweep.experiment}] {status['run_id']}: done in {status.get('wall_s', 0):.0f} s")
     elif status.get("status") == "held":
