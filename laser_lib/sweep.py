@@ -70,6 +70,7 @@ from laser_lib import runrecord as rr
 REPO = Path(__file__).resolve().parents[1]
 RESERVED = {"seeds", "overrides"}
 LOCK = "run.lock"  # in each run folder: held by the process executing the run (``hold``)
+RUNNING = "running.json"  # in each run folder while it executes: pid, host, start time
 PACKAGES = ("laser_lib", "torch", "robosuite", "mujoco", "stable_baselines3", "gymnasium", "numpy",
             "pandas", "papermill", "rliable")
 
@@ -266,6 +267,15 @@ def error_line(err: BaseException) -> str:
     return " ".join(f"{name}: {message}".split())[:2000]
 
 
+def running_info(run_dir: Path) -> dict[str, Any]:
+    """The run's running.json (pid, host, started), or {} when it has none: never started, or finished
+    (the executing process removes it at the end, possibly between a check and a read)."""
+    try:
+        return json.loads((run_dir / RUNNING).read_text())
+    except FileNotFoundError:
+        return {}
+
+
 def hold(run_dir: Path):
     """``run_dir/run.lock`` opened and exclusively locked (the run is this process's while the file
     stays open), or None when another process holds it. flock, not a pid file: the lock goes with
@@ -285,9 +295,9 @@ def execute_run(run: Run) -> dict[str, Any]:
     or held when another process is executing the run (its folder is left as it is)."""
     lock = hold(run.run_dir)
     if lock is None:
-        info = rr.read_json(run.run_dir / "running.json") if (run.run_dir / "running.json").is_file() else {}
+        pid = running_info(run.run_dir).get("pid", "?")
         return {"status": "held", "run_id": run.run_id,
-                "error": f"HeldRun: another process (pid {info.get('pid', '?')}) is executing it; not run here"}
+                "error": f"HeldRun: another process (pid {pid}) is executing it; not run here"}
     with lock:
         return _execute_held(run)
 
@@ -299,7 +309,7 @@ def _execute_held(run: Run) -> dict[str, Any]:
     (run.run_dir / rr.STATUS).unlink(missing_ok=True)
     _write_json_atomic(run.run_dir / "params.json", run.params)
     _write_json_atomic(run.run_dir / rr.REQUEST, {"identity": run.identity, **run.request()})
-    _write_json_atomic(run.run_dir / "running.json", {"pid": os.getpid(), "host": platform.node(),
+    _write_json_atomic(run.run_dir / RUNNING, {"pid": os.getpid(), "host": platform.node(),
                                                       "started": time.strftime("%Y-%m-%dT%H:%M:%S")})
     # the code the run starts from (a commit landing while it trains must not be credited with it)
     at_start = provenance(run, 0.0)
@@ -322,7 +332,7 @@ def _execute_held(run: Run) -> dict[str, Any]:
     status.update(run_id=run.run_id, wall_s=round(wall, 2), finished=time.strftime("%Y-%m-%dT%H:%M:%S"),
                   warnings=run.warnings)
     _write_json_atomic(run.run_dir / rr.STATUS, status)  # last: marks the run complete
-    (run.run_dir / "running.json").unlink(missing_ok=True)
+    (run.run_dir / RUNNING).unlink(missing_ok=True)
     return status
 
 
@@ -378,7 +388,7 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
         run_dir = params_file.parent
         params = json.loads(params_file.read_text())
         status = run_status(run_dir)
-        running = run_dir / "running.json"
+        info = running_info(run_dir) if status is None else {}
         if status is not None and status["status"] == "done":
             ident, why = rr.done_identity(run_dir, own_artefacts(run_dir))
             legacy = not (run_dir / rr.REQUEST).is_file()
@@ -386,8 +396,7 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
             status = status if ident or legacy else {**status, "error": why}
         elif status is not None:
             state = status["status"]
-        elif running.is_file():
-            info = json.loads(running.read_text())
+        elif info:
             alive = info.get("host") == platform.node() and _pid_alive(int(info["pid"]), info.get("started"))
             state = "running" if alive else "interrupted"
         else:
