@@ -195,11 +195,13 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
     tasks = sorted(bands["task"].unique())
     own = [v for v in own_panel if v in set(bands["variant"])]
     colour = {v: f"C{i}" for i, v in enumerate(sorted(bands["variant"].unique()))}
-    panels = [(task, bands[(bands["task"] == task) & ~bands["variant"].isin(own)], task) for task in tasks]
-    if own:  # a row per task: its panel, then its own-scale variants' panel (empty where it has none)
-        panels = [p for task, main, name in panels
-                  for p in ((task, main, name), (task, bands[(bands["task"] == task) & bands["variant"].isin(own)],
-                                                  f"{task}: {', '.join(own)} (own scale)"))]
+    panels = []  # (task, its bands, title); with own: a row per task, its own-scale panel second
+    for task in tasks:
+        in_task = bands[bands["task"] == task]
+        apart = in_task["variant"].isin(own)
+        panels.append((task, in_task[~apart], task))
+        if own:  # empty where the task has none of them
+            panels.append((task, in_task[apart], f"{task}: {', '.join(own)} (own scale)"))
     rows, cols = (len(tasks), 2) if own else (1, len(tasks))
     fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 4.0 * rows), squeeze=False)
     for ax, (task, panel, name) in zip(axes.flat, panels):
