@@ -417,6 +417,30 @@ def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
         assert sorted(set(covered.get(experiment, []))) == sorted(runs), experiment
 
 
+def test_a_campaign_lane_passes_over_the_rest_again_while_a_pass_finishes_a_run(tmp_path):
+    """A lane ends with `settle`: a pass over the rest that finished a run is followed by another
+    (a sweep it skipped may read that run), and an idle pass ends the lane when the other lane is
+    not running. The sweeps are faked: a stand-in python logs each call, and finishes a run at the
+    first sweep of Wipe's CDVAE only."""
+    (tmp_path / "tools").mkdir()
+    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    fake = tmp_path / ".venv/bin/python"
+    fake.parent.mkdir(parents=True)
+    fake.write_text('''#!/bin/bash
+echo "$*" >> calls.log
+if [[ "$*" == *"offline.yaml --profile study --results results --only task=wipe --only variant=CDVAE" ]] \\
+   && [ ! -e results/offline/wipe-CDVAE-s0 ]; then
+  mkdir -p results/offline/wipe-CDVAE-s0 && echo '{"status": "done"}' > results/offline/wipe-CDVAE-s0/status.json
+fi
+''')
+    fake.chmod(0o755)
+    subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
+                   capture_output=True, timeout=60)
+    calls = (tmp_path / "calls.log").read_text().splitlines()
+    assert sum("qualitative.yaml" in c for c in calls) == 2, calls  # the pass that finished a run, then an idle one
+    assert calls[0].startswith("-m laser_lib.sweep params/online.yaml")
+
+
 def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_path):
     """`tools/campaign.sh prune` (run by `start`): a done run whose files are committed loses its
     checkpoints; a done run not committed yet, and a run still training, keep theirs."""

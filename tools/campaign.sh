@@ -20,7 +20,8 @@
 # for Wipe's expert choice: lane B reruns `python -m laser_lib.experts` once Wipe's experts
 # finish, and a sweep refuses a LASER run while its task's choice is pending (or names another
 # seed than its params file), so a lane that reaches them too early skips that sweep with that
-# message and nothing of it is run (a later start picks it up).
+# message and nothing of it is run; the lane passes over the rest again while passes finish runs
+# or the other lane runs (`settle`), so it picks that sweep up once the runs it reads are done.
 #
 # A lane runs a copy of this script (campaign-logs/lane_<x>.sh): bash reads a script as it goes,
 # so editing or checking out this file must not change what a running lane executes next.
@@ -38,7 +39,7 @@ lane_a() {  # Door's offline runs and beta_kl Door, then the rest
   sweep params/experts.yaml --only task=door --only seed=0
   sweep params/offline.yaml --only task=door
   sweep params/beta_kl.yaml --only task=door
-  rest
+  settle b
 }
 
 lane_b() {  # Door's online runs, Wipe's experts and their choice, Door's transfer, then the rest
@@ -46,7 +47,7 @@ lane_b() {  # Door's online runs, Wipe's experts and their choice, Door's transf
   sweep params/experts.yaml --only task=wipe
   .venv/bin/python -m laser_lib.experts --results results
   sweep params/transfer.yaml --only task=door_damped
-  rest
+  settle a
 }
 
 rest() {  # Wipe's runs, claims before ablations, then Exp4 (its clips need both transfer tasks' CDVAE)
@@ -61,16 +62,40 @@ rest() {  # Wipe's runs, claims before ablations, then Exp4 (its clips need both
   sweep params/qualitative.yaml
 }
 
+lane_running() {  # is lane $1 of this checkout running? (its pid, as `start` wrote it, still that lane)
+  local pid
+  pid=$(cat "$LOGS/lane_$1.pid" 2>/dev/null) && [ -n "$pid" ] &&
+    tr '\0' ' ' < "/proc/$pid/cmdline" 2>/dev/null | grep -q "lane_$1.sh lane_$1"
+}
+
+done_runs() { grep -ls '"done"' results/*/*/status.json 2>/dev/null | wc -l; }
+
+settle() {  # `rest` until nothing is left that this lane can run
+  # A pass can leave work behind: a run the other lane holds, or a sweep refused because a run it
+  # reads (offline/wipe-CDVAE-s*) is still training there. So pass again while a pass finishes a
+  # run; after an idle pass, look again every 10 min while the other lane ($1) is running.
+  local before
+  while :; do
+    before=$(done_runs)
+    rest
+    [ "$(done_runs)" -gt "$before" ] && continue
+    lane_running "$1" || break
+    echo "=== $(date -u +%FT%TZ) nothing to run here now; lane $1 still running: again in 10 min"
+    sleep 600
+  done
+}
+
 case "${1:-}" in
   start)
     make --no-print-directory venv >/dev/null || exit 1  # a new machine: .venv from environment.txt first
     "$0" prune
     mkdir -p "$LOGS"
     for lane in a b; do
-      if pgrep -f "lane_$lane.sh lane_$lane" >/dev/null; then echo "lane $lane is already running"; continue; fi
+      if lane_running $lane; then echo "lane $lane is already running"; continue; fi
       cp "$0" "$LOGS/.lane_$lane.sh" && mv "$LOGS/.lane_$lane.sh" "$LOGS/lane_$lane.sh"  # a new file: see above
       echo "=== start $(date -u +%FT%TZ) at $(git rev-parse --short HEAD)" >> "$LOGS/lane_$lane.log"
       nohup bash "$LOGS/lane_$lane.sh" "lane_$lane" >> "$LOGS/lane_$lane.log" 2>&1 &
+      echo $! > "$LOGS/lane_$lane.pid"
       echo "lane $lane: pid $!, log $LOGS/lane_$lane.log"
     done ;;
   lane_a) lane_a ;;
@@ -88,7 +113,7 @@ case "${1:-}" in
   status)
     .venv/bin/python -m laser_lib.sweep status results | awk 'NR == 1 || $3 != "done"'
     for lane in a b; do
-      pgrep -f "lane_$lane.sh lane_$lane" >/dev/null && state=running || state=stopped
+      lane_running $lane && state=running || state=stopped
       echo "lane $lane: $state (log $LOGS/lane_$lane.log)"
     done ;;
   finished)
