@@ -409,6 +409,33 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
     return pd.DataFrame(rows, columns=["experiment", "run_id", "state", "env_steps", "budget", "error"])
 
 
+
+def profile_progress(results: str | Path, profile: str, params_dir: str | Path = REPO / "params") -> "pd.DataFrame":
+    """How far ``profile`` of every params file is: one row per experiment and a ``total`` row.
+
+    Columns: runs, finished (runs), env_steps_budget (the runs' budgets summed), env_steps_done
+    (finished runs' budgets plus the last evaluated step of each unfinished run's curve: a run
+    resumes from a checkpoint at or after it), env_steps_left (budget - done). Qualitative runs
+    have no budget. Read from the run folders alone, as ``describe_runs``."""
+    import pandas as pd
+
+    rows = []
+    for params_file in sorted(Path(params_dir).glob("*.yaml")):
+        sweep = load_sweep(params_file, profile, results)
+        todo = {run.run_id for run in unfinished(sweep)}
+        budget = done = 0
+        for run in sweep.runs:
+            steps = int(run.params.get("total_steps", 0))
+            curve = run.run_dir / "curve.csv"
+            partial = (int(pd.read_csv(curve)["env_steps"].max()) if run.run_id in todo and curve.is_file()
+                       and curve.stat().st_size else 0)
+            budget, done = budget + steps, done + (partial if run.run_id in todo else steps)
+        rows.append({"experiment": sweep.experiment, "runs": len(sweep.runs), "finished": len(sweep.runs) - len(todo),
+                     "env_steps_budget": budget, "env_steps_done": done})
+    table = pd.DataFrame(rows, columns=["experiment", "runs", "finished", "env_steps_budget", "env_steps_done"])
+    table.loc[len(table)] = ["total", *table.drop(columns="experiment").sum()]
+    return table.assign(env_steps_left=table["env_steps_budget"] - table["env_steps_done"])
+
 # Resident memory, measured on Door and Wipe: one robosuite env in its own process (SubprocVecEnv)
 # ~0.7 GB; one more env in a WorkerVecEnv worker ~0.2 GB (a worker holding 8 envs: ~1.7 GB).
 MEMORY_PER_ENV_PROCESS = 0.75e9  # bytes
@@ -692,8 +719,13 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] == ["status"]:
         status = argparse.ArgumentParser(prog="python -m laser_lib.sweep status")
         status.add_argument("results", nargs="?", default="results")
-        table = describe_runs(status.parse_args(argv[1:]).results)
+        status.add_argument("--profile", default=None, help="also: how far this profile of every params file is")
+        args = status.parse_args(argv[1:])
+        table = describe_runs(args.results)
         print(table.to_string(index=False) if len(table) else "no runs")
+        if args.profile:
+            print(f"\nthe {args.profile} profile:")
+            print(profile_progress(args.results, args.profile).to_string(index=False))
         return 0
     parser = argparse.ArgumentParser(prog="python -m laser_lib.sweep", description=__doc__.split("\n")[0])
     parser.add_argument("params", nargs="+", help="params/<experiment>.yaml (several run in order)")

@@ -7,6 +7,7 @@ import ast
 import dataclasses
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -109,6 +110,26 @@ def test_status_lists_done_failed_interrupted_pending_legacy_and_incomplete_runs
                                         "e-s0": "legacy", "f-s0": "incomplete"}
     assert table.loc["b-s0", "error"] == "ValueError: boom"
     assert table.loc["f-s0", "error"] == "expert.npz is missing"
+
+
+def test_profile_progress_counts_finished_budgets_and_the_steps_an_unfinished_run_has_evaluated(tmp_path):
+    """`sweep status --profile`: a finished run counts its whole budget, a run still training (or
+    interrupted) the last step of its curve, a run not started nothing; the total row adds them up."""
+    (tmp_path / "params").mkdir()
+    shutil.copy(REPO / "params/online.yaml", tmp_path / "params")
+    results = tmp_path / "results"
+    runs = sweep.load_sweep(tmp_path / "params/online.yaml", "study", results).runs
+    finished, training = runs[0], runs[1]
+    for run in (finished, training):
+        run.run_dir.mkdir(parents=True)
+        (run.run_dir / "request.json").write_text("{}")
+    (finished.run_dir / "status.json").write_text(json.dumps({"status": "done"}))
+    (training.run_dir / "curve.csv").write_text("env_steps,return_mean\n0,1.0\n25008,2.0\n")
+    table = sweep.profile_progress(results, "study", tmp_path / "params").set_index("experiment")
+    budget = sum(int(run.params["total_steps"]) for run in runs)
+    done = int(finished.params["total_steps"]) + 25008
+    assert table.loc["online"].tolist() == [len(runs), 1, budget, done, budget - done]
+    assert table.loc["total"].tolist() == table.loc["online"].tolist()
 
 
 def _sweep_cmd(exp: str, results: Path) -> list[str]:

@@ -7,7 +7,8 @@
 #
 #   tools/campaign.sh start      # both lanes in the background; logs in campaign-logs/
 #   tools/campaign.sh stop       # stop both lanes (their runs resume at the next start)
-#   tools/campaign.sh status     # the runs not done (running, interrupted, failed); lanes running?
+#   tools/campaign.sh status     # the runs not done (running, interrupted, failed), the env steps
+#                                # left of each experiment; lanes running?
 #   tools/campaign.sh finished   # finished run folders git does not track yet (to commit)
 #   tools/campaign.sh report     # after committing them: REPORT.md, tables and figures rebuilt from
 #                                # a clean clone of HEAD (committed files only), copied back, staged
@@ -111,7 +112,7 @@ case "${1:-}" in
     sleep 5
     pgrep -af ipykernel_launcher && echo "kernels left (kill them: kill -- -PID)" || echo "stopped" ;;
   status)
-    .venv/bin/python -m laser_lib.sweep status results | awk 'NR == 1 || $3 != "done"'
+    .venv/bin/python -m laser_lib.sweep status results --profile study | awk 'NR == 1 || $3 != "done"'
     for lane in a b; do
       lane_running $lane && state=running || state=stopped
       echo "lane $lane: $state (log $LOGS/lane_$lane.log)"
