@@ -232,6 +232,62 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
     return fig
 
 
+def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[str, float], reps: int = 500):
+    """Exp1's ablation figure from ``split_ablations``' second frame: a row per task, its curves
+    (IQM over seeds, light 95% CI bands: nine variants overlap) beside each variant's IQM [95% CI]
+    at its last step, the budget, whose labels name the curves in their colours (no legend over
+    the data)."""
+    import matplotlib
+
+    matplotlib.use("Agg") if path is not None else None
+    import matplotlib.pyplot as plt
+    from laser_lib.report import ABLATIONS
+
+    bands = curve_bands(curves, reps=reps)
+    tasks = sorted(bands["task"].unique())
+    order = [v for v in [*ABLATIONS, "original"] if v in set(bands["variant"])]
+    colour = {v: f"C{i}" for i, v in enumerate(order)}
+    fig, axes = plt.subplots(len(tasks), 2, figsize=(11, 3.8 * len(tasks)), squeeze=False,
+                             gridspec_kw={"width_ratios": [2, 1]})
+    for (ax_curves, ax_end), task in zip(axes, tasks):
+        in_task = bands[bands["task"] == task]
+        last = in_task[in_task["env_steps"] == in_task.groupby("variant")["env_steps"].transform("max")]
+        last = last.set_index("variant")
+        names = [v for v in order if v in last.index]
+        for y, variant in enumerate(names):
+            g = in_task[in_task["variant"] == variant]
+            ax_curves.plot(g["env_steps"], g["iqm"], color=colour[variant], linewidth=1.3)
+            if g["seeds"].max() > 1:
+                ax_curves.fill_between(g["env_steps"], g["ci_low"], g["ci_high"], color=colour[variant], alpha=0.08)
+            end = last.loc[variant]
+            ax_end.errorbar(end["iqm"], y, xerr=[[end["iqm"] - end["ci_low"]], [end["ci_high"] - end["iqm"]]],
+                            fmt="o", color=colour[variant], capsize=3)
+        if task in zero_actions:
+            ax_curves.axhline(zero_actions[task], color="grey", linestyle="--", linewidth=1)
+            ax_end.axvline(zero_actions[task], color="grey", linestyle="--", linewidth=1)
+        ax_curves.set(title=task, xlabel="env steps", ylabel="return (IQM over seeds)")
+        ax_curves.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
+        budget = int(last["env_steps"].max())
+        ax_end.set_yticks(range(len(names)), [f"{v} (n={int(last.loc[v, 'seeds'])})" for v in names], fontsize=8)
+        for label, variant in zip(ax_end.get_yticklabels(), names):
+            label.set_color(colour[variant])
+        ax_end.set(title=f"{task}: at {budget / 1e3:g}k env steps", xlabel="return: IQM [95% CI]",
+                   ylim=(len(names) - 0.5, -0.5))
+        for ax in (ax_curves, ax_end):
+            ax.grid(alpha=0.3)
+    fig.suptitle("offline: LASER's ablations")
+    caption = curves_caption(curves, f"offline: LASER and its ablations (C: state-conditioned decoder, D: dynamics loss, "
+                             "VAE: KL term; paper Sec. V-A) beside the original space, each task to the budget every "
+                             "LASER variant trained to (fig2_offline has LASER's and the original space's whole curves)",
+                             zero_actions=bool(set(zero_actions) & set(tasks)))
+    caption = (caption.replace("(n in the legend)", "(n beside each name, right)")[:-1]
+               + "; right: each variant's IQM and 95% CI at that budget, named in its curve's colour.")
+    place_caption(fig, caption, top=0.95 if len(tasks) > 1 else 0.97)
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
 def aggregate(results: str | Path, experiment: str, budgets: Iterable[int] = (),
               thresholds: dict[str, dict[str, float]] | None = None) -> dict[str, pd.DataFrame]:
     """Write ``<results>/<experiment>/curves.parquet`` and ``summary.csv``; return both frames."""
@@ -293,6 +349,10 @@ FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "onli
 # Variants drawn on a panel of their own: OSC (not in the paper) opens the Door, which the +-1 Nm
 # torque spaces cannot (README), so its returns (~3,000) would flatten the paper's curves (~250).
 OWN_PANEL = ("osc",)
+# Exp1's ablations (paper Fig. 2) in a figure of their own: the study trains them 100k env steps
+# (params/offline.yaml), a sixth of the original space's 600k, so on fig2_offline's axis their
+# seven curves would crowd its first sixth under LASER's and the original space's.
+ABLATION_FIGURE = "fig2_ablations.png"
 BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe",
         "door_rs": "door_rs", "door_damped_rs": "door_rs", "wipe_rs": "wipe_rs", "wipe_circles_rs": "wipe_rs"}
 
@@ -355,6 +415,27 @@ def study_curves(results: Path, experiment: str) -> pd.DataFrame:
                 base = base[~base["task"].isin(have)]
             curves = pd.concat([curves, base.assign(experiment=experiment)], ignore_index=True)
     return curves
+
+
+def split_ablations(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Exp1's curves as (the claims' figure, the ablations' figure). A task with a LASER ablation
+    (a variant of ``report.ABLATIONS`` other than CDVAE) leaves the first its ablations, and gives
+    the second LASER's variants and the original space up to the last step every LASER variant of
+    the task reached (``env_steps``, the ablations' budget). A task without ablations is in the first
+    alone; the second is empty when no task has any."""
+    from laser_lib.report import ABLATIONS
+
+    claims, ablations = [], []
+    for _, g in curves.groupby("task"):
+        laser = g[g["variant"].isin(ABLATIONS)]
+        if not set(laser["variant"]) - {"CDVAE"}:
+            claims.append(g)
+            continue
+        end = laser.groupby("variant")["env_steps"].max().min()
+        claims.append(g[~g["variant"].isin(ABLATIONS) | (g["variant"] == "CDVAE")])
+        ablations.append(g[g["variant"].isin([*ABLATIONS, "original"]) & (g["env_steps"] <= end)])
+    join = lambda parts: pd.concat(parts, ignore_index=True) if parts else curves.iloc[:0]  # noqa: E731
+    return join(claims), join(ablations)
 
 
 def expert_summary(curves: pd.DataFrame) -> pd.DataFrame:
@@ -468,8 +549,11 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         summary = summarise(curves, budgets, thresholds, reps=reps)
         curves.to_parquet(results / experiment / "curves.parquet", index=False)
         summary.to_csv(results / experiment / "summary.csv", index=False)
-        plt_close(plot_curves(curves, title=f"{experiment}: SAC return by action space", path=figures / fig_name,
+        drawn, ablations = split_ablations(curves) if experiment == "offline" else (curves, curves.iloc[:0])
+        plt_close(plot_curves(drawn, title=f"{experiment}: SAC return by action space", path=figures / fig_name,
                               zero_actions=zero, own_panel=OWN_PANEL))
+        if not ablations.empty:
+            plt_close(plot_ablations(ablations, figures / ABLATION_FIGURE, zero, reps))
         out[experiment] = summary
     expert_curves = load_curves(results, "experts")
     if not expert_curves.empty:  # the experts' own curves (issue 19: with their returns on the paper's scale)

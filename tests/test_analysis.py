@@ -337,6 +337,43 @@ def test_an_own_panel_variant_is_drawn_beside_its_task_in_its_own_colour_everywh
     assert [ax.get_title() for ax in plain.axes] == ["door"] and "own" not in plain.texts[-1].get_text()
 
 
+def _exp1_curves(ends: dict[str, int], task: str = "door") -> pd.DataFrame:
+    """Two seeds of each variant, evaluated every 50 steps up to its end, return = step + seed."""
+    return pd.DataFrame([{"task": task, "variant": v, "seed": seed, "env_steps": step, "return_mean": step + seed,
+                          "episodes": 1} for v, end in ends.items() for seed in (0, 1) for step in range(0, end + 1, 50)])
+
+
+def test_exp1s_ablations_get_a_figure_of_their_own_to_the_budget_every_laser_variant_reached():
+    door = _exp1_curves({"CDVAE": 200, "CDAE": 100, "AE": 150, "original": 600, "osc": 200})
+    wipe = _exp1_curves({"CDVAE": 200, "original": 300}, task="wipe")  # no ablation: the claims' figure alone
+    claims, ablations = analysis.split_ablations(pd.concat([door, wipe], ignore_index=True))
+    assert claims.groupby("task")["variant"].unique().map(sorted).to_dict() == {
+        "door": ["CDVAE", "original", "osc"], "wipe": ["CDVAE", "original"]}
+    assert len(claims) == len(door[door["variant"].isin(["CDVAE", "original", "osc"])]) + len(wipe)  # whole curves
+    assert set(ablations["task"]) == {"door"}
+    # LASER's variants and the original space, each to 100: the last step CDAE (the shortest) reached
+    assert ablations.groupby("variant")["env_steps"].max().to_dict() == {"AE": 100, "CDAE": 100, "CDVAE": 100,
+                                                                         "original": 100}
+    assert analysis.split_ablations(wipe)[1].empty
+
+
+def test_the_ablation_figure_names_each_variant_in_its_curves_colour_with_its_return_at_the_budget():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    _, ablations = analysis.split_ablations(_exp1_curves({"CDVAE": 200, "CDAE": 100, "original": 600}))
+    fig = analysis.plot_ablations(ablations, None, {"door": 250.0}, reps=50)
+    curves_ax, end_ax = fig.axes
+    names = [label.get_text() for label in end_ax.get_yticklabels()]
+    assert names == ["CDVAE (n=2)", "CDAE (n=2)", "original (n=2)"]  # ABLATIONS' order, then the original space
+    colours = [line.get_color() for line in curves_ax.get_lines()][:3]  # the curves, then the zero-actions line
+    assert [label.get_color() for label in end_ax.get_yticklabels()] == colours
+    # each point: the IQM of seeds 0, 1 at step 100 (returns 100, 101), where every curve ends
+    points = [line.get_xydata()[0] for line in end_ax.get_lines() if line.get_marker() == "o"]
+    assert [tuple(p) for p in points] == [(100.5, 0), (100.5, 1), (100.5, 2)]
+    assert end_ax.get_title() == "door: at 0.1k env steps" and "n beside each name" in fig.texts[-1].get_text()
+
+
 def test_evaluation_swing_is_the_median_over_runs_of_the_mean_step_to_step_change():
     curves = pd.DataFrame({"task": ["door"] * 9 + ["wipe"] * 3,
                            "run_id": ["a"] * 3 + ["b"] * 3 + ["c"] * 3 + ["w"] * 3,

@@ -14,7 +14,8 @@ figure and `REPORT.md` with `laser_lib.analysis.build_study`, the same call as `
 shows them here:
 
 - **the experts**: their curves and which seed is the expert (`python -m laser_lib.experts`);
-- **Fig. 2 (Exp1)**: SAC in the original, LASER and ablation action spaces on Door and Wipe;
+- **Fig. 2 (Exp1)**: SAC in the original, LASER and OSC action spaces on Door and Wipe, and
+  LASER's ablations in a figure of their own, to the budget they trained to;
 - **Fig. 3 (Exp2)**: the transfer tasks (Door damped, Wipe circles);
 - **Fig. 4 (Exp3)**: online LASER against the original space;
 - **Fig. 6, Fig. 7 and the alignment chart (Exp4)**: latent usage and latent traversals on Wipe;
@@ -62,6 +63,8 @@ curves = """for experiment, figure in analysis.FIGURES.items():
         continue
     display(Markdown(f"## {experiment}"))
     show(root / "figures" / figure)
+    if experiment == "offline" and (root / "figures" / analysis.ABLATION_FIGURE).is_file():
+        show(root / "figures" / analysis.ABLATION_FIGURE)  # Fig. 2's ablations, to their own budget
     display(summaries[experiment].drop(columns="values"))"""
 qual = """display(Markdown("## Exp4: latent usage and traversals (Wipe); LASER's KL weight"))
 shown = [p for name in ("fig6_latent_dims.png", "fig7_traversals.png", "plane_alignment.png", "beta_kl_latent_usage.png")
