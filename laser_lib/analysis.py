@@ -276,7 +276,7 @@ def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[s
         for ax in (ax_curves, ax_end):
             ax.grid(alpha=0.3)
     fig.suptitle("offline: LASER's ablations")
-    caption = curves_caption(curves, f"offline: LASER and its ablations (C: state-conditioned decoder, D: dynamics loss, "
+    caption = curves_caption(curves, "offline: LASER and its ablations (C: state-conditioned decoder, D: dynamics loss, "
                              "VAE: KL term; paper Sec. V-A) beside the original space, each task to the budget every "
                              "LASER variant trained to (fig2_offline has LASER's and the original space's whole curves)",
                              zero_actions=bool(set(zero_actions) & set(tasks)))

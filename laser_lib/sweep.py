@@ -409,7 +409,6 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
     return pd.DataFrame(rows, columns=["experiment", "run_id", "state", "env_steps", "budget", "error"])
 
 
-
 def profile_progress(results: str | Path, profile: str, params_dir: str | Path = REPO / "params") -> "pd.DataFrame":
     """How far ``profile`` of every params file is: one row per experiment and a ``total`` row.
 
@@ -435,6 +434,7 @@ def profile_progress(results: str | Path, profile: str, params_dir: str | Path =
     table = pd.DataFrame(rows, columns=["experiment", "runs", "finished", "env_steps_budget", "env_steps_done"])
     table.loc[len(table)] = ["total", *table.drop(columns="experiment").sum()]
     return table.assign(env_steps_left=table["env_steps_budget"] - table["env_steps_done"])
+
 
 # Resident memory, measured on Door and Wipe: one robosuite env in its own process (SubprocVecEnv)
 # ~0.7 GB; one more env in a WorkerVecEnv worker ~0.2 GB (a worker holding 8 envs: ~1.7 GB).
