@@ -58,6 +58,18 @@ def main(*params: Path, results: Path, extra: tuple[str, ...] = ()) -> int:
     return sweep.main([*map(str, params), "--profile", "smoke", "--results", str(results), *extra])
 
 
+
+def test_run_names_are_the_swept_values_then_the_seed_and_parse_back():
+    assert rr.run_name("wipe_circles", "CDVAE", seed=2) == "wipe_circles-CDVAE-s2"
+    assert rr.run_name("door", seed=0) == "door-s0"  # an expert run
+    assert rr.parse_run_name("wipe_circles-CDVAE-s2") == ("wipe_circles-CDVAE", 2)
+    assert rr.parse_run_name("door-s10") == ("door", 10)
+    for no_seed in ("door", "door-sx", "-s0", "door-CDVAE"):
+        assert rr.parse_run_name(no_seed) == (no_seed, None)
+    # the sweep names its runs so: every study run of offline.yaml parses back to its task, variant, seed
+    for run in sweep.load_sweep(REPO / "params/offline.yaml", "study", "results").runs:
+        assert rr.parse_run_name(run.run_id) == (f"{run.params['task']}-{run.params['variant']}", run.params["seed"])
+
 def test_done_runs_are_skipped_and_a_missing_or_changed_artefact_is_rebuilt(tmp_path, fake_papermill):
     experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
     assert main(experts, results=results) == 0
@@ -439,6 +451,27 @@ fi
     calls = (tmp_path / "calls.log").read_text().splitlines()
     assert sum("qualitative.yaml" in c for c in calls) == 2, calls  # the pass that finished a run, then an idle one
     assert calls[0].startswith("-m laser_lib.sweep params/online.yaml")
+
+
+def test_campaign_finished_lists_done_runs_not_committed_and_flags_a_large_file_without_a_reason(tmp_path):
+    """`tools/campaign.sh finished`: the done run folders git does not track yet, and under each a
+    file above 2 MB that docs/large_files.md gives no reason for (the test above fails on it)."""
+    (tmp_path / "tools").mkdir()
+    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs/large_files.md").write_text("| `results/experts/door-s0/model_final.zip` | reason |\n")
+    for name in ("door-s0", "wipe-s0", "wipe-s1"):
+        run = tmp_path / "results/experts" / name
+        run.mkdir(parents=True)
+        (run / "status.json").write_text('{"status": "done"}' if name != "wipe-s1" else '{"status": "failed"}')
+        (run / "curve.csv").write_text("env_steps\n0\n")
+        (run / "model_final.zip").write_bytes(b"0" * 2_000_001)
+    subprocess.run(["git", "init", "-q"], cwd=tmp_path, check=True)
+    out = subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "finished"], capture_output=True, text=True,
+                         check=True, cwd=tmp_path).stdout.splitlines()
+    assert out == ["results/experts/door-s0", "results/experts/wipe-s0",
+                   "  results/experts/wipe-s0/model_final.zip: above 2 MB, not in docs/large_files.md: add its reason "
+                   "there before committing it"]
 
 
 def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_path):

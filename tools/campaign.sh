@@ -121,7 +121,15 @@ case "${1:-}" in
     for d in results/*/*/; do
       d=${d%/}
       grep -qs '"done"' "$d/status.json" || continue
-      git ls-files --error-unmatch "$d/curve.csv" >/dev/null 2>&1 || echo "$d"
+      git ls-files --error-unmatch "$d/curve.csv" >/dev/null 2>&1 && continue
+      echo "$d"
+      # a file of it that git would take above 2 MB needs a reason in docs/large_files.md, or
+      # tests/test_notebooks.py fails (an expert's policy, ~3.5 MB)
+      for f in $(git ls-files --others --exclude-standard "$d"); do
+        if [ "$(stat -c %s "$f")" -gt 2000000 ] && ! grep -qF "| \`$f\` |" docs/large_files.md; then
+          echo "  $f: above 2 MB, not in docs/large_files.md: add its reason there before committing it"
+        fi
+      done
     done ;;
   prune)
     # A done run's checkpoints serve nothing (a run resumes from them only until it is done), and
