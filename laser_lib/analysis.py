@@ -361,17 +361,20 @@ def _expert_runs(results: Path) -> list[Path]:
     """Each base task's expert run: the seed ``laser_lib.experts`` chose (``experts/choice.csv``)
     where a choice was made, else seed 0."""
     from laser_lib.experts import read_choice
+    from laser_lib.runrecord import parse_run_name, run_name
 
     table = read_choice(results / "experts")
     chosen = {} if table is None else {row.task: row.seed for row in table[table["expert"]].itertuples()}
-    runs = [results / "experts" / f"{task}-s{seed}" for task, seed in chosen.items()]
-    return runs + [d for d in sorted((results / "experts").glob("*-s0")) if d.name.rsplit("-s", 1)[0] not in chosen]
+    runs = [results / "experts" / run_name(task, seed=seed) for task, seed in chosen.items()]
+    return runs + [d for d in sorted((results / "experts").glob("*-s0")) if parse_run_name(d.name)[0] not in chosen]
 
 
 def expert_final_returns(results: Path) -> dict[str, float]:
     """Base task -> final evaluated return of its expert run (``_expert_runs``): its own curve.csv,
     or for a reused committed expert the curve beside that policy (expert_source.json)."""
     import json
+
+    from laser_lib.runrecord import parse_run_name
 
     out = {}
     for run_dir in _expert_runs(results):
@@ -383,7 +386,7 @@ def expert_final_returns(results: Path) -> dict[str, float]:
         if curve_path.is_file():
             curve = pd.read_csv(curve_path)
             if len(curve):
-                out[run_dir.name.rsplit("-s", 1)[0]] = float(curve["return_mean"].iloc[-1])
+                out[parse_run_name(run_dir.name)[0]] = float(curve["return_mean"].iloc[-1])
     return out
 
 

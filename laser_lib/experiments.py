@@ -25,6 +25,7 @@ import pandas as pd
 
 from laser_lib.agents import SACConfig, TrainConfig, collect, latest_checkpoint, train
 from laser_lib.laser import VARIANTS, Laser, LaserConfig
+from laser_lib.runrecord import run_name
 
 # Python types of the annotations the configs use (annotations are strings under PEP 563).
 _TYPES = {"int": int, "float": float, "str": str, "bool": bool, "list": list}
@@ -217,13 +218,13 @@ class OfflineConfig(RunConfig):
     @property
     def expert_dir(self) -> Path:
         """The base task's expert run (a transfer task uses its base task's expert, Exp2)."""
-        return Path(self.experts_root) / f"{base_task(self.task)}-s{self.expert_seed}"
+        return Path(self.experts_root) / run_name(base_task(self.task), seed=self.expert_seed)
 
     @property
     def laser_path(self) -> Path:
         """Where this run's LASER is: reused from <laser_from>/<base>-<variant>-s<seed>, or fitted here."""
         if self.laser_from:
-            return Path(self.laser_from) / f"{base_task(self.task)}-{self.variant}-s{self.seed}" / "laser.pt"
+            return Path(self.laser_from) / run_name(base_task(self.task), self.variant, seed=self.seed) / "laser.pt"
         return Path(self.run_dir) / "laser.pt"
 
     def dependencies(self) -> list[Path]:

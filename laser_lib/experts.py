@@ -26,6 +26,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from laser_lib import runrecord as rr
+
 FLAT_LAST = 3  # evaluations at the end of the curve that must agree
 FLAT_TOLERANCE = 0.10  # ... each within this fraction of their mean
 FRESH_SEED = 50_000  # first reset seed of the fresh evaluation (training evaluations start at seed + 10,000)
@@ -91,7 +93,7 @@ def choose(results: str | Path = "results", episodes: int = 20,
     if curves.empty:
         return pd.DataFrame()
     table = expert_summary(curves)
-    run_dirs = [Path(results, "experts", f"{row.task}-s{row.seed}") for row in table.itertuples()]
+    run_dirs = [Path(results, "experts", rr.run_name(row.task, seed=row.seed)) for row in table.itertuples()]
     has_policy = [(d / "model_final.zip").is_file() for d in run_dirs]
     table = table[has_policy].reset_index(drop=True)
     if table.empty:

@@ -28,6 +28,19 @@ REQUEST = "request.json"  # written when a run starts
 STATUS = "status.json"  # written last, when it ends
 
 
+def run_name(*values: Any, seed: int) -> str:
+    """A run folder's name: its swept values, then its seed, e.g. ``run_name("door", "CDVAE", seed=0)``
+    is ``door-CDVAE-s0`` (an expert run: ``door-s0``)."""
+    return "-".join([*(str(v) for v in values), f"s{seed}"])
+
+
+def parse_run_name(name: str) -> tuple[str, int | None]:
+    """``run_name``'s inverse: (the swept values as one string, the seed), e.g. ("door-CDVAE", 0);
+    (name, None) for a name that ends in no seed."""
+    prefix, sep, seed = name.rpartition("-s")
+    return (prefix, int(seed)) if sep and prefix and seed.isdigit() else (name, None)
+
+
 def sha256(path: Path) -> str:
     """Hex SHA-256 of a file's bytes."""
     digest = hashlib.sha256()

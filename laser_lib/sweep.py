@@ -177,7 +177,7 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
         for entry in overrides:  # per-run settings of the profile (later entries win)
             if all(point[k] == v for k, v in entry["match"].items()):
                 run_params.update({k: v for k, v in entry.items() if k != "match"})
-        run_id = "-".join([*(str(v) for v in values[:-1]), f"s{values[-1]}"])
+        run_id = rr.run_name(*values[:-1], seed=values[-1])
         run_dir = root / run_id
         run_params["run_dir"] = str(run_dir)
         fmt = {**run_params, "results": str(results)}
@@ -541,10 +541,10 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
             cfg = run.config
             if "expert_dir" in cfg:  # Exp4 rolls out the expert whose data its LASER was fitted on
                 expert = Path(cfg["expert_dir"])
-                task, _, seed = expert.name.rpartition("-s")
-                if not seed.isdigit():
+                task, seed = rr.parse_run_name(expert.name)
+                if seed is None:
                     continue  # not an experts run folder (<task>-s<seed>): nothing to compare
-                cfg = {"task": task, "experts_root": str(expert.parent), "expert_seed": int(seed)}
+                cfg = {"task": task, "experts_root": str(expert.parent), "expert_seed": seed}
             elif "expert_seed" not in cfg or cfg.get("variant") in ("original", "osc") or cfg.get("laser_from"):
                 continue  # no expert data read (original / OSC space, or a LASER reused from another run)
             task = base_task(cfg["task"])
