@@ -431,8 +431,9 @@ def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
 
 def test_a_campaign_lane_passes_over_the_rest_again_while_a_pass_finishes_a_run(tmp_path):
     """A lane ends with `settle`: a pass over the rest that finished a run is followed by another
-    (a sweep it skipped may read that run), and an idle pass ends the lane when the other lane is
-    not running. The sweeps are faked: a stand-in python logs each call, and finishes a run at the
+    (a sweep it skipped may read that run); after an idle pass the lane waits and passes again while
+    the other lane is executing a run, and ends otherwise (two idle lanes must not wait on each other
+    for ever). The sweeps are faked: a stand-in python logs each call, and finishes a run at the
     first sweep of Wipe's CDVAE only."""
     (tmp_path / "tools").mkdir()
     (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
@@ -451,6 +452,28 @@ fi
     calls = (tmp_path / "calls.log").read_text().splitlines()
     assert sum("qualitative.yaml" in c for c in calls) == 2, calls  # the pass that finished a run, then an idle one
     assert calls[0].startswith("-m laser_lib.sweep params/online.yaml")
+
+    # the other lane alive and executing a run (`sweep status` shows one running, once): after an
+    # idle pass the lane waits (SETTLE_WAIT_S) and passes again; then, nothing running, it ends
+    (tmp_path / "calls.log").unlink()
+    (tmp_path / "results/offline/wipe-CDVAE-s0").rename(tmp_path / "results/offline/wipe-CDVAE-s0.before")
+    fake.write_text(fake.read_text() + '''
+if [[ "$1 $2 $3" == "-m laser_lib.sweep status" ]] && [ ! -e shown ]; then
+  touch shown && echo "   offline wipe-CDVAE-s1 running 25000 700000"
+fi
+''')
+    # its command line names lane a ("; true": a lone command would be exec'd, losing the names)
+    other = subprocess.Popen(["bash", "-c", "sleep 60; true", "lane_a.sh", "lane_a"])
+    try:
+        (tmp_path / "campaign-logs").mkdir()
+        (tmp_path / "campaign-logs/lane_a.pid").write_text(str(other.pid))
+        subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
+                       capture_output=True, timeout=60, env={**os.environ, "SETTLE_WAIT_S": "0"})
+    finally:
+        other.kill()
+    calls = (tmp_path / "calls.log").read_text().splitlines()
+    assert sum("qualitative.yaml" in c for c in calls) == 3, calls  # run finished; idle, wait; idle, nothing running
+    assert sum(c.startswith("-m laser_lib.sweep status") for c in calls) == 2
 
 
 def test_campaign_finished_lists_done_runs_not_committed_and_flags_a_large_file_without_a_reason(tmp_path):

@@ -71,18 +71,23 @@ lane_running() {  # is lane $1 of this checkout running? (its pid, as `start` wr
 
 done_runs() { grep -ls '"done"' results/*/*/status.json 2>/dev/null | wc -l; }
 
+runs_executing() {  # is any run being executed now? (`sweep status`: its process is alive)
+  .venv/bin/python -m laser_lib.sweep status results | awk '$3 == "running"' | grep -q .
+}
+
 settle() {  # `rest` until nothing is left that this lane can run
   # A pass can leave work behind: a run the other lane holds, or a sweep refused because a run it
   # reads (offline/wipe-CDVAE-s*) is still training there. So pass again while a pass finishes a
-  # run; after an idle pass, look again every 10 min while the other lane ($1) is running.
+  # run; after an idle pass, look again every 10 min while the other lane ($1) is executing a run
+  # (both lanes idle in here, each seeing the other alive, would otherwise wait for ever).
   local before
   while :; do
     before=$(done_runs)
     rest
     [ "$(done_runs)" -gt "$before" ] && continue
-    lane_running "$1" || break
-    echo "=== $(date -u +%FT%TZ) nothing to run here now; lane $1 still running: again in 10 min"
-    sleep 600
+    lane_running "$1" && runs_executing || break
+    echo "=== $(date -u +%FT%TZ) nothing to run here now; lane $1 is executing a run: again in ${SETTLE_WAIT_S:-600} s"
+    sleep "${SETTLE_WAIT_S:-600}"
   done
 }
 
