@@ -373,6 +373,14 @@ def _pid_alive(pid: int, started: str | None = None) -> bool:
         return True
 
 
+def steps_evaluated(run_dir: Path) -> int:
+    """The last env step of a run folder's curve.csv (0 without one)."""
+    import pandas as pd
+
+    curve = run_dir / "curve.csv"
+    return int(pd.read_csv(curve)["env_steps"].max()) if curve.is_file() and curve.stat().st_size else 0
+
+
 def describe_runs(results: str | Path) -> "pd.DataFrame":
     """Every run folder under ``results/<experiment>/``: state and env steps done / budget.
 
@@ -401,8 +409,7 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
             state = "running" if alive else "interrupted"
         else:
             state = "pending"
-        curve = run_dir / "curve.csv"
-        steps = int(pd.read_csv(curve)["env_steps"].max()) if curve.is_file() and curve.stat().st_size else 0
+        steps = steps_evaluated(run_dir)
         rows.append({"experiment": run_dir.parent.name, "run_id": run_dir.name, "state": state,
                      "env_steps": steps, "budget": params.get("total_steps"),
                      "error": (status or {}).get("error", "")[:200]})
@@ -425,9 +432,7 @@ def profile_progress(results: str | Path, profile: str, params_dir: str | Path =
         budget = done = 0
         for run in sweep.runs:
             steps = int(run.params.get("total_steps", 0))
-            curve = run.run_dir / "curve.csv"
-            partial = (int(pd.read_csv(curve)["env_steps"].max()) if run.run_id in todo and curve.is_file()
-                       and curve.stat().st_size else 0)
+            partial = steps_evaluated(run.run_dir) if run.run_id in todo else 0
             budget, done = budget + steps, done + (partial if run.run_id in todo else steps)
         rows.append({"experiment": sweep.experiment, "runs": len(sweep.runs), "finished": len(sweep.runs) - len(todo),
                      "env_steps_budget": budget, "env_steps_done": done})
