@@ -66,7 +66,7 @@ rest() {  # Wipe's runs, claims before ablations, then Exp4 (its clips need both
 lane_running() {  # is lane $1 of this checkout running? (its pid, as `start` wrote it, still that lane)
   local pid
   pid=$(cat "$LOGS/lane_$1.pid" 2>/dev/null) && [ -n "$pid" ] &&
-    tr '\0' ' ' < "/proc/$pid/cmdline" 2>/dev/null | grep -q "lane_$1.sh lane_$1"
+    { tr '\0' ' ' < "/proc/$pid/cmdline"; } 2>/dev/null | grep -q "lane_$1.sh lane_$1"
 }
 
 done_runs() { grep -ls '"done"' results/*/*/status.json 2>/dev/null | wc -l; }
