@@ -176,6 +176,11 @@ def place_caption(fig, caption: str, top: float = 1.0, fontsize: float = 7.5) ->
     fig.text(0.01, 2 / 72 / fig.get_figheight(), "\n".join(lines), fontsize=fontsize, va="bottom")
 
 
+def _steps_k(x: float, _pos=None) -> str:
+    """An env-step tick in thousands: 200000 -> "200k", 0 -> "0" (a matplotlib tick formatter)."""
+    return f"{x / 1e3:g}k" if x else "0"
+
+
 def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500,
                 caption: str | None = None, zero_actions: dict[str, float] | None = None,
                 own_panel: Iterable[str] = ()):
@@ -216,7 +221,7 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
             ax.axhline(zero_actions[task], color="grey", linestyle="--", linewidth=1, label="zero actions")
         single = panel["seeds"].max() == 1
         ax.set(title=name, xlabel="env steps", ylabel="return (one run)" if single else "return (IQM over seeds)")
-        ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
+        ax.xaxis.set_major_formatter(plt.FuncFormatter(_steps_k))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title)
@@ -266,7 +271,7 @@ def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[s
             ax_curves.axhline(zero_actions[task], color="grey", linestyle="--", linewidth=1)
             ax_end.axvline(zero_actions[task], color="grey", linestyle="--", linewidth=1)
         ax_curves.set(title=task, xlabel="env steps", ylabel="return (IQM over seeds)")
-        ax_curves.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x / 1e3:g}k" if x else "0"))
+        ax_curves.xaxis.set_major_formatter(plt.FuncFormatter(_steps_k))
         budget = int(last["env_steps"].max())
         ax_end.set_yticks(range(len(names)), [f"{v} (n={int(last.loc[v, 'seeds'])})" for v in names], fontsize=8)
         for label, variant in zip(ax_end.get_yticklabels(), names):
