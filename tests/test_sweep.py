@@ -497,6 +497,67 @@ def test_campaign_finished_lists_done_runs_not_committed_and_flags_a_large_file_
                    "there before committing it"]
 
 
+def test_campaign_commit_commits_each_finished_run_then_the_report_built_from_committed_files(tmp_path):
+    """`tools/campaign.sh commit` (the watcher runs it every 5 min): each done run folder with
+    uncommitted files gets a commit of its own, named with its curve; a run with a file above 2 MB
+    that docs/large_files.md does not explain is left out; then the report is rebuilt (`make
+    figures`, faked: it counts the run folders it sees, so a count of 1 shows it read committed
+    files only) and committed. A report that fails to build stays pending and is built at the
+    next call; a call with nothing new commits nothing."""
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(tmp_path)]
+    (tmp_path / "tools").mkdir()
+    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    fake = tmp_path / ".venv/bin/python"  # tools/readme_results.py: the README's tables rewritten
+    fake.parent.mkdir(parents=True)
+    fake.write_text('#!/bin/bash\n[ "$1" = tools/readme_results.py ] && echo "tables" >> README.md\ntrue\n')
+    fake.chmod(0o755)
+    (tmp_path / "Makefile").write_text("figures:\n\tls results/offline | wc -l > results/REPORT.md\n")
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs/large_files.md").write_text("reasons\n")
+    (tmp_path / "README.md").write_text("readme\n")
+    (tmp_path / ".gitignore").write_text(".venv/\ncampaign-logs/\n")
+    runs = {"a-s0": "done", "b-s0": "done", "c-s0": None}
+    for name, status in runs.items():
+        run = tmp_path / "results/offline" / name
+        run.mkdir(parents=True)
+        (run / "curve.csv").write_text("run_id,env_steps,return_mean\nx,0,137.65\nx,100000,205.99\n")
+        if status:
+            (run / "status.json").write_text('{"status": "done"}')
+    (tmp_path / "results/offline/b-s0/policy.zip").write_bytes(b"0" * 2_000_001)
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "Makefile", "docs", "README.md", ".gitignore"], check=True)
+    subprocess.run([*git, "commit", "-qm", "start"], check=True)
+    env = {**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+           "GIT_COMMITTER_EMAIL": "t@t"}
+
+    def commit() -> str:
+        return subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "commit"], cwd=tmp_path, env=env,
+                              capture_output=True, text=True).stdout
+
+    def log() -> list[str]:
+        return subprocess.run([*git, "log", "--format=%s"], capture_output=True, text=True).stdout.splitlines()
+
+    out = commit()
+    assert "results/offline/b-s0: not committed" in out
+    assert log() == ["report: rebuilt with offline/a-s0",
+                     "results: offline/a-s0 (100k env steps; return 137.7 at 0, 206 at the end)", "start"]
+    assert subprocess.run([*git, "show", "HEAD:results/REPORT.md"], capture_output=True, text=True).stdout.strip() == "1"
+    assert subprocess.run([*git, "status", "--porcelain", "README.md"], capture_output=True, text=True).stdout == ""
+    commit()
+    assert len(log()) == 3  # nothing new
+
+    (tmp_path / "Makefile").write_text("figures:\n\tfalse\n")
+    subprocess.run([*git, "commit", "-qam", "a failing report"], check=True)
+    (tmp_path / "results/offline/c-s0/status.json").write_text('{"status": "done"}')
+    assert "pending" in commit()
+    assert log()[0].startswith("results: offline/c-s0")
+    (tmp_path / "Makefile").write_text("figures:\n\tls results/offline | wc -l > results/REPORT.md\n")
+    subprocess.run([*git, "commit", "-qam", "the report mended"], check=True)
+    commit()
+    assert log()[0] == "report: rebuilt with offline/c-s0"
+    assert not (tmp_path / "campaign-logs/report_pending").exists()
+
+
 def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_path):
     """`tools/campaign.sh prune` (run by `start`): a done run whose files are committed loses its
     checkpoints; a done run not committed yet, and a run still training, keep theirs."""

@@ -9,9 +9,12 @@
 #   tools/campaign.sh stop       # stop both lanes (their runs resume at the next start)
 #   tools/campaign.sh status     # the runs not done (running, interrupted, failed), the env steps
 #                                # left of each experiment; lanes running?
-#   tools/campaign.sh finished   # finished run folders git does not track yet (to commit)
+#   tools/campaign.sh finished   # done run folders with files git has not committed yet (to commit)
 #   tools/campaign.sh report     # after committing them: REPORT.md, tables and figures rebuilt from
 #                                # a clean clone of HEAD (committed files only), copied back, staged
+#   tools/campaign.sh commit     # each finished run committed on its own, then the report rebuilt
+#                                # and committed (a run with an unexplained large file is left out)
+#   tools/campaign.sh watch      # `commit` every WATCH_S s (300) while a lane runs (`start` starts it)
 #   tools/campaign.sh prune      # delete the SAC checkpoints of done runs whose files are committed
 #                                # (0.6-1.2 GB a run; `start` prunes first: ~90 runs would fill the disk)
 #
@@ -91,9 +94,80 @@ settle() {  # `rest` until nothing is left that this lane can run
   done
 }
 
+finished_runs() {  # the done run folders with files git would add or commit (ignored ones aside)
+  local d
+  for d in results/*/*/; do
+    d=${d%/}
+    grep -qs '"done"' "$d/status.json" || continue
+    [ -n "$(git status --porcelain --untracked-files=all -- "$d")" ] && echo "$d"
+  done
+}
+
+unexplained_large() {  # files of run folder $1 git would take above 2 MB that docs/large_files.md
+  # gives no reason for (tests/test_notebooks.py fails on them; an expert's policy is ~3.5 MB)
+  local f
+  for f in $(git ls-files --others --modified --exclude-standard -- "$1"); do
+    [ "$(stat -c %s "$f")" -gt 2000000 ] && ! grep -qF "| \`$f\` |" docs/large_files.md && echo "$f"
+  done
+}
+
+curve_summary() {  # "100k env steps; return 138 at 0, 206 at the end" from run folder $1's curve.csv
+  [ -f "$1/curve.csv" ] || { echo "no curve"; return; }
+  awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
+           { steps = $col["env_steps"]; ret = $col["return_mean"]; if (NR == 2) first = ret }
+           END { printf "%gk env steps; return %.4g at 0, %.4g at the end", steps / 1000, first, ret }' "$1/curve.csv"
+}
+
+rebuild_report() {  # REPORT.md, tables and figures from a clone of HEAD, copied back; sets REBUILT
+  # in a clone of HEAD, so nothing uncommitted enters the report
+  local clean venv f
+  clean=$(mktemp -d)
+  git clone -q . "$clean"
+  # `make figures` itself, run with this tree's .venv (-o: a clone's files are newer than its stamp,
+  # which must not trigger a reinstall) and the clone's laser_lib (PYTHONPATH: .venv's editable
+  # install points at this tree)
+  venv="$PWD/.venv"
+  (cd "$clean" && PYTHONPATH="$clean" make --no-print-directory -o "$venv/.installed" figures VENV="$venv") ||
+    { rm -rf "$clean"; return 1; }
+  REBUILT=$(cd "$clean" && git status --short --untracked-files=all results | awk '{print $2}')
+  for f in $REBUILT; do mkdir -p "$(dirname "$f")"; cp "$clean/$f" "$f"; echo "rebuilt $f"; done
+  rm -rf "$clean"
+  .venv/bin/python tools/readme_results.py
+}
+
+commit_finished() {  # each finished run its own commit, then the report rebuilt and committed
+  # Paths are named in each `git commit`, so nothing else staged in this checkout goes with them.
+  # A report that fails to build stays pending (campaign-logs/report_pending) and is tried again.
+  local d large committed=""
+  for d in $(finished_runs); do
+    large=$(unexplained_large "$d")
+    if [ -n "$large" ]; then
+      echo "$d: not committed: above 2 MB with no reason in docs/large_files.md: $large"
+      continue
+    fi
+    git add -- "$d" && git commit -q -m "results: ${d#results/} ($(curve_summary "$d"))" -- "$d" &&
+      committed="$committed ${d#results/}" && echo "committed $d"
+  done
+  [ -n "$committed" ] && echo "$committed" >> "$LOGS/report_pending"
+  [ -s "$LOGS/report_pending" ] || return 0
+  rebuild_report || { echo "report: make figures failed; pending"; return 1; }
+  git add -- README.md $REBUILT || return 1
+  if git diff --cached --quiet -- README.md $REBUILT; then
+    echo "report: nothing changed"
+  else
+    git commit -q -m "report: rebuilt with$(tr '\n' ' ' < "$LOGS/report_pending" | tr -s ' ' | sed 's/ $//')" \
+      -- README.md $REBUILT || return 1
+    echo "committed the report"
+  fi
+  rm "$LOGS/report_pending"
+}
+
 case "${1:-}" in
   start)
     make --no-print-directory venv >/dev/null || exit 1  # a new machine: .venv from environment.txt first
+    # a session's hard end can kill the watcher inside `git commit`, leaving git's index lock behind
+    lock=$(git rev-parse --git-path index.lock)
+    [ -e "$lock" ] && ! pgrep -x git >/dev/null && rm -f "$lock" && echo "removed a stale $lock"
     "$0" prune
     mkdir -p "$LOGS"
     for lane in a b; do
@@ -103,15 +177,27 @@ case "${1:-}" in
       nohup bash "$LOGS/lane_$lane.sh" "lane_$lane" >> "$LOGS/lane_$lane.log" 2>&1 &
       echo $! > "$LOGS/lane_$lane.pid"
       echo "lane $lane: pid $!, log $LOGS/lane_$lane.log"
-    done ;;
+    done
+    if lane_running watch; then echo "the watcher is already running"; else
+      cp "$0" "$LOGS/.lane_watch.sh" && mv "$LOGS/.lane_watch.sh" "$LOGS/lane_watch.sh"
+      nohup bash "$LOGS/lane_watch.sh" lane_watch >> "$LOGS/watch.log" 2>&1 &
+      echo $! > "$LOGS/lane_watch.pid"
+      echo "watcher: pid $!, log $LOGS/watch.log (commits each finished run)"
+    fi ;;
   lane_a) lane_a ;;
   lane_b) lane_b ;;
+  lane_watch|watch)  # while a lane runs, and once more after both have ended
+    while lane_running a || lane_running b; do
+      echo "=== $(date -u +%FT%TZ)"; commit_finished; sleep "${WATCH_S:-300}"
+    done
+    echo "=== $(date -u +%FT%TZ) both lanes have ended"; commit_finished ;;
+  commit) mkdir -p "$LOGS"; commit_finished ;;
   stop)
     # the lanes, their sweeps, and each sweep's kernel with its env workers (papermill starts a
     # kernel in a process group of its own, so the group is stopped, not only the kernel)
     sweeps=$(pgrep -f "laser_lib.sweep .*--profile study")
     kernels=$(for s in $sweeps; do pgrep -P "$s" -f ipykernel_launcher; done)
-    pkill -TERM -f "campaign.sh lane_[ab]|lane_[ab].sh lane_[ab]"
+    pkill -TERM -f "campaign.sh lane_[ab]|lane_[ab].sh lane_[ab]|lane_watch.sh lane_watch"
     for s in $sweeps; do kill -TERM "$s"; done
     for k in $kernels; do kill -TERM -- "-$k"; done
     sleep 5
@@ -121,19 +207,13 @@ case "${1:-}" in
     for lane in a b; do
       lane_running $lane && state=running || state=stopped
       echo "lane $lane: $state (log $LOGS/lane_$lane.log)"
-    done ;;
+    done
+    lane_running watch && echo "watcher: running (log $LOGS/watch.log)" || echo "watcher: stopped" ;;
   finished)
-    for d in results/*/*/; do
-      d=${d%/}
-      grep -qs '"done"' "$d/status.json" || continue
-      git ls-files --error-unmatch "$d/curve.csv" >/dev/null 2>&1 && continue
+    for d in $(finished_runs); do
       echo "$d"
-      # a file of it that git would take above 2 MB needs a reason in docs/large_files.md, or
-      # tests/test_notebooks.py fails (an expert's policy, ~3.5 MB)
-      for f in $(git ls-files --others --exclude-standard "$d"); do
-        if [ "$(stat -c %s "$f")" -gt 2000000 ] && ! grep -qF "| \`$f\` |" docs/large_files.md; then
-          echo "  $f: above 2 MB, not in docs/large_files.md: add its reason there before committing it"
-        fi
+      for f in $(unexplained_large "$d"); do
+        echo "  $f: above 2 MB, not in docs/large_files.md: add its reason there before committing it"
       done
     done ;;
   prune)
@@ -149,19 +229,8 @@ case "${1:-}" in
     done
     echo "freed $((freed / 1024)) MB" ;;
   report)
-    # in a clone of HEAD, so nothing uncommitted enters the report
-    clean=$(mktemp -d)
-    git clone -q . "$clean"
-    # `make figures` itself, run with this tree's .venv (-o: a clone's files are newer than its stamp,
-    # which must not trigger a reinstall) and the clone's laser_lib (PYTHONPATH: .venv's editable
-    # install points at this tree)
-    venv="$PWD/.venv"
-    (cd "$clean" && PYTHONPATH="$clean" make --no-print-directory -o "$venv/.installed" figures VENV="$venv") || exit 1
-    changed=$(cd "$clean" && git status --short --untracked-files=all results | awk '{print $2}')
-    for f in $changed; do mkdir -p "$(dirname "$f")"; cp "$clean/$f" "$f"; echo "rebuilt $f"; done
-    rm -rf "$clean"
-    .venv/bin/python tools/readme_results.py
+    rebuild_report || exit 1
     # staged: exactly the rebuilt files and the README (not the folders of runs still training)
-    git add README.md $changed && echo "staged; commit them" ;;
-  *) sed -n '2,15p' "$0"; exit 2 ;;
+    git add README.md $REBUILT && echo "staged; commit them" ;;
+  *) sed -n '2,18p' "$0"; exit 2 ;;
 esac
