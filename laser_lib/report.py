@@ -280,6 +280,21 @@ def _training_compute(results: Path) -> tuple[int, float]:
     return steps, seconds
 
 
+def _time_left(results: Path, steps_left: int) -> str:
+    """The hours ``steps_left`` env steps take at the finished runs' mean training rate (the compute
+    line's steps over its seconds), as a sentence; "" before any run has finished. A projection,
+    not a measurement: LASER fits and expert-data collection are not in the rate."""
+    steps, seconds = _training_compute(results)
+    if not (steps and seconds and steps_left):
+        return ""
+    rate = steps / seconds
+    hours = steps_left / rate / 3600
+    return (f" At the finished runs' mean training rate ({rate:.0f} env steps/s a run, evaluations included; the "
+            f"compute line above) that is ~{hours:.3g} h of training summed over runs, ~{hours / 2:.3g} h of wall "
+            "clock for two runs side by side at that rate (`tools/campaign.sh`'s two lanes), LASER fits and "
+            "expert-data collection not included.")
+
+
 def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
     """Report lines for every run that failed (with its error), so a failure shows in the report
     and not only in its run folder; a count of legacy records; and, with ``profile``, every run that
@@ -318,7 +333,7 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
             lines += ["", f"## Runs of the `{profile}` profile not finished yet", "",
                       "Not started, still training, or interrupted (they resume): the tables above lack their curves. "
                       f"Their budgets add up to {left:,} env steps of training (a run still training has "
-                      "done part of its budget; its curve is not committed until it finishes).",
+                      "done part of its budget; its curve is not committed until it finishes)." + _time_left(results, left),
                       "", "| experiment | runs | env steps (budgets) | not finished |", "|---|---|---|---|", *missing]
     return lines
 

@@ -318,6 +318,12 @@ def test_the_report_lists_the_profiles_runs_not_finished_from_the_records_alone(
     assert "| offline | 4 of 4 | 800 | door-original-s0, door-CDVAE-s0, wipe-original-s0, wipe-CDVAE-s0 |" in lines
     assert "| qualitative | 1 of 1 | - | wipe-s0 |" in lines  # no training budget
     assert "not finished yet" not in "\n".join(runs_not_done(results))  # no profile: no plan
+    assert "training rate" not in lines  # no finished run has a curve: no rate to project with
+    # a finished run that trained 1,000 env steps in 10 s: the budgets left take (left / 100) s
+    (results / "experts/door-s0/curve.csv").write_text("env_steps,return_mean,wall_s\n0,1.0,0.1\n1000,2.0,10.0\n")
+    lines = "\n".join(runs_not_done(results, "smoke"))
+    left = int(lines.split("add up to ")[1].split(" env steps")[0].replace(",", ""))
+    assert "(100 env steps/s a run" in lines and f"~{left / 100 / 3600:.3g} h of training summed" in lines
 
 
 def test_a_laser_run_on_another_expert_than_the_chosen_one_is_refused_before_any_run(tmp_path, fake_papermill):
