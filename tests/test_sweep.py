@@ -517,7 +517,8 @@ def test_campaign_commit_commits_each_finished_run_then_the_report_built_from_co
     fake.parent.mkdir(parents=True)
     fake.write_text('#!/bin/bash\n[ "$1" = tools/readme_results.py ] && echo "tables" >> README.md\ntrue\n')
     fake.chmod(0o755)
-    (tmp_path / "Makefile").write_text("figures:\n\tls results/offline | wc -l > results/REPORT.md\n")
+    counting_figures = "figures:\n\tls results/offline | wc -l > results/REPORT.md\n"
+    (tmp_path / "Makefile").write_text(counting_figures)
     (tmp_path / "docs").mkdir()
     (tmp_path / "docs/large_files.md").write_text("reasons\n")
     (tmp_path / "README.md").write_text("readme\n")
@@ -557,7 +558,7 @@ def test_campaign_commit_commits_each_finished_run_then_the_report_built_from_co
     (tmp_path / "results/offline/c-s0/status.json").write_text('{"status": "done"}')
     assert "pending" in commit()
     assert log()[0].startswith("results: offline/c-s0")
-    (tmp_path / "Makefile").write_text("figures:\n\tls results/offline | wc -l > results/REPORT.md\n")
+    (tmp_path / "Makefile").write_text(counting_figures)
     subprocess.run([*git, "commit", "-qam", "the report mended"], check=True)
     commit()
     assert log()[0] == "report: rebuilt with offline/c-s0"

@@ -72,7 +72,11 @@ lane_running() {  # is lane $1 of this checkout running? (its pid, as `start` wr
     { tr '\0' ' ' < "/proc/$pid/cmdline"; } 2>/dev/null | grep -q "lane_$1.sh lane_$1"
 }
 
-done_runs() { grep -ls '"done"' results/*/*/status.json 2>/dev/null | wc -l; }
+done_run_dirs() {  # the run folders whose status.json says done, one a line
+  grep -ls '"done"' results/*/*/status.json 2>/dev/null | sed 's|/status.json$||'
+}
+
+done_runs() { done_run_dirs | wc -l; }
 
 runs_executing() {  # is any run being executed now? (`sweep status`: its process is alive)
   .venv/bin/python -m laser_lib.sweep status results | awk '$3 == "running"' | grep -q .
@@ -96,9 +100,7 @@ settle() {  # `rest` until nothing is left that this lane can run
 
 finished_runs() {  # the done run folders with files git would add or commit (ignored ones aside)
   local d
-  for d in results/*/*/; do
-    d=${d%/}
-    grep -qs '"done"' "$d/status.json" || continue
+  for d in $(done_run_dirs); do
     [ -n "$(git status --porcelain --untracked-files=all -- "$d")" ] && echo "$d"
   done
 }
@@ -170,20 +172,17 @@ case "${1:-}" in
     [ -e "$lock" ] && ! pgrep -x git >/dev/null && rm -f "$lock" && echo "removed a stale $lock"
     "$0" prune
     mkdir -p "$LOGS"
-    for lane in a b; do
+    # lanes a and b, then the watcher (it commits each finished run): each a copy of this script
+    # (a new file: see above), its pid in campaign-logs/lane_<x>.pid
+    for lane in a b watch; do
+      [ $lane = watch ] && log="$LOGS/watch.log" || log="$LOGS/lane_$lane.log"
       if lane_running $lane; then echo "lane $lane is already running"; continue; fi
-      cp "$0" "$LOGS/.lane_$lane.sh" && mv "$LOGS/.lane_$lane.sh" "$LOGS/lane_$lane.sh"  # a new file: see above
-      echo "=== start $(date -u +%FT%TZ) at $(git rev-parse --short HEAD)" >> "$LOGS/lane_$lane.log"
-      nohup bash "$LOGS/lane_$lane.sh" "lane_$lane" >> "$LOGS/lane_$lane.log" 2>&1 &
+      cp "$0" "$LOGS/.lane_$lane.sh" && mv "$LOGS/.lane_$lane.sh" "$LOGS/lane_$lane.sh"
+      echo "=== start $(date -u +%FT%TZ) at $(git rev-parse --short HEAD)" >> "$log"
+      nohup bash "$LOGS/lane_$lane.sh" "lane_$lane" >> "$log" 2>&1 &
       echo $! > "$LOGS/lane_$lane.pid"
-      echo "lane $lane: pid $!, log $LOGS/lane_$lane.log"
-    done
-    if lane_running watch; then echo "the watcher is already running"; else
-      cp "$0" "$LOGS/.lane_watch.sh" && mv "$LOGS/.lane_watch.sh" "$LOGS/lane_watch.sh"
-      nohup bash "$LOGS/lane_watch.sh" lane_watch >> "$LOGS/watch.log" 2>&1 &
-      echo $! > "$LOGS/lane_watch.pid"
-      echo "watcher: pid $!, log $LOGS/watch.log (commits each finished run)"
-    fi ;;
+      echo "lane $lane: pid $!, log $log"
+    done ;;
   lane_a) lane_a ;;
   lane_b) lane_b ;;
   lane_watch|watch)  # while a lane runs, and once more after both have ended
@@ -220,9 +219,8 @@ case "${1:-}" in
     # A done run's checkpoints serve nothing (a run resumes from them only until it is done), and
     # once its small files are committed nothing of it is lost with them.
     freed=0
-    for d in results/*/*/; do
-      d=${d%/}
-      [ -d "$d/checkpoints" ] && grep -qs '"done"' "$d/status.json" || continue
+    for d in $(done_run_dirs); do
+      [ -d "$d/checkpoints" ] || continue
       git ls-files --error-unmatch "$d/curve.csv" "$d/status.json" >/dev/null 2>&1 || continue
       kb=$(du -sk "$d/checkpoints" | cut -f1); rm -rf "$d/checkpoints"; freed=$((freed + kb))
       echo "pruned $d/checkpoints ($((kb / 1024)) MB)"
