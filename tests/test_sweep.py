@@ -412,9 +412,9 @@ def test_a_recorded_pid_that_another_process_took_over_reads_as_not_alive():
 
 def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
     """tools/campaign.sh splits `make reproduce PROFILE=study` by --only: together its lanes run
-    every study run of every params file (the Makefile's experiments), except Door's experts of
-    seeds 1 and 2: finished and committed, not chosen, so no run reads their (git-ignored) episodes,
-    which a new machine would otherwise collect again for nothing. Both lanes end with the same
+    every study run of every params file (the Makefile's experiments), except the experts of
+    seeds 1 and 2 (Door's and Wipe's): finished and committed, not chosen, so no run reads their
+    (git-ignored) episodes, which a new machine would otherwise collect again for nothing. Both lanes end with the same
     sweeps (run.lock shares their runs out), so a run may be named twice, and nothing else."""
     import re
 
@@ -431,7 +431,7 @@ def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
     for experiment in experiments:
         runs = [run.run_id for run in sweep.load_sweep(REPO / f"params/{experiment}.yaml", "study", "results").runs]
         if experiment == "experts":
-            runs = [r for r in runs if r not in ("door-s1", "door-s2")]
+            runs = [r for r in runs if r not in ("door-s1", "door-s2", "wipe-s1", "wipe-s2")]
         assert sorted(set(covered.get(experiment, []))) == sorted(runs), experiment
 
 

@@ -48,7 +48,10 @@ lane_a() {  # Door's offline runs and beta_kl Door, then the rest
 
 lane_b() {  # Door's online runs, Wipe's experts and their choice, Door's transfer, then the rest
   sweep params/online.yaml --only task=door
-  sweep params/experts.yaml --only task=wipe
+  # Wipe's chosen expert (results/experts/choice.csv: seed 0), as lane A's Door: on a new machine
+  # its episodes are collected again (250k env steps); seeds 1 and 2 are finished, not chosen, and
+  # no run reads their episodes, so collecting theirs again would cost ~40 min of a lane for nothing
+  sweep params/experts.yaml --only task=wipe --only seed=0
   .venv/bin/python -m laser_lib.experts --results results
   sweep params/transfer.yaml --only task=door_damped
   settle a
