@@ -719,6 +719,27 @@ def only(sweep: Sweep, selections: list[str]) -> Sweep:
     return dataclasses.replace(sweep, runs=runs)
 
 
+def steps_to_train(run: Run) -> int:
+    """Env steps ``run`` has still to train: 0 once finished, else its budget (``total_steps``; 0
+    for a run without one, e.g. qualitative) less the step of its newest checkpoint, where it
+    resumes. An unfinished run without checkpoints (not started, or on a new machine, which has
+    only what git holds) trains from 0. Read from checkpoint names alone: a scheduling estimate."""
+    if (run_status(run.run_dir) or {}).get("status") == "done":
+        return 0
+    steps = sorted((run.run_dir / "checkpoints").glob("step_*"))
+    done = int(steps[-1].name.removeprefix("step_")) if steps else 0
+    return max(int(run.params.get("total_steps", 0) or 0) - done, 0)
+
+
+def fitting(sweep: Sweep, max_steps: int) -> Sweep:
+    """``sweep`` with only the runs that have at most ``max_steps`` env steps still to train
+    (``steps_to_train``): tools/campaign.sh takes the runs that can finish before a session's hard
+    end first. Unlike ``only``, it may leave no run (nothing fits). The runs kept are the same runs."""
+    if max_steps < 0:
+        raise ValueError(f"--max-steps-left must be >= 0, got {max_steps}")
+    return dataclasses.replace(sweep, runs=[run for run in sweep.runs if steps_to_train(run) <= max_steps])
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["status"]:
@@ -743,8 +764,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="move run folders that recorded other parameters to <results>/.replaced/ and rerun them")
     parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE",
                         help="run only the runs whose swept KEY (or seed) is VALUE; repeat to narrow (e.g. task=wipe)")
+    parser.add_argument("--max-steps-left", type=int, default=None, metavar="N",
+                        help="then only the runs with at most N env steps still to train (from their newest "
+                             "checkpoint); may leave none")
     args = parser.parse_args(argv)
     sweeps = [only(load_sweep(p, args.profile, args.results), args.only) for p in args.params]  # all validated first
+    if args.max_steps_left is not None:
+        sweeps = [fitting(s, args.max_steps_left) for s in sweeps]
     check_writable(_abs(args.results))
     check_requests(sweeps, args.replace)
     check_dependencies(sweeps)

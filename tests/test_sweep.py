@@ -305,6 +305,25 @@ def test_only_runs_the_selected_runs_as_the_same_runs_of_the_full_sweep(tmp_path
     assert fake_papermill == ["wipe-s0", "door-s0"]
 
 
+def test_max_steps_left_runs_only_the_runs_that_can_finish_in_that_many_env_steps(tmp_path, fake_papermill):
+    """--max-steps-left N keeps the runs with at most N env steps still to train: the budget (smoke:
+    200) less the newest checkpoint's step; a run without checkpoints trains from 0, a finished run
+    has 0 left. It may keep no run (nothing fits: no error), and the runs it keeps are the same runs."""
+    both = write_params(tmp_path, "experts", text_edit=lambda t: t.replace("task:\n  - door", "task:\n  - door\n  - wipe"))
+    results = tmp_path / "results"
+    runs = {run.run_id: run for run in sweep.load_sweep(both, "smoke", results).runs}
+    assert {i: sweep.steps_to_train(r) for i, r in runs.items()} == {"door-s0": 200, "wipe-s0": 200}
+    (runs["wipe-s0"].run_dir / "checkpoints/step_0000000150").mkdir(parents=True)
+    (runs["wipe-s0"].run_dir / "checkpoints/step_0000000050").mkdir()
+    assert sweep.steps_to_train(runs["wipe-s0"]) == 50  # from the newest checkpoint
+    assert main(both, results=results, extra=("--max-steps-left", "49")) == 0 and fake_papermill == []
+    assert main(both, results=results, extra=("--max-steps-left", "50")) == 0 and fake_papermill == ["wipe-s0"]
+    assert sweep.steps_to_train(runs["wipe-s0"]) == 0  # finished
+    assert main(both, results=results) == 0 and fake_papermill == ["wipe-s0", "door-s0"]  # wipe-s0: done, skipped
+    with pytest.raises(ValueError, match="must be >= 0"):
+        main(both, results=results, extra=("--max-steps-left", "-1"))
+
+
 def test_the_report_lists_the_profiles_runs_not_finished_from_the_records_alone(tmp_path, fake_papermill):
     from laser_lib.report import runs_not_done
 
@@ -480,6 +499,44 @@ fi
     calls = (tmp_path / "calls.log").read_text().splitlines()
     assert sum("qualitative.yaml" in c for c in calls) == 3, calls  # run finished; idle, wait; idle, nothing running
     assert sum(c.startswith("-m laser_lib.sweep status") for c in calls) == 2
+
+
+def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that_finish_before_it(tmp_path):
+    """`start UNTIL` keeps the session's end in campaign-logs/until. While it lies ahead, each pass of
+    `settle` runs the rest's sweeps with --max-steps-left first (the env steps that fit in the time
+    left less FIT_S, at RATE), then, when that pass finished no run, without it; an end that has
+    passed is ignored. The sweeps are faked: a stand-in python logs each call."""
+    import re
+    import time
+
+    (tmp_path / "tools").mkdir()
+    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    fake = tmp_path / ".venv/bin/python"
+    fake.parent.mkdir(parents=True)
+    fake.write_text('#!/bin/bash\necho "$*" >> calls.log\n')
+    fake.chmod(0o755)
+    (tmp_path / "campaign-logs").mkdir()
+
+    def rest_calls(until: float) -> list[str]:
+        (tmp_path / "campaign-logs/until").write_text(f"{int(until)}\n")
+        (tmp_path / "calls.log").unlink(missing_ok=True)
+        subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
+                       capture_output=True, timeout=60)
+        calls = (tmp_path / "calls.log").read_text().splitlines()
+        first = next(i for i, c in enumerate(calls) if "offline.yaml" in c)  # lane b's own sweeps come before
+        return calls[first:]
+
+    script = (tmp_path / "tools/campaign.sh").read_text()
+    rate, fit_s = (int(re.search(rf"^{k}=(\d+)", script, flags=re.M).group(1)) for k in ("RATE", "FIT_S"))
+    calls = rest_calls(time.time() + 3600)
+    n_rest = sum(c.startswith("-m laser_lib.sweep") for c in calls) // 2
+    capped = calls[:n_rest]
+    assert all("--max-steps-left" in c for c in capped), capped
+    assert not any("--max-steps-left" in c for c in calls[n_rest:]), calls  # then the same pass without it
+    left = int(capped[0].split("--max-steps-left ")[1])
+    assert (3600 - fit_s - 60) * rate <= left <= (3600 - fit_s) * rate
+    assert [c.split(" --max-steps-left")[0] for c in capped] == calls[n_rest:]  # same sweeps, same order
+    assert not any("--max-steps-left" in c for c in rest_calls(time.time() - 60))  # an end that has passed
 
 
 def test_campaign_finished_lists_done_runs_not_committed_and_flags_a_large_file_without_a_reason(tmp_path):

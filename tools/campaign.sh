@@ -6,6 +6,8 @@
 # finished runs are skipped, interrupted ones resume from their last checkpoint.
 #
 #   tools/campaign.sh start      # both lanes in the background; logs in campaign-logs/
+#   tools/campaign.sh start 21:10  # the same, the session ending at 21:10 (`date -d`): lanes take
+#                                # the runs that can finish before then first (below)
 #   tools/campaign.sh stop       # stop both lanes (their runs resume at the next start)
 #   tools/campaign.sh status     # the runs not done (running, interrupted, failed), the env steps
 #                                # left of each experiment; lanes running?
@@ -27,6 +29,12 @@
 # message and nothing of it is run; the lane passes over the rest again while passes finish runs
 # or the other lane runs (`settle`), so it picks that sweep up once the runs it reads are done.
 #
+# A session's hard end kills the lanes, and a new machine has only what git holds: a run cut off
+# there starts again from 0 on it (its checkpoints are git-ignored). So with a session end (`start
+# UNTIL`, kept in campaign-logs/until) each pass over the rest first takes only the runs that can
+# finish before it (`--max-steps-left`: budget less the newest checkpoint's step), and only when
+# none is left the others, in the same order (a run cut off then would otherwise be idle time).
+#
 # A lane runs a copy of this script (campaign-logs/lane_<x>.sh): bash reads a script as it goes,
 # so editing or checking out this file must not change what a running lane executes next.
 set -u
@@ -34,7 +42,25 @@ cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1  # as the Makefile: SAC's learn holds 1 thread anyway
 LOGS=campaign-logs
 
-sweep() { .venv/bin/python -m laser_lib.sweep "$1" --profile study --results results "${@:2}"; }
+# A run's time, as the lanes schedule it: FIT_S + steps / RATE. Measured with two lanes running
+# (results/*/*/status.json and curve.csv, 2026-12-14): 123-175 env steps/s of training per run,
+# evaluations included (the slowest: transfer/door_damped-original-s0); a LASER fit and the env
+# start took 420-550 s before the first step (offline, Door, 250k rows), other runs ~20 s.
+RATE=120  # env steps/s a run trains at, the slowest measured rounded down
+FIT_S=600  # s before a run's first step, the longest measured rounded up
+
+until_s() {  # the session's end (epoch s) from campaign-logs/until while it lies ahead; else nothing
+  local until
+  until=$(cat "$LOGS/until" 2>/dev/null) && [ "$until" -gt "$(date +%s)" ] 2>/dev/null && echo "$until"
+}
+
+sweep() {  # one params file's study sweep; with FITTING set, only its runs that finish before until_s
+  local cap=() until
+  if [ -n "${FITTING:-}" ] && until=$(until_s); then
+    cap=(--max-steps-left $(( (until - $(date +%s) - FIT_S) > 0 ? (until - $(date +%s) - FIT_S) * RATE : 0 )))
+  fi
+  .venv/bin/python -m laser_lib.sweep "$1" --profile study --results results "${@:2}" "${cap[@]}"
+}
 
 lane_a() {  # Door's offline runs and beta_kl Door, then the rest
   # Door's chosen expert first: done here; on a new machine its git-ignored episodes (expert.npz,
@@ -90,9 +116,12 @@ settle() {  # `rest` until nothing is left that this lane can run
   # reads (offline/wipe-CDVAE-s*) is still training there. So pass again while a pass finishes a
   # run; after an idle pass, look again every 10 min while the other lane ($1) is executing a run
   # (both lanes idle in here, each seeing the other alive, would otherwise wait for ever).
+  # With a session end ahead (until_s), a pass first runs only what finishes before it (FITTING).
   local before
   while :; do
     before=$(done_runs)
+    until_s >/dev/null && FITTING=1 rest
+    [ "$(done_runs)" -gt "$before" ] && continue
     rest
     [ "$(done_runs)" -gt "$before" ] && continue
     lane_running "$1" && runs_executing || break
@@ -175,6 +204,11 @@ case "${1:-}" in
     [ -e "$lock" ] && ! pgrep -x git >/dev/null && rm -f "$lock" && echo "removed a stale $lock"
     "$0" prune
     mkdir -p "$LOGS"
+    if [ -n "${2:-}" ]; then  # the session's end: lanes that are already running read it too
+      until=$(date -d "$2" +%s) || exit 1
+      [ "$until" -gt "$(date +%s)" ] || { echo "start $2: that time has passed" >&2; exit 1; }
+      echo "$until" > "$LOGS/until" && echo "session end: $(date -d "@$until")"
+    fi
     # lanes a and b, then the watcher (it commits each finished run): each a copy of this script
     # (a new file: see above), its pid in campaign-logs/lane_<x>.pid
     for lane in a b watch; do
@@ -210,7 +244,9 @@ case "${1:-}" in
       lane_running $lane && state=running || state=stopped
       echo "lane $lane: $state (log $LOGS/lane_$lane.log)"
     done
-    lane_running watch && echo "watcher: running (log $LOGS/watch.log)" || echo "watcher: stopped" ;;
+    lane_running watch && echo "watcher: running (log $LOGS/watch.log)" || echo "watcher: stopped"
+    until=$(until_s) && echo "session end: $(date -d "@$until") (runs that finish before it first)" ||
+      echo "session end: none set (\`start UNTIL\`)" ;;
   finished)
     for d in $(finished_runs); do
       echo "$d"
