@@ -64,7 +64,7 @@ sweep() {  # one params file's study sweep; with FITTING set, only its runs that
 
 lane_a() {  # Door's offline runs and beta_kl Door, then the rest
   # Door's chosen expert first: done here; on a new machine its git-ignored episodes (expert.npz,
-  # which Door's LASER runs read) are collected again from the committed policy (~17 min). Seeds 1
+  # which Door's LASER runs read) are collected again from the committed policy (~17 min; 480 s on 2026-12-17, beside Wipe's). Seeds 1
   # and 2 are finished and not chosen: no run reads their episodes (tests/test_sweep.py).
   sweep params/experts.yaml --only task=door --only seed=0
   sweep params/offline.yaml --only task=door
@@ -75,8 +75,8 @@ lane_a() {  # Door's offline runs and beta_kl Door, then the rest
 lane_b() {  # Door's online runs, Wipe's experts and their choice, Door's transfer, then the rest
   sweep params/online.yaml --only task=door
   # Wipe's chosen expert (results/experts/choice.csv: seed 0), as lane A's Door: on a new machine
-  # its episodes are collected again (250k env steps); seeds 1 and 2 are finished, not chosen, and
-  # no run reads their episodes, so collecting theirs again would cost ~40 min of a lane for nothing
+  # its episodes are collected again (250k env steps: 351 s on 2026-12-17, beside Door's); seeds 1
+  # and 2 are finished, not chosen, and no run reads their episodes, so theirs are not
   sweep params/experts.yaml --only task=wipe --only seed=0
   .venv/bin/python -m laser_lib.experts --results results
   sweep params/transfer.yaml --only task=door_damped
