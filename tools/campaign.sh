@@ -64,8 +64,9 @@ sweep() {  # one params file's study sweep; with FITTING set, only its runs that
 
 lane_a() {  # Door's offline runs and beta_kl Door, then the rest
   # Door's chosen expert first: done here; on a new machine its git-ignored episodes (expert.npz,
-  # which Door's LASER runs read) are collected again from the committed policy (~17 min; 480 s on 2026-12-17, beside Wipe's). Seeds 1
-  # and 2 are finished and not chosen: no run reads their episodes (tests/test_sweep.py).
+  # which Door's LASER runs read) are collected again from the committed policy (480 s on
+  # 2026-12-17, beside Wipe's). Seeds 1 and 2 are finished and not chosen: no run reads their
+  # episodes (tests/test_sweep.py).
   sweep params/experts.yaml --only task=door --only seed=0
   sweep params/offline.yaml --only task=door
   sweep params/beta_kl.yaml --only task=door
