@@ -1,0 +1,29 @@
+"""Does total_steps, or a resume, change a run's curve? Tiny Door runs (tests/test_agents.py's tiny config,
+seed 3, 4 envs in workers): unbroken to 1200 and to 2000 env steps, and one killed after its first
+checkpoint (400) and resumed. Run from the repository root: `.venv/bin/python tools/resume_check.py`."""
+import sys, tempfile
+from pathlib import Path
+sys.path.insert(0, "tests")
+import pandas as pd
+from test_agents import tiny_config, Interrupt
+from laser_lib import agents
+from laser_lib.agents import train
+
+tmp = Path(tempfile.mkdtemp())
+kw = dict(eval_every=200, checkpoint_every=400, vec_env="workers", seed=3)
+short = train(tiny_config(tmp, "door", "short", total_steps=1200, **kw))
+long = train(tiny_config(tmp, "door", "long", total_steps=2000, **kw))
+real = agents._save_checkpoint
+def crash(*a, **k):
+    real(*a, **k); raise Interrupt
+agents._save_checkpoint = crash
+cfg = tiny_config(tmp, "door", "resumed", total_steps=1200, **kw)
+try:
+    train(cfg)
+except Interrupt:
+    pass
+agents._save_checkpoint = real
+resumed = train(cfg, resume=True)
+t = pd.DataFrame({"steps": short.env_steps, "unbroken 1200": short.return_mean,
+                  "unbroken 2000": long.return_mean[:len(short)], "resumed at 400": resumed.return_mean})
+print(t.to_string(index=False))
