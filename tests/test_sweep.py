@@ -433,8 +433,9 @@ def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
     """tools/campaign.sh splits `make reproduce PROFILE=study` by --only: together its lanes run
     every study run of every params file (the Makefile's experiments), except the experts of
     seeds 1 and 2 (Door's and Wipe's): finished and committed, not chosen, so no run reads their
-    (git-ignored) episodes, which a new machine would otherwise collect again for nothing. Both lanes end with the same
-    sweeps (run.lock shares their runs out), so a run may be named twice, and nothing else."""
+    (git-ignored) episodes, which a new machine would otherwise collect again for nothing. Both
+    lanes end with the same sweeps (run.lock shares their runs out), so a run may be named twice,
+    and nothing else."""
     import re
 
     script = (REPO / "tools/campaign.sh").read_text()
