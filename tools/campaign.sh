@@ -55,9 +55,10 @@ until_s() {  # the session's end (epoch s) from campaign-logs/until while it lie
 }
 
 sweep() {  # one params file's study sweep; with FITTING set, only its runs that finish before until_s
-  local cap=() until
+  local cap=() until left
   if [ -n "${FITTING:-}" ] && until=$(until_s); then
-    cap=(--max-steps-left $(( (until - $(date +%s) - FIT_S) > 0 ? (until - $(date +%s) - FIT_S) * RATE : 0 )))
+    left=$(( until - $(date +%s) - FIT_S ))  # s of training before the end
+    cap=(--max-steps-left $(( left > 0 ? left * RATE : 0 )))
   fi
   .venv/bin/python -m laser_lib.sweep "$1" --profile study --results results "${@:2}" "${cap[@]}"
 }
