@@ -731,13 +731,31 @@ def steps_to_train(run: Run) -> int:
     return max(int(run.params.get("total_steps", 0) or 0) - done, 0)
 
 
+def held_elsewhere(run_dir: Path) -> bool:
+    """Is another process executing the run in ``run_dir`` now (its ``run.lock`` taken)? The lock is
+    probed and let go at once; a folder without a lock file (never started) is not held."""
+    if not (run_dir / LOCK).exists():
+        return False
+    lock = hold(run_dir)
+    if lock is None:
+        return True
+    lock.close()  # closing the file releases the flock
+    return False
+
+
 def fitting(sweep: Sweep, max_steps: int) -> Sweep:
-    """``sweep`` with only the runs that have at most ``max_steps`` env steps still to train
-    (``steps_to_train``): tools/campaign.sh takes the runs that can finish before a session's hard
-    end first. Unlike ``only``, it may leave no run (nothing fits). The runs kept are the same runs."""
+    """``sweep`` with at most one run: the first not finished, not held by another process, and with
+    at most ``max_steps`` env steps still to train (``steps_to_train``). tools/campaign.sh takes the
+    runs that can finish before a session's hard end first; one run a call, because the time left
+    shrinks while a run trains: the caller recomputes ``max_steps`` before the next. Unlike ``only``,
+    it may leave no run (nothing fits). The run kept is the same run (same identity)."""
     if max_steps < 0:
         raise ValueError(f"--max-steps-left must be >= 0, got {max_steps}")
-    return dataclasses.replace(sweep, runs=[run for run in sweep.runs if steps_to_train(run) <= max_steps])
+    for run in sweep.runs:
+        done = (run_status(run.run_dir) or {}).get("status") == "done"
+        if not done and steps_to_train(run) <= max_steps and not held_elsewhere(run.run_dir):
+            return dataclasses.replace(sweep, runs=[run])
+    return dataclasses.replace(sweep, runs=[])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -765,8 +783,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE",
                         help="run only the runs whose swept KEY (or seed) is VALUE; repeat to narrow (e.g. task=wipe)")
     parser.add_argument("--max-steps-left", type=int, default=None, metavar="N",
-                        help="then only the runs with at most N env steps still to train (from their newest "
-                             "checkpoint); may leave none")
+                        help="then only the first run not done, not held by another process, with at most N env "
+                             "steps still to train (from its newest checkpoint); may leave none")
     args = parser.parse_args(argv)
     sweeps = [only(load_sweep(p, args.profile, args.results), args.only) for p in args.params]  # all validated first
     if args.max_steps_left is not None:

@@ -305,10 +305,12 @@ def test_only_runs_the_selected_runs_as_the_same_runs_of_the_full_sweep(tmp_path
     assert fake_papermill == ["wipe-s0", "door-s0"]
 
 
-def test_max_steps_left_runs_only_the_runs_that_can_finish_in_that_many_env_steps(tmp_path, fake_papermill):
-    """--max-steps-left N keeps the runs with at most N env steps still to train: the budget (smoke:
-    200) less the newest checkpoint's step; a run without checkpoints trains from 0, a finished run
-    has 0 left. It may keep no run (nothing fits: no error), and the runs it keeps are the same runs."""
+def test_max_steps_left_runs_only_the_first_run_that_can_finish_in_that_many_env_steps(tmp_path, fake_papermill):
+    """--max-steps-left N keeps the first run not done, not held by another process, with at most N
+    env steps still to train: the budget (smoke: 200) less the newest checkpoint's step; a run without
+    checkpoints trains from 0, a finished run has 0 left. One run a call, even when several fit each
+    alone (the caller recomputes N from the time left before the next). It may keep no run (nothing
+    fits: no error), and the run it keeps is the same run."""
     both = write_params(tmp_path, "experts", text_edit=lambda t: t.replace("task:\n  - door", "task:\n  - door\n  - wipe"))
     results = tmp_path / "results"
     runs = {run.run_id: run for run in sweep.load_sweep(both, "smoke", results).runs}
@@ -320,6 +322,37 @@ def test_max_steps_left_runs_only_the_runs_that_can_finish_in_that_many_env_step
     assert main(both, results=results, extra=("--max-steps-left", "50")) == 0 and fake_papermill == ["wipe-s0"]
     assert sweep.steps_to_train(runs["wipe-s0"]) == 0  # finished
     assert main(both, results=results) == 0 and fake_papermill == ["wipe-s0", "door-s0"]  # wipe-s0: done, skipped
+
+
+def test_max_steps_left_takes_one_run_a_call_and_passes_over_a_run_held_elsewhere(tmp_path, fake_papermill):
+    """Two runs that each fit alone: a capped call runs the first only (the second would start after
+    the first has used the time the cap was computed from); a run another process holds is passed
+    over for the next that fits, and a finished run is not the one taken."""
+    both = write_params(tmp_path, "experts", text_edit=lambda t: t.replace("task:\n  - door", "task:\n  - door\n  - wipe"))
+    results = tmp_path / "results"
+    runs = {run.run_id: run for run in sweep.load_sweep(both, "smoke", results).runs}
+    order = list(runs)  # the sweep's own order
+    assert main(both, results=results, extra=("--max-steps-left", "1000")) == 0 and fake_papermill == order[:1]
+    assert main(both, results=results, extra=("--max-steps-left", "1000")) == 0 and fake_papermill == order
+    assert main(both, results=results, extra=("--max-steps-left", "1000")) == 0 and fake_papermill == order  # none left
+    fresh = tmp_path / "fresh"
+    runs = {run.run_id: run for run in sweep.load_sweep(both, "smoke", fresh).runs}
+    assert sweep.held_elsewhere(runs[order[0]].run_dir) is False  # never started: no lock file
+    runs[order[0]].run_dir.mkdir(parents=True)
+    child = subprocess.Popen([sys.executable, "-c", f"""
+import fcntl, sys, time
+f = open({str(runs[order[0]].run_dir / sweep.LOCK)!r}, 'a'); fcntl.flock(f, fcntl.LOCK_EX)
+print('locked', flush=True); time.sleep(60)"""], stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "locked"
+        assert sweep.held_elsewhere(runs[order[0]].run_dir) is True
+        before = len(fake_papermill)
+        assert main(both, results=fresh, extra=("--max-steps-left", "1000")) == 0
+        assert fake_papermill[before:] == order[1:2]  # the held run passed over
+    finally:
+        child.kill()
+        child.wait()
+    assert sweep.held_elsewhere(runs[order[0]].run_dir) is False  # the lock went with its process
     with pytest.raises(ValueError, match="must be >= 0"):
         main(both, results=results, extra=("--max-steps-left", "-1"))
 

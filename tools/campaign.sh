@@ -32,8 +32,9 @@
 # A session's hard end kills the lanes, and a new machine has only what git holds: a run cut off
 # there starts again from 0 on it (its checkpoints are git-ignored). So with a session end (`start
 # UNTIL`, kept in campaign-logs/until) each pass over the rest first takes only the runs that can
-# finish before it (`--max-steps-left`: budget less the newest checkpoint's step), and only when
-# none is left the others, in the same order (a run cut off then would otherwise be idle time).
+# finish before it (`--max-steps-left`: budget less the newest checkpoint's step; one run a sweep
+# call, the time left recomputed before each), and only when none is left the others, in the same
+# order (a run cut off then would otherwise be idle time).
 #
 # A lane runs a copy of this script (campaign-logs/lane_<x>.sh): bash reads a script as it goes,
 # so editing or checking out this file must not change what a running lane executes next.
@@ -54,7 +55,9 @@ until_s() {  # the session's end (epoch s) from campaign-logs/until while it lie
   until=$(cat "$LOGS/until" 2>/dev/null) && [ "$until" -gt "$(date +%s)" ] 2>/dev/null && echo "$until"
 }
 
-sweep() {  # one params file's study sweep; with FITTING set, only its runs that finish before until_s
+sweep() {  # one params file's study sweep; with FITTING set, its first run that finishes before until_s
+  # (one run a call: the cap is recomputed from the time left before each, so runs that each fit
+  # alone are not run back to back past the end)
   local cap=() until left
   if [ -n "${FITTING:-}" ] && until=$(until_s); then
     left=$(( until - $(date +%s) - FIT_S ))  # s of training before the end
@@ -208,6 +211,8 @@ case "${1:-}" in
     mkdir -p "$LOGS"
     if [ -n "${2:-}" ]; then  # the session's end: lanes that are already running read it too
       until=$(date -d "$2" +%s) || exit 1
+      # a bare HH:MM already past today is the next day's (a session that ends after midnight)
+      [[ "$2" =~ ^[0-9]{1,2}:[0-9]{2}$ ]] && [ "$until" -le "$(date +%s)" ] && until=$(date -d "tomorrow $2" +%s)
       [ "$until" -gt "$(date +%s)" ] || { echo "start $2: that time has passed" >&2; exit 1; }
       echo "$until" > "$LOGS/until" && echo "session end: $(date -d "@$until")"
     fi
