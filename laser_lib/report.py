@@ -190,6 +190,20 @@ def judge_absolute(claim: Claim, summary: pd.DataFrame) -> str:
     return text
 
 
+def _returns_at_budget(claim: Claim, summary: pd.DataFrame) -> str:
+    """Context for a steps-to-threshold claim: both sides' return at the largest budget both trained
+    to. Reaching a threshold first (e.g. LASER's untrained policy at step 0) says nothing of where a
+    run ends, so the reader sees that too; '' when a side has no such row."""
+    budget = claim_budget(claim, summary)
+    stat = f"return@{budget}"
+    laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
+    if budget is None or laser is None or base is None:
+        return ""
+    ends = "higher" if laser["iqm"] > base["iqm"] else "lower" if laser["iqm"] < base["iqm"] else "the same"
+    return (f"; the return at {budget:,} env steps: LASER {_fmt(laser)} vs baseline {_fmt(base)}, LASER's IQM "
+            f"{ends} (descriptive; the verdict is unchanged)")
+
+
 def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None,
           zero_return: float | None = None) -> tuple[str, str, str, str, str]:
     """(statistic, ours for LASER, ours for the baseline, verdict, reason) of one claim; zero-shot
@@ -218,6 +232,7 @@ def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None,
             return (stat, ours, theirs, "not measurable at this budget",
                     "the baseline meets the threshold at step 0 in every seed (rule added later, see above)")
         verdict, reason = _compare(laser, base, higher_is_better=False)
+        reason += _returns_at_budget(claim, summary)
     else:
         verdict, reason = _compare(laser, base, higher_is_better=True)
         if claim.kind != "zero_shot" and zero_return is not None and max(laser["iqm"], base["iqm"]) < zero_return:

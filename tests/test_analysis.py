@@ -72,6 +72,25 @@ def test_steps_claim_is_not_measurable_when_the_baseline_meets_the_threshold_at_
     assert report.judge(claim, summary, None)[3] == "reproduced in direction only"  # 5k vs 20k steps, CIs overlap
 
 
+def test_a_steps_claim_gives_both_sides_return_at_the_budget_beside_its_verdict():
+    """Reaching the threshold first does not say where a run ends: the reason adds both sides' return at
+    the largest budget both trained to, and the verdict stays the steps rule's."""
+    rows = [("CDVAE", report.THRESHOLD, 0, 0, 0, 3), ("original", report.THRESHOLD, 100_000, 50_000, 150_000, 3),
+            ("CDVAE", "return@700000", 51.2, 38.9, 67.2, None), ("original", "return@700000", 63.8, 58.2, 71.0, None),
+            ("original", "return@900000", 80.0, 70.0, 90.0, None)]  # longer than LASER's runs: not compared
+    summary = pd.DataFrame([{"task": "wipe", "variant": v, "statistic": st, "iqm": i, "ci_low": lo, "ci_high": hi,
+                             "seeds": 3, "reached": r, "values": ""} for v, st, i, lo, hi, r in rows])
+    claim = next(c for c in report.CLAIMS if c.name == "Exp1 Wipe")
+    _, _, _, verdict, reason = report.judge(claim, summary, None)
+    assert verdict == "reproduced"  # [0, 0] vs [50k, 150k]: the steps rule alone
+    assert "the return at 700,000 env steps: LASER 51.2 [38.9, 67.2] (3 seeds) vs baseline 63.8 [58.2, 71] " \
+           "(3 seeds), LASER's IQM lower" in reason
+    summary.loc[2, "iqm"] = 65.0
+    assert "LASER's IQM higher" in report.judge(claim, summary, None)[4]
+    without = summary[~summary["statistic"].str.startswith("return@")]
+    assert "the return at" not in report.judge(claim, without, None)[4]  # no such rows: nothing added
+
+
 def test_zero_shot_below_the_threshold_is_direction_only():
     summary = pd.DataFrame([
         {"task": "door", "variant": "CDVAE", "statistic": "zero_shot", "iqm": 5.0, "ci_low": 4.0, "ci_high": 6.0,
