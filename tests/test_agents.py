@@ -78,21 +78,29 @@ class Interrupt(Exception):
     pass
 
 
-def test_resume_after_first_checkpoint_gives_a_complete_curve(tmp_path, monkeypatch):
-    cfg = tiny_config(tmp_path, "door", "resume", total_steps=1200, eval_every=200, checkpoint_every=400)
+def killed_after_first_checkpoint(cfg: TrainConfig) -> None:
+    """Train ``cfg`` until its first checkpoint is written, then stop as a killed process would.
+    Also used by tools/resume_check.py."""
     real_save = agents._save_checkpoint
 
     def save_then_crash(*args, **kwargs):
         real_save(*args, **kwargs)
         raise Interrupt  # the process dies right after its first checkpoint
 
-    monkeypatch.setattr(agents, "_save_checkpoint", save_then_crash)
-    with pytest.raises(Interrupt):
-        train(cfg)
+    agents._save_checkpoint = save_then_crash
+    try:
+        with pytest.raises(Interrupt):
+            train(cfg)
+    finally:
+        agents._save_checkpoint = real_save
+
+
+def test_resume_after_first_checkpoint_gives_a_complete_curve(tmp_path):
+    cfg = tiny_config(tmp_path, "door", "resume", total_steps=1200, eval_every=200, checkpoint_every=400)
+    killed_after_first_checkpoint(cfg)
     partial = pd.read_csv(tmp_path / "resume" / "curve.csv")
     assert partial["env_steps"].max() <= 400
     written = (tmp_path / "resume" / "curve.csv").read_text().splitlines()
-    monkeypatch.setattr(agents, "_save_checkpoint", real_save)
     curve = train(cfg, resume=True)
     check_curve(curve, cfg.total_steps)
     assert curve["env_steps"].tolist() == [0, 200, 400, 600, 800, 1000, 1200]

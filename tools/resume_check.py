@@ -7,29 +7,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from laser_lib import agents
 from laser_lib.agents import train
 
-sys.path.insert(0, "tests")  # the tests' tiny config: seconds a run
-from test_agents import Interrupt, tiny_config  # noqa: E402
-
-
-
-def killed_after_first_checkpoint(cfg) -> None:
-    """Train ``cfg`` until its first checkpoint is written, then stop as a killed process would."""
-    real = agents._save_checkpoint
-
-    def save_then_stop(*args, **kwargs):
-        real(*args, **kwargs)
-        raise Interrupt
-
-    agents._save_checkpoint = save_then_stop
-    try:
-        train(cfg)
-    except Interrupt:
-        pass
-    finally:
-        agents._save_checkpoint = real
+sys.path.insert(0, "tests")  # the tests' tiny config (seconds a run) and their killed-run helper
+from test_agents import killed_after_first_checkpoint, tiny_config  # noqa: E402
 
 
 def main() -> None:
