@@ -400,6 +400,58 @@ def ablation_lines(results: Path) -> list[str]:
     return lines[:-1] if lines else lines
 
 
+DIVERGED_REC_RATIO = 10.0  # online_health: final rec loss over the run's lowest; set after s1-s2 were seen
+
+
+def online_health(curves: pd.DataFrame) -> pd.DataFrame:
+    """Exp3: one row per online run from its curve's laser_* columns (``laser_lib.online``): the
+    final return, the reconstruction loss (Eq. 1) at the end, its lowest and its peak (with the env
+    step of the peak), the largest final KL of a latent dim (Eq. 3, nats), the latent box's final mean
+    half-width (it starts at ``PRIOR_BOX``) and the final share of decoded action entries at the box's
+    edge. ``diverged``: the final rec loss is over ``DIVERGED_REC_RATIO`` x the run's lowest.
+    Descriptive: no verdict reads it."""
+    rows = []
+    for run_id, run in curves[curves["action_space"] == "online"].groupby("run_id"):
+        run = run.sort_values("env_steps")
+        rec = run["laser_rec"].dropna()
+        if rec.empty:
+            continue
+        end = run.iloc[-1]
+        kl = [float(v) for v in str(end["laser_kl_dims"]).split(";")]
+        rows.append({"run_id": run_id, "task": end["task"], "seed": int(end["seed"]),
+                     "env_steps": int(end["env_steps"]), "final_return": float(end["return_mean"]),
+                     "rec_end": float(rec.iloc[-1]), "rec_min": float(rec.min()), "rec_peak": float(rec.max()),
+                     "rec_peak_at": int(run.loc[rec.idxmax(), "env_steps"]), "kl_dim_max": max(kl),
+                     "box_end": float(end["laser_box_halfwidth"]), "edge_end": float(end["laser_edge_frac"]),
+                     "diverged": bool(rec.iloc[-1] > DIVERGED_REC_RATIO * rec.min())})
+    return pd.DataFrame(rows)
+
+
+def online_health_lines(results: Path) -> list[str]:
+    """The report's Exp3 table of each finished online run's LASER at its end (``online_health``)."""
+    from laser_lib.analysis import load_curves
+    from laser_lib.laser import PRIOR_BOX
+
+    curves = load_curves(results, "online")
+    health = online_health(curves) if not curves.empty and "laser_rec" in curves else pd.DataFrame()
+    if health.empty:
+        return []
+    lines = ["", "## Exp3: the online LASER at the end of each run", "",
+             "Descriptive (no verdict reads it; added after the Wipe runs were seen): the online LASER's losses "
+             "and latent box from each run's curve. *diverged*: the final reconstruction loss is over "
+             f"{DIVERGED_REC_RATIO:g}x the lowest the run logged. The latent box starts at +-{PRIOR_BOX:g} and is "
+             "refit to the encoder's means, so a diverged encoder widens it; edge = share of the actor's decoded "
+             "action entries within 1% of the action box's edge. Exp3's verdicts count every run as it ended, "
+             "diverged or not.", "",
+             "| run | env steps | final return | rec loss: end / lowest / peak (at) | largest KL of a dim at the end "
+             "(nats) | latent box half-width at the end | edge at the end | diverged |",
+             "|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {r.run_id} | {r.env_steps:,} | {r.final_return:.1f} | {r.rec_end:.3g} / {r.rec_min:.3g} / "
+              f"{r.rec_peak:.3g} ({round(r.rec_peak_at / 1e3)}k) | {r.kl_dim_max:.3g} | {r.box_end:.3g} | "
+              f"{100 * r.edge_end:.3g}% | {'yes' if r.diverged else 'no'} |" for r in health.itertuples()]
+    return lines
+
+
 def task_scale_path(results: Path) -> Path | None:
     """The tasks' yardsticks (``tools/task_scale.py``): ``<results>/measurements/task_scale.csv``, else
     the committed study's (a quick or smoke root has none of its own; the yardsticks are the tasks',
@@ -550,6 +602,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
                      f"({claim.baseline}) | {'n/a' if budget is None else f'{budget:,}'} | {verdict} | {reason} "
                      f"| {judge_absolute(claim, summary)} |")
     lines += ablation_lines(results)
+    lines += online_health_lines(results)
     lines += expert_lines(results)
     lines += ["", "## Exp4: the latent space on Wipe", ""]
     if not list((results / "qualitative").glob("*/latent_activity.csv")):

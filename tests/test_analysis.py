@@ -402,3 +402,21 @@ def test_evaluation_swing_is_the_median_over_runs_of_the_mean_step_to_step_chang
     # door: run a moves 10 a step, b 0, c 100: median 10; wipe: (1 + 2) / 2
     assert swing.loc["door", "swing"] == 10 and swing.loc["door", "runs"] == 3
     assert swing.loc["wipe", "swing"] == 1.5 and swing.loc["wipe", "runs"] == 1
+
+
+def test_online_health_flags_a_run_whose_reconstruction_loss_ends_far_above_its_lowest():
+    """Exp3's descriptive table: each online run's LASER at its end; a run is *diverged* when its final
+    rec loss is over DIVERGED_REC_RATIO x its lowest, whatever it did in between; other spaces are left out."""
+    def run(run_id, recs, space="online"):
+        return [{"run_id": run_id, "task": "wipe", "action_space": space, "seed": 0, "env_steps": 1000 * i,
+                 "return_mean": 10.0 + i, "laser_rec": rec, "laser_kl_dims": f"{i}.5;{2 * i}",
+                 "laser_box_halfwidth": 3.0 + i, "laser_edge_frac": 0.5} for i, rec in enumerate(recs)]
+    ratio = report.DIVERGED_REC_RATIO
+    curves = pd.DataFrame(run("healthy", [np.nan, 1.0, 50.0, 1.5])  # a spike that recovers: not diverged
+                          + run("broken", [np.nan, 1.0, 0.5, 0.5 * ratio * 1.01])
+                          + run("sac", [np.nan] * 4, space="original"))
+    health = report.online_health(curves).set_index("run_id")
+    assert list(health.index) == ["broken", "healthy"]
+    assert health.loc["healthy", ["rec_end", "rec_min", "rec_peak", "rec_peak_at"]].tolist() == [1.5, 1.0, 50.0, 2000]
+    assert not health.loc["healthy", "diverged"] and health.loc["broken", "diverged"]
+    assert health.loc["broken", ["kl_dim_max", "box_end", "final_return", "env_steps"]].tolist() == [6.0, 6.0, 13.0, 3000]

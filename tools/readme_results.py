@@ -1,6 +1,6 @@
 """Copy results/REPORT.md's tables into the README's results section, each between its markers
 (``<!-- claims: from results/REPORT.md -->`` ... ``<!-- /claims -->``, and the same for
-``experts``), so the README shows the committed report's numbers and none of its own
+``experts`` and ``online_health``), so the README shows the committed report's numbers and none of its own
 (tests/test_analysis.py checks they agree).
 
     .venv/bin/python tools/readme_results.py   # after rebuilding results/REPORT.md
@@ -12,7 +12,8 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TABLES = {"claims": "| claim |", "experts": "| task | seed | env steps |"}  # block -> its table's header start
+TABLES = {"claims": "| claim |", "experts": "| task | seed | env steps |",
+          "online_health": "| run | env steps | final return | rec loss"}  # block -> its table's header start
 
 
 def markers(block: str) -> tuple[str, str]:
