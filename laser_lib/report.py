@@ -436,20 +436,31 @@ def online_health_lines(results: Path) -> list[str]:
     health = online_health(curves) if not curves.empty and "laser_rec" in curves else pd.DataFrame()
     if health.empty:
         return []
+    a_std = {r: _smallest_action_std(results / "online" / r / "laser_final.pt") for r in health["run_id"]}
     lines = ["", "## Exp3: the online LASER at the end of each run", "",
              "Descriptive (no verdict reads it; added after the Wipe runs were seen): the online LASER's losses "
              "and latent box from each run's curve. *diverged*: the final reconstruction loss is over "
              f"{DIVERGED_REC_RATIO:g}x the lowest the run logged. The latent box starts at +-{PRIOR_BOX:g} and is "
              "refit to the encoder's means, so a diverged encoder widens it; edge = share of the actor's decoded "
-             "action entries within 1% of the action box's edge. Exp3's verdicts count every run as it ended, "
-             "diverged or not.", "",
+             "action entries within 1% of the action box's edge; smallest action std = the smallest std of an "
+             "action entry in the normaliser of the run's `laser_final.pt`, which Eq. 1's squared error is divided "
+             "by (squared). Exp3's verdicts count every run as it ended, diverged or not.", "",
              "| run | env steps | final return | rec loss: end / lowest / peak (at) | largest KL of a dim at the end "
-             "(nats) | latent box half-width at the end | edge at the end | diverged |",
-             "|---|---|---|---|---|---|---|---|"]
+             "(nats) | latent box half-width at the end | edge at the end | smallest action std at the end "
+             "| diverged |",
+             "|---|---|---|---|---|---|---|---|---|"]
     lines += [f"| {r.run_id} | {r.env_steps:,} | {r.final_return:.1f} | {r.rec_end:.3g} / {r.rec_min:.3g} / "
               f"{r.rec_peak:.3g} ({round(r.rec_peak_at / 1e3)}k) | {r.kl_dim_max:.3g} | {r.box_end:.3g} | "
-              f"{100 * r.edge_end:.3g}% | {'yes' if r.diverged else 'no'} |" for r in health.itertuples()]
+              f"{100 * r.edge_end:.3g}% | {a_std[r.run_id]:.2g} | {'yes' if r.diverged else 'no'} |"
+              for r in health.itertuples()]
     return lines
+
+
+def _smallest_action_std(path: Path) -> float:
+    """The smallest per-entry std of the action normaliser of a saved LASER (NaN when absent)."""
+    from laser_lib.laser import Laser
+
+    return float(Laser.load(path).action_std.min()) if path.is_file() else float("nan")
 
 
 def task_scale_path(results: Path) -> Path | None:

@@ -420,3 +420,16 @@ def test_online_health_flags_a_run_whose_reconstruction_loss_ends_far_above_its_
     assert health.loc["healthy", ["rec_end", "rec_min", "rec_peak", "rec_peak_at"]].tolist() == [1.5, 1.0, 50.0, 2000]
     assert not health.loc["healthy", "diverged"] and health.loc["broken", "diverged"]
     assert health.loc["broken", ["kl_dim_max", "box_end", "final_return", "env_steps"]].tolist() == [6.0, 6.0, 13.0, 3000]
+
+
+def test_the_online_table_reads_the_smallest_action_std_of_the_saved_laser(tmp_path):
+    """The normaliser std that divides Eq. 1's error, read from a saved model; NaN without one."""
+    import torch
+
+    from laser_lib.laser import Laser, LaserConfig
+
+    model = Laser(LaserConfig(latent_dim=2, hidden_sizes=(8,)), action_dim=3, robot_state_dim=2)
+    model.action_std.copy_(torch.tensor([0.5, 0.03, 0.9], dtype=model.action_std.dtype))
+    path = model.save(tmp_path / "laser_final.pt")
+    assert report._smallest_action_std(path) == pytest.approx(0.03)
+    assert np.isnan(report._smallest_action_std(tmp_path / "absent.pt"))
