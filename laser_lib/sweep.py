@@ -29,8 +29,8 @@ formatted per run. Relative paths are relative to the repository root (papermill
 
 Each run folder holds the executed notebook, ``params.json`` (resolved parameters),
 ``request.json`` (parameters + the identities of what the run reads, hashed into its identity:
-``laser_lib.runrecord``), ``provenance.json`` (git commit, package versions, seed, wall time,
-command) and ``status.json`` (done with the identity and artefact checksums / failed with the
+``laser_lib.runrecord``), ``provenance.json`` (git commit, package versions, CPU, seed, wall time,
+command, the checksums of what it read, the records of its earlier executions) and ``status.json`` (done with the identity and artefact checksums / failed with the
 error and traceback), written last and atomically. A run is skipped only when it is done: its
 identity is the one asked for and every artefact later runs read is there with its checksum (a
 fresh clone lacks the git-ignored ones, so their runs are rebuilt). A folder that recorded other
@@ -253,9 +253,49 @@ def provenance(run: Run, wall_s: float) -> dict[str, Any]:
             # dirty = code differs from the commit; what runs write under results/ does not count
             "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!results")),
             "packages": versions,
-            "python": platform.python_version(), "machine": platform.machine(), "cpu_count": os.cpu_count(),
-            "wall_s": round(wall_s, 2), "notebook": str(run.notebook.relative_to(REPO)),
+            "python": platform.python_version(), "machine": platform.machine(), "cpu_model": cpu_model(),
+            "cpu_count": os.cpu_count(), "wall_s": round(wall_s, 2), "notebook": str(run.notebook.relative_to(REPO)),
             "command": " ".join(sys.argv)}
+
+
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo), or platform.processor() where there is none. Recorded
+    because rollouts are bitwise reproducible on one machine but not across CPUs: an expert's
+    episodes collected again on another CPU differed in their checksum (results/measurements/
+    expert_rebuild.md)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def artefacts_read(run: Run) -> dict[str, dict[str, str]]:
+    """{dependency run folder: the checksums of its artefacts, as its status.json records them} for
+    each run folder the run reads: which data it was given (an expert's ``expert.npz`` is collected
+    again on each fresh clone, and its checksum differs across CPUs; the identity names the expert
+    run, not these bytes)."""
+    read = {}
+    for dep in run.depends:
+        status = rr.read_json(_abs(dep) / rr.STATUS) if _abs(dep).is_dir() else None
+        if status:
+            read[dep] = status.get("artefacts", {})
+    return read
+
+
+def earlier_sittings(run_dir: Path) -> list[dict[str, Any]]:
+    """The executions of this run folder before the one starting now, oldest first: each its
+    provenance.json record with the status and artefact checksums its status.json gave. A rerun
+    keeps them (an expert rolled out again on a fresh clone keeps the record of its training)."""
+    prov = rr.read_json(run_dir / "provenance.json")
+    if prov is None:
+        return []
+    earlier = prov.pop("earlier", [])
+    status = rr.read_json(run_dir / rr.STATUS) or {}
+    prov.update({k: status[k] for k in ("status", "finished", "artefacts") if k in status})
+    return [*earlier, prov]
 
 
 def error_line(err: BaseException) -> str:
@@ -306,6 +346,7 @@ def _execute_held(run: Run) -> dict[str, Any]:
     """execute_run's work, once the run's lock is held."""
     import papermill as pm
 
+    earlier = earlier_sittings(run.run_dir)  # read before this execution replaces them
     (run.run_dir / rr.STATUS).unlink(missing_ok=True)
     _write_json_atomic(run.run_dir / "params.json", run.params)
     _write_json_atomic(run.run_dir / rr.REQUEST, {"identity": run.identity, **run.request()})
@@ -313,6 +354,7 @@ def _execute_held(run: Run) -> dict[str, Any]:
                                                       "started": time.strftime("%Y-%m-%dT%H:%M:%S")})
     # the code the run starts from (a commit landing while it trains must not be credited with it)
     at_start = provenance(run, 0.0)
+    read = artefacts_read(run)
     t0 = time.perf_counter()
     try:
         pm.execute_notebook(str(run.notebook), str(run.run_dir / run.notebook.name), parameters=run.params,
@@ -328,6 +370,10 @@ def _execute_held(run: Run) -> dict[str, Any]:
     record = {**at_end, "git_commit": at_start["git_commit"], "git_dirty": at_start["git_dirty"]}
     if at_end["git_commit"] != at_start["git_commit"]:
         record["git_commit_at_end"] = at_end["git_commit"]  # commits landed while it ran
+    if read:
+        record["read"] = read
+    if earlier:
+        record["earlier"] = earlier
     _write_json_atomic(run.run_dir / "provenance.json", record)
     status.update(run_id=run.run_id, wall_s=round(wall, 2), finished=time.strftime("%Y-%m-%dT%H:%M:%S"),
                   warnings=run.warnings)

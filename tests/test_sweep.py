@@ -3,6 +3,7 @@ writes each run's artefacts (milliseconds a run), and papermill itself where a n
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -273,6 +274,29 @@ def test_provenance_names_the_commit_the_run_started_from(tmp_path, fake_papermi
     assert main(experts, results=results) == 0
     record = json.loads((results / "experts/door-s0/provenance.json").read_text())
     assert record["git_commit"] == "a" * 40 and record["git_commit_at_end"] == "b" * 40
+
+
+def test_provenance_keeps_earlier_sittings_and_names_the_bytes_a_run_read(tmp_path, fake_papermill):
+    """An expert rolled out again (a fresh clone lacks its episodes) keeps the record of the sitting
+    before it; a run reading it records the checksums of the expert's artefacts it was given."""
+    experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
+    offline = write_params(tmp_path, "offline", variant=["CDVAE"])
+    assert main(experts, offline, results=results) == 0
+    expert_dir = results / "experts/door-s0"
+    first = json.loads((expert_dir / rr.STATUS).read_text())
+    record = json.loads((results / "offline/door-CDVAE-s0/provenance.json").read_text())
+    assert record["read"] == {str(expert_dir): first["artefacts"]} and "earlier" not in record
+    assert record["cpu_model"] == sweep.cpu_model() != ""
+    (expert_dir / "expert.npz").unlink()  # as in a fresh clone: git-ignored, rebuilt
+    assert main(experts, results=results) == 0 and fake_papermill == ["door-s0", "door-CDVAE-s0", "door-s0"]
+    (expert_dir / "expert.npz").unlink()
+    assert main(experts, results=results) == 0
+    record = json.loads((expert_dir / "provenance.json").read_text())
+    assert [e["artefacts"]["expert.npz"] for e in record["earlier"]] == [
+        first["artefacts"]["expert.npz"], hashlib.sha256(b"expert.npz of call 2").hexdigest()]
+    assert all(e["status"] == "done" and "earlier" not in e for e in record["earlier"])
+    assert json.loads((expert_dir / rr.STATUS).read_text())["artefacts"]["expert.npz"] == \
+        hashlib.sha256(b"expert.npz of call 3").hexdigest()
 
 
 def test_a_revised_task_definition_makes_its_runs_conflict(tmp_path, fake_papermill, monkeypatch):

@@ -23,11 +23,12 @@
 # The order is issue 19's: Door's claims first. Each lane has Door's runs of its own, then both
 # run the same rest, Wipe's: a run one lane is executing, the other leaves alone (laser_lib.sweep:
 # run.lock) and moves on, so whichever lane is free takes the next run. Wipe's LASER runs wait
-# for Wipe's expert choice: lane B reruns `python -m laser_lib.experts` once Wipe's experts
-# finish, and a sweep refuses a LASER run while its task's choice is pending (or names another
-# seed than its params file), so a lane that reaches them too early skips that sweep with that
-# message and nothing of it is run; the lane passes over the rest again while passes finish runs
-# or the other lane runs (`settle`), so it picks that sweep up once the runs it reads are done.
+# for Wipe's expert choice: lane B runs `python -m laser_lib.experts` once Wipe's experts
+# finish (unless the committed choice is complete), and a sweep refuses a LASER run while its
+# task's choice is pending (or names another seed than its params file), so a lane that reaches
+# them too early skips that sweep with that message and nothing of it is run; the lane passes
+# over the rest again while passes finish runs or the other lane runs (`settle`), so it picks that
+# sweep up once the runs it reads are done.
 #
 # A session's hard end kills the lanes, and a new machine has only what git holds: a run cut off
 # there starts again from 0 on it (its checkpoints are git-ignored). So with a session end (`start
@@ -83,9 +84,17 @@ lane_b() {  # Door's online runs, Wipe's experts and their choice, Door's transf
   # its episodes are collected again (250k env steps: 351 s on 2026-12-17, beside Door's); seeds 1
   # and 2 are finished, not chosen, and no run reads their episodes, so theirs are not
   sweep params/experts.yaml --only task=wipe --only seed=0
-  .venv/bin/python -m laser_lib.experts --results results
+  # The choice is committed once made: it is made again only while a task's is missing or pending.
+  # Made again on a new machine it is taken while lane A's Door expert is still collecting (Door
+  # pending: 2026-12-18), and the fresh returns differ in the last digits across CPUs.
+  choice_complete || .venv/bin/python -m laser_lib.experts --results results
   sweep params/transfer.yaml --only task=door_damped
   settle a
+}
+
+choice_complete() {  # does results/experts/choice.csv name an expert for every task (none pending)?
+  .venv/bin/python -c "import sys, pandas as pd; c = pd.read_csv('results/experts/choice.csv')
+sys.exit(0 if c.groupby('task')['expert'].any().all() and c['seeds_pending'].isna().all() else 1)" 2>/dev/null
 }
 
 rest() {  # Wipe's runs, claims before ablations, then Exp4 (its clips need both transfer tasks' CDVAE)
