@@ -500,21 +500,27 @@ def plot_latent_usage(usage: pd.DataFrame, path: str | Path | None = None):
     import matplotlib.pyplot as plt
 
     tasks = sorted(usage["task"].unique())
-    fig, axes = plt.subplots(len(tasks), 2, figsize=(9, 3.2 * len(tasks) + 0.6), squeeze=False)
+    betas = sorted(usage["beta_kl"].unique())  # one colour and bar slot per weight, in every panel
+    width = 0.8 / len(betas)
+    fig, axes = plt.subplots(len(tasks), 2, figsize=(9, 3.2 * len(tasks) + 0.9), squeeze=False)
     for (ax_kl, ax_ret), task in zip(axes, tasks):
         runs = usage[usage["task"] == task]
-        betas = sorted(runs["beta_kl"].unique())
-        width = 0.8 / len(betas)
         for i, beta in enumerate(betas):
-            kl = np.array([float(v) for v in runs[runs["beta_kl"] == beta]["kl_per_dim"].iloc[0].split(";")])
-            ax_kl.bar(np.arange(len(kl)) + (i - (len(betas) - 1) / 2) * width, kl, width, label=f"beta_kl {beta:g}")
+            of_beta = runs[runs["beta_kl"] == beta]
+            if of_beta.empty:
+                continue
+            kl = np.array([float(v) for v in of_beta["kl_per_dim"].iloc[0].split(";")])
+            ax_kl.bar(np.arange(len(kl)) + (i - (len(betas) - 1) / 2) * width, kl, width, color=f"C{i}")
         ax_kl.set(title=f"{task}: LASER latent usage", xlabel="latent dim", ylabel="mean KL (nats)", yscale="log")
-        ax_kl.legend(fontsize=8)
         ax_ret.plot(runs["beta_kl"], runs["final_return"], "o")
         ax_ret.set(title=f"{task}: SAC in that space", xlabel="beta_kl", ylabel="final return (one run)", xscale="log")
         ax_ret.grid(alpha=0.3)
+    # one legend above the panels, off the bars (issue 19, item 6: legends off the data)
+    fig.legend([plt.Rectangle((0, 0), 1, 1, color=f"C{i}") for i in range(len(betas))],
+               [f"beta_kl {b:g}" for b in betas], loc="upper center", ncol=len(betas), fontsize=8, frameon=False)
     place_caption(fig, "One CDVAE per task and KL weight (seed 0), fitted on the expert's data; left: mean over the "
-                  "data of KL(N(mu, sigma) || N(0, 1)) per latent dim; right: SAC's last evaluation in that space.")
+                  "data of KL(N(mu, sigma) || N(0, 1)) per latent dim; right: SAC's last evaluation in that space.",
+                  top=1 - 0.3 / fig.get_figheight())
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=120)

@@ -1,7 +1,7 @@
-"""Copy results/REPORT.md's tables into the README's results section, each between its markers
-(``<!-- claims: from results/REPORT.md -->`` ... ``<!-- /claims -->``, and the same for
-``experts`` and ``online_health``), so the README shows the committed report's numbers and none of its own
-(tests/test_analysis.py checks they agree).
+"""Copy results/REPORT.md's tables (and Exp4's lines) into the README's results section, each
+between its markers (``<!-- claims: from results/REPORT.md -->`` ... ``<!-- /claims -->``, and the
+same for each block of ``BLOCKS``), so the README shows the committed report's numbers and none of
+its own (tests/test_analysis.py checks they agree).
 
     .venv/bin/python tools/readme_results.py   # after rebuilding results/REPORT.md
 """
@@ -12,30 +12,33 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TABLES = {"claims": "| claim |", "experts": "| task | seed | env steps |",
-          "online_health": "| run | env steps | final return | rec loss"}  # block -> its table's header start
+# block -> (how its first line starts, how each further line starts): a table, or Exp4's list
+BLOCKS = {"claims": ("| claim |", "|"), "experts": ("| task | seed | env steps |", "|"),
+          "online_health": ("| run | env steps | final return | rec loss", "|"),
+          "exp4": ("- Exp4", "- Exp4"), "beta_kl": ("| task | beta_kl |", "|")}
 
 
 def markers(block: str) -> tuple[str, str]:
     return f"<!-- {block}: from results/REPORT.md -->", f"<!-- /{block} -->"
 
 
-def report_table(report: str, header: str) -> str:
-    """The report's markdown table whose header line starts with ``header`` ('' when it has none)."""
+def report_block(report: str, first: str, further: str = "|") -> str:
+    """The report's lines from the first that starts with ``first`` on while they start with
+    ``further`` (a markdown table: its header, then rows starting with "|"); '' when none does."""
     lines = report.splitlines()
-    start = next((i for i, line in enumerate(lines) if line.startswith(header)), None)
+    start = next((i for i, line in enumerate(lines) if line.startswith(first)), None)
     if start is None:
         return ""
-    end = next((i for i in range(start, len(lines)) if not lines[i].startswith("|")), len(lines))
+    end = next((i for i in range(start + 1, len(lines)) if not lines[i].startswith(further)), len(lines))
     return "\n".join(lines[start:end])
 
 
 def blocks(report: str) -> dict[str, str]:
     """Each README block as it must read: its markers around the report's table."""
     out = {}
-    for block, header in TABLES.items():
+    for block, (first, further) in BLOCKS.items():
         start, end = markers(block)
-        table = report_table(report, header)
+        table = report_block(report, first, further)
         out[block] = f"{start}\n{table}\n{end}" if table else f"{start}\n{end}"
     return out
 
@@ -47,7 +50,7 @@ def main() -> None:
         if start not in readme or end not in readme:
             raise SystemExit(f"README.md lacks the markers {start} ... {end}")
         readme = re.sub(re.escape(start) + r".*?" + re.escape(end), lambda _: text, readme, count=1, flags=re.S)
-        print(f"README.md: {block} table updated ({max(text.count(chr(10)) - 3, 0)} rows)")
+        print(f"README.md: {block} updated ({max(text.count(chr(10)) - 1, 0)} lines)")
     (ROOT / "README.md").write_text(readme)
 
 
