@@ -30,8 +30,9 @@ formatted per run. Relative paths are relative to the repository root (papermill
 Each run folder holds the executed notebook, ``params.json`` (resolved parameters),
 ``request.json`` (parameters + the identities of what the run reads, hashed into its identity:
 ``laser_lib.runrecord``), ``provenance.json`` (git commit, package versions, CPU, seed, wall time,
-command, the checksums of what it read, the records of its earlier executions) and ``status.json`` (done with the identity and artefact checksums / failed with the
-error and traceback), written last and atomically. A run is skipped only when it is done: its
+command, the checksums of what it read, the records of its earlier executions) and
+``status.json`` (done with the identity and artefact checksums / failed with the error and
+traceback), written last and atomically. A run is skipped only when it is done: its
 identity is the one asked for and every artefact later runs read is there with its checksum (a
 fresh clone lacks the git-ignored ones, so their runs are rebuilt). A folder that recorded other
 parameters is refused before any run starts, naming what differs; ``--replace`` moves it to

@@ -34,7 +34,7 @@ def report_block(report: str, first: str, further: str = "|") -> str:
 
 
 def blocks(report: str) -> dict[str, str]:
-    """Each README block as it must read: its markers around the report's table."""
+    """Each README block as it must read: its markers around the report's lines."""
     out = {}
     for block, (first, further) in BLOCKS.items():
         start, end = markers(block)
