@@ -280,8 +280,7 @@ def artefacts_read(run: Run) -> dict[str, dict[str, str]]:
     run, not these bytes)."""
     read = {}
     for dep in run.depends:
-        status = rr.read_json(_abs(dep) / rr.STATUS) if _abs(dep).is_dir() else None
-        if status:
+        if status := rr.read_json(_abs(dep) / rr.STATUS):  # None for a file dependency
             read[dep] = status.get("artefacts", {})
     return read
 

@@ -92,9 +92,11 @@ lane_b() {  # Door's online runs, Wipe's experts and their choice, Door's transf
   settle a
 }
 
-choice_complete() {  # does results/experts/choice.csv name an expert for every task (none pending)?
-  .venv/bin/python -c "import sys, pandas as pd; c = pd.read_csv('results/experts/choice.csv')
-sys.exit(0 if c.groupby('task')['expert'].any().all() and c['seeds_pending'].isna().all() else 1)" 2>/dev/null
+choice_complete() {  # does results/experts/choice.csv name every task's expert, none pending?
+  .venv/bin/python -c "import sys; from laser_lib.experts import read_choice, task_choice
+table, root = read_choice('results/experts'), 'results/experts'
+chosen = [task_choice(root, task) for task in ([] if table is None else set(table['task']))]
+sys.exit(0 if chosen and all(seed is not None and not pending for seed, pending in chosen) else 1)"
 }
 
 rest() {  # Wipe's runs, claims before ablations, then Exp4 (its clips need both transfer tasks' CDVAE)
