@@ -50,6 +50,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import fcntl
+import hashlib
 import itertools
 import json
 import os
@@ -250,9 +251,14 @@ def provenance(run: Run, wall_s: float) -> dict[str, Any]:
             versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
             versions[pkg] = None
+    # dirty = code differs from the commit; what runs write under results/ does not count. The
+    # changed files and a checksum of their diff are kept too: a bare flag left two Door runs'
+    # dirt to be inferred from the commit times (results/measurements/dirty_runs.md).
+    changed = git("diff", "HEAD", "--name-only", "--", ".", ":!results").split()
     return {"run_id": run.run_id, "seed": run.params.get("seed"), "git_commit": git("rev-parse", "HEAD"),
-            # dirty = code differs from the commit; what runs write under results/ does not count
-            "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!results")),
+            "git_dirty": bool(changed), "git_dirty_files": changed,
+            "git_diff_sha256": hashlib.sha256(git("diff", "HEAD", "--", ".", ":!results").encode()).hexdigest()
+            if changed else None,
             "packages": versions,
             "python": platform.python_version(), "machine": platform.machine(), "cpu_model": cpu_model(),
             "cpu_count": os.cpu_count(), "wall_s": round(wall_s, 2), "notebook": str(run.notebook.relative_to(REPO)),
@@ -367,7 +373,7 @@ def _execute_held(run: Run) -> dict[str, Any]:
         status = {"status": "failed", "error": error_line(err), "traceback": traceback.format_exc()[-8000:]}
     wall = time.perf_counter() - t0
     at_end = provenance(run, wall)
-    record = {**at_end, "git_commit": at_start["git_commit"], "git_dirty": at_start["git_dirty"]}
+    record = {**at_end, **{k: at_start[k] for k in ("git_commit", "git_dirty", "git_dirty_files", "git_diff_sha256")}}
     if at_end["git_commit"] != at_start["git_commit"]:
         record["git_commit_at_end"] = at_end["git_commit"]  # commits landed while it ran
     if read:

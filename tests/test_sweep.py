@@ -299,6 +299,32 @@ def test_provenance_keeps_earlier_sittings_and_names_the_bytes_a_run_read(tmp_pa
         hashlib.sha256(b"expert.npz of call 3").hexdigest()
 
 
+def test_provenance_names_the_changed_files_of_a_dirty_tree(tmp_path, monkeypatch):
+    """A run started from a tree with uncommitted code changes names those files and a checksum of
+    their diff (two runs with the same checksum ran the same code); what runs write under
+    results/ does not make a tree dirty."""
+    repo = tmp_path / "repo"
+    (repo / "laser_lib").mkdir(parents=True)
+    (repo / "results").mkdir()
+    (repo / "laser_lib/x.py").write_text("a = 1\n")
+    (repo / "results/r.txt").write_text("run output\n")
+    for args in (["init", "-q"], ["add", "."], ["-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c"]):
+        subprocess.run(["git", *args], cwd=repo, check=True)
+    monkeypatch.setattr(sweep, "REPO", repo)
+    run = sweep.Run("door-s0", {"seed": 0}, repo / "results", repo / "nb.ipynb", config={})
+    clean = sweep.provenance(run, 1.0)
+    (repo / "results/r.txt").write_text("another run's output\n")
+    assert (clean["git_dirty"], clean["git_dirty_files"], clean["git_diff_sha256"]) == (False, [], None)
+    assert sweep.provenance(run, 1.0)["git_dirty"] is False
+    diffs = []
+    for body in ("a = 2\n", "a = 3\n"):
+        (repo / "laser_lib/x.py").write_text(body)
+        dirty = sweep.provenance(run, 1.0)
+        assert dirty["git_dirty"] is True and dirty["git_dirty_files"] == ["laser_lib/x.py"]
+        diffs.append(dirty["git_diff_sha256"])
+    assert len(set(diffs)) == 2 and sweep.provenance(run, 1.0)["git_diff_sha256"] == diffs[1]
+
+
 def test_a_revised_task_definition_makes_its_runs_conflict(tmp_path, fake_papermill, monkeypatch):
     """A task whose definition changed (envs.TASK_REVISIONS bumped) no longer matches the runs made
     on the earlier definition; revision 1 is not hashed (records from before revisions stay valid)."""
