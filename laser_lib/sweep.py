@@ -254,7 +254,7 @@ def provenance(run: Run, wall_s: float) -> dict[str, Any]:
     # dirty = code differs from the commit; what runs write under results/ does not count. The
     # changed files and a checksum of their diff are kept too: a bare flag left two Door runs'
     # dirt to be inferred from the commit times (results/measurements/dirty_runs.md).
-    changed = git("diff", "HEAD", "--name-only", "--", ".", ":!results").split()
+    changed = git("diff", "HEAD", "--name-only", "--", ".", ":!results").splitlines()
     return {"run_id": run.run_id, "seed": run.params.get("seed"), "git_commit": git("rev-parse", "HEAD"),
             "git_dirty": bool(changed), "git_dirty_files": changed,
             "git_diff_sha256": hashlib.sha256(git("diff", "HEAD", "--", ".", ":!results").encode()).hexdigest()
