@@ -335,9 +335,11 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
         lines += ["", "## Runs that failed", "", "| experiment | run | error |", "|---|---|---|"]
         lines += [f"| {exp} | {run} | {error} |" for exp, run, error in failed]
     if profile is not None:
-        missing, left = [], 0
-        for params_file in sorted((REPO / "params").glob("*.yaml")):
+        missing, left, asked = [], 0, 0
+        params_files = sorted((REPO / "params").glob("*.yaml"))
+        for params_file in params_files:
             sweep = load_sweep(params_file, profile, results)
+            asked += len(sweep.runs)
             todo = unfinished(sweep)
             if todo:
                 steps = sum(int(run.params.get("total_steps", 0)) for run in todo)  # qualitative: none
@@ -350,6 +352,9 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
                       f"Their budgets add up to {left:,} env steps of training (a run still training has "
                       "done part of its budget; its curve is not committed until it finishes)." + _time_left(results, left),
                       "", "| experiment | runs | env steps (budgets) | not finished |", "|---|---|---|---|", *missing]
+        else:  # said, so a complete study reads as complete, not as a report that left the section out
+            lines += ["", f"## Runs of the `{profile}` profile", "", f"All {asked} runs that the "
+                      f"{len(params_files)} params files ask for have finished; none is missing."]
     return lines
 
 
