@@ -313,9 +313,9 @@ def _time_left(results: Path, steps_left: int) -> str:
 def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
     """Report lines for every run that failed (with its error), so a failure shows in the report
     and not only in its run folder; a count of legacy records; and, with ``profile``, every run that
-    profile's params files ask for without a finished run yet. Read from the run records alone
-    (``status.json``), not from processes or git-ignored artefacts, so the committed report
-    rebuilds equal from the committed files."""
+    profile's params files ask for without a finished run yet (or, when none is left, a line that
+    says so). Read from the run records alone (``status.json``), not from processes or git-ignored
+    artefacts, so the committed report rebuilds equal from the committed files."""
     from laser_lib import runrecord as rr
     from laser_lib.sweep import load_sweep, unfinished
 

@@ -389,7 +389,7 @@ def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results,
         assert f"](figures/{name})" in text, f"{name} is not shown"
         assert (results / "figures" / name).stat().st_size > 0
     assert "| claim | paper | statistic |" in text  # the report is shown
-    assert "profile not finished yet" not in text  # every smoke run finished (the report's section is absent)
+    assert "profile not finished yet" not in text  # every smoke run finished (no section of runs not finished)
     assert "have finished; none is missing" in text  # and the report says so
     with pytest.raises(pm.PapermillExecutionError, match="results folder not found"):
         pm.execute_notebook(str(REPO / "notebooks/05_figures.ipynb"), str(tmp_path / "bad.ipynb"),
