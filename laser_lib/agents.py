@@ -53,7 +53,8 @@ CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")
 # the analytical baseline of each base task
-OSC_TWINS = {"door": "door_osc", "wipe": "wipe_osc", "door_rs": "door_osc_rs", "wipe_rs": "wipe_osc_rs"}
+OSC_TWINS = {"door": "door_osc", "wipe": "wipe_osc", "door_literal": "door_osc_literal",
+             "wipe_literal": "wipe_osc_literal", "door_rs": "door_osc_rs", "wipe_rs": "wipe_osc_rs"}
 
 
 @dataclass

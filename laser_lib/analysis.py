@@ -347,7 +347,9 @@ def plot_online_losses(curve: pd.DataFrame, path: str | Path | None = None):
 
 # The paper's absolute thresholds (its reward scale, which the paper's tasks here have; Sec. V-B):
 # Door 100, Wipe 300. Not for the stock *_rs tasks, whose rewards are on robosuite 1.5's scale.
-PAPER_THRESHOLDS = {"door": 100.0, "door_damped": 100.0, "wipe": 300.0, "wipe_circles": 300.0}
+PAPER_THRESHOLDS = {"door": 100.0, "door_damped": 100.0, "wipe": 300.0, "wipe_circles": 300.0,
+                    "door_literal": 100.0, "door_damped_literal": 100.0, "wipe_literal": 300.0,
+                    "wipe_circles_literal": 300.0}
 EXPERT_FRACTION = 0.5  # relative threshold: half the expert's final return (survives reward changes)
 BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of each task's longest run
 FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "online": "fig4_online.png"}
@@ -359,6 +361,8 @@ OWN_PANEL = ("osc",)
 # seven curves would crowd its first sixth under LASER's and the original space's.
 ABLATION_FIGURE = "fig2_ablations.png"
 BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe",
+        "door_literal": "door_literal", "door_damped_literal": "door_literal", "wipe_literal": "wipe_literal",
+        "wipe_circles_literal": "wipe_literal",
         "door_rs": "door_rs", "door_damped_rs": "door_rs", "wipe_rs": "wipe_rs", "wipe_circles_rs": "wipe_rs"}
 
 

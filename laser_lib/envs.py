@@ -7,22 +7,36 @@ Door and Wipe stay available with the suffix ``_rs`` (earlier results and the st
 ================  ======================  ================================================
 task              original action space   what it is
 ================  ======================  ================================================
-door              JOINT_TORQUE + gripper  the suite's Door: base task of Exp1 (paper Sec. V-A)
+door              JOINT_TORQUE + gripper  the suite's Door, calibrated: base task of Exp1 (paper Sec. V-A)
 door_damped       JOINT_TORQUE + gripper  hinge damping 50 (x5): the paper's Door transfer (Exp2)
 door_osc          OSC_POSE + gripper      the suite's Door with robosuite's OSC_POSE (prior work, not in the paper)
-wipe              JOINT_POSITION          the suite's Wipe: base task of Exp1
+wipe              JOINT_POSITION          the suite's Wipe, calibrated: base task of Exp1
 wipe_circles      JOINT_POSITION          dirt on random circles: the paper's Wipe transfer (Exp2)
 wipe_osc          OSC_POSE                the suite's Wipe with robosuite's OSC_POSE
+door_literal, ... as above                the suite read literally (the first study): door_literal,
+                                          door_damped_literal, door_osc_literal, wipe_literal,
+                                          wipe_circles_literal, wipe_osc_literal
 door_rs, ...      as above                robosuite 1.5's stock tasks: door_rs, door_damped_rs, door_osc_rs,
                                           wipe_rs, wipe_circles_rs, wipe_osc_rs
 ================  ======================  ================================================
 
 Paper tasks (``laser_lib.paper_tasks`` documents every fact and how it was carried over): Door starts
-with the gripper on the handle, hinge damping 10 and frictionloss 10, joint-torque actions of +-1 Nm
-on top of gravity compensation (``torque_limit``), 25 Hz; Wipe starts with the tool 8 cm above the
-table, joint-position actions of +-0.05 rad per step with kp 50, 100 Hz, 10 markers. Both use the
-suite's reward (scale 1: the paper's 100 and 300 are on it) and end early on arm contact or a joint
-within 0.1 rad of its limit (Wipe also when every marker is wiped).
+with the gripper on the handle, hinge damping 10 and frictionloss 10, joint-torque actions on top of
+gravity compensation, 25 Hz, horizon 250; Wipe starts with the tool 8 cm above the table,
+joint-position actions of +-0.05 rad per step with kp 50, 100 Hz, 10 markers. Both use the suite's
+reward (scale 1: the paper's 100 and 300 are on it) and end early on arm contact or a joint within
+0.1 rad of its limit (Wipe also when every marker is wiped).
+
+Two readings of the suite. The literal one (``*_literal``, the first study's tasks, unchanged) takes
+the suite's +-1 Nm torques, robosuite 1.5's gripper and the suite's Wipe horizon of 250; on it the
+door cannot be opened and Wipe cannot score the paper's 300. The calibrated one (the plain names)
+changes three things, each by a rule stated before any learning run on it (PAPER_SUITE.md, "What the
+suite leaves open"): Door's torque scale ``torque_limit`` = ``DOOR_TORQUE_LIMIT`` (10 Nm per unit
+action: the smallest of ``DOOR_TORQUE_CANDIDATES`` at which the scripted opener opens the door and
+holds it, tools/door_calibration.py); the suite's gripper on Door (``suite_gripper``: the finger
+command applied directly and kp 1e6, ``paper_tasks.suite_gripper_action``); Wipe's horizon
+``WIPE_HORIZON`` = 1000 (robosuite's own Wipe, the suite's descendant; the reward ceiling is then
+above 300).
 
 Observation: one flat float32 vector ``[s_r, s_nr]``. The robot state ``s_r`` (the paper's SR(s),
 Sec. IV-A) is its leading slice, robosuite's named proprioceptive observables in this order:
@@ -76,6 +90,12 @@ TASKS: dict[str, dict[str, str]] = {
     "wipe": {"env": "Wipe", "controller": "JOINT_POSITION", "suite": "paper"},
     "wipe_circles": {"env": "Wipe", "controller": "JOINT_POSITION", "suite": "paper"},
     "wipe_osc": {"env": "Wipe", "controller": "OSC_POSE", "suite": "paper"},
+    "door_literal": {"env": "Door", "controller": "JOINT_TORQUE", "suite": "paper"},
+    "door_damped_literal": {"env": "Door", "controller": "JOINT_TORQUE", "suite": "paper"},
+    "door_osc_literal": {"env": "Door", "controller": "OSC_POSE", "suite": "paper"},
+    "wipe_literal": {"env": "Wipe", "controller": "JOINT_POSITION", "suite": "paper"},
+    "wipe_circles_literal": {"env": "Wipe", "controller": "JOINT_POSITION", "suite": "paper"},
+    "wipe_osc_literal": {"env": "Wipe", "controller": "OSC_POSE", "suite": "paper"},
     "door_rs": {"env": "Door", "controller": "JOINT_TORQUE", "suite": "robosuite"},
     "door_damped_rs": {"env": "Door", "controller": "JOINT_TORQUE", "suite": "robosuite"},
     "door_osc_rs": {"env": "Door", "controller": "OSC_POSE", "suite": "robosuite"},
@@ -84,11 +104,18 @@ TASKS: dict[str, dict[str, str]] = {
     "wipe_osc_rs": {"env": "Wipe", "controller": "OSC_POSE", "suite": "robosuite"},
 }
 PAPER_TASKS = tuple(t for t, spec in TASKS.items() if spec["suite"] == "paper")
+# The suite read literally (the first study, 2026-12-13 to 12-18): each calibrated paper task's twin with
+# the suite's own +-1 Nm torques, robosuite 1.5's gripper and Wipe's horizon 250 (LITERAL_OVERRIDES).
+LITERAL_TASKS: dict[str, str] = {t + "_literal": t for t in ("door", "door_damped", "door_osc", "wipe",
+                                                              "wipe_circles", "wipe_osc")}
 # A task's definition revision: bumped whenever a change to its model, reward, start or limits changes
 # what runs on it measure, so that a run's identity (laser_lib.sweep) no longer matches the runs made
 # before. Revision 1 (every task not listed) is not hashed, so the records made before revisions
 # existed keep their identity. Door 2: the suite's own door replaced robosuite 1.5's (2026-12-13).
-TASK_REVISIONS: dict[str, int] = {"door": 2, "door_damped": 2, "door_osc": 2}
+# Door 3, Wipe 2: the calibrated reading (2026-12-18): Door's torque scale and the suite's gripper,
+# Wipe's horizon 1000; what revision 2 / 1 were is now door_literal / wipe_literal (and their twins).
+TASK_REVISIONS: dict[str, int] = {"door": 3, "door_damped": 3, "door_osc": 3,
+                                  "wipe": 2, "wipe_circles": 2, "wipe_osc": 2}
 
 
 def task_revision(task: str) -> int:
@@ -97,8 +124,23 @@ def task_revision(task: str) -> int:
         raise ValueError(f"unknown task {task!r}; choose from {sorted(TASKS)}")
     return TASK_REVISIONS.get(task, 1)
 
-# Panda actuator torque limits (Nm), from robosuite's Panda model; used to scale the stock torque range.
-PANDA_TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+# The Panda's joint actuator limits (Nm) in robosuite 1.5's model (``actuator_ctrlrange``): the robot
+# clips every commanded torque, gravity compensation included, to these (tests/test_envs.py reads them
+# off the model).
+PANDA_ACTUATOR_LIMITS = np.array([80.0, 80.0, 80.0, 80.0, 80.0, 12.0, 12.0])
+# What the stock tasks' ``torque_scale`` multiplies: the Panda datasheet's 87 Nm on joints 1-4 and 12 Nm
+# on 5-7, which the study took for the model's limits until 2026-12-18 (the model has 80 on joints 1-5).
+# Kept as it was so that the stock tasks' definition (door_rs and its twins) does not change.
+STOCK_TORQUE_BASIS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+# Door's torque scale, calibrated by the rule fixed before any learning run on it (PAPER_SUITE.md, "What
+# the suite leaves open"): the smallest of DOOR_TORQUE_CANDIDATES Nm per unit action at which the
+# scripted opener (tools/scripted.py, ``door_opener``) reaches and holds the goal band on ``door``
+# (results/measurements/door_calibration.md; tools/door_calibration.py applies the rule).
+DOOR_TORQUE_CANDIDATES = (1.0, 2.0, 5.0, 10.0, 20.0, 40.0)
+DOOR_TORQUE_LIMIT = 10.0
+# Wipe's horizon: robosuite's own Wipe (the suite's descendant) runs 1000 steps; at the suite's 250 the
+# reward sums to at most 253.3, below the paper's 300 (README, "The tasks").
+WIPE_HORIZON = 1000
 
 # Overridable parameters per environment, with their defaults. Comments say where each comes from.
 COMMON_DEFAULTS: dict[str, Any] = {
@@ -111,11 +153,18 @@ COMMON_DEFAULTS: dict[str, Any] = {
 PAPER_DOOR_DEFAULTS: dict[str, Any] = {
     "control_freq": 25,  # Hz; door_open.py
     "initialization_noise": None,  # door_open.py overwrites the noisy start pose with the exact one
-    "torque_limit": 1.0,  # Nm at action 1.0 on every joint, plus gravity compensation (joint_tor.py applies the action unscaled)
+    # Nm at action 1.0 on every joint, plus gravity compensation, clipped to the actuators: calibrated
+    # (DOOR_TORQUE_LIMIT; the suite's joint_tor.py applies the action unscaled, 1 Nm: *_literal)
+    "torque_limit": DOOR_TORQUE_LIMIT,
+    # the suite's Panda gripper (panda_gripper.xml / panda_gripper.py): fingers commanded directly by
+    # the action (1 closed, -1 open), kp 1e6, no finger armature or frictionloss; False = robosuite 1.5's
+    # (kp 1000, armature and frictionloss 1, the command moving 0.2 a step from half open: *_literal)
+    "suite_gripper": True,
     "hinge_damping": 10.0,  # N m s/rad; door_small.xml (robosuite 1.5: 0.1)
     "hinge_frictionloss": 10.0,  # N m; door_small.xml (robosuite 1.5: 0)
 }
 PAPER_WIPE_DEFAULTS: dict[str, Any] = {
+    "horizon": WIPE_HORIZON,  # env steps per episode (10 s at 100 Hz); the suite's 250 on *_literal
     "control_freq": 100,  # Hz; surface_wipe.py
     "num_markers": 10,  # dirt markers; surface_wipe.py
     "joint_delta": 0.05,  # rad per step at action 1.0 (joint_imp.json output range)
@@ -152,6 +201,11 @@ CIRCLE_DEFAULTS: dict[str, Any] = {
 # Parameters that only apply with one controller: a task with another controller refuses them.
 _CONTROLLER_KEYS = {"JOINT_TORQUE": {"torque_scale", "torque_limit"}, "JOINT_POSITION": {"joint_delta", "kp"},
                     "OSC_POSE": set()}
+# The literal reading of the suite (LITERAL_TASKS): what differs from the calibrated task's defaults.
+LITERAL_OVERRIDES: dict[str, dict[str, Any]] = {
+    "Door": {"torque_limit": 1.0, "suite_gripper": False},  # the suite's +-1 Nm, robosuite 1.5's gripper
+    "Wipe": {"horizon": 250},  # the suite's horizon
+}
 
 _PROPRIO = [("robot0_joint_pos_sin", 7), ("robot0_joint_pos_cos", 7), ("robot0_joint_vel", 7),
             ("robot0_eef_pos", 3), ("robot0_eef_quat", 4)]
@@ -180,20 +234,29 @@ def robot_state_keys(task: str) -> list[tuple[str, int]]:
     return ROBOT_STATE_KEYS[family(task)]
 
 
+def calibrated_task(task: str) -> str:
+    """The task of which ``task`` is the literal reading (``door_literal`` -> ``door``), else ``task``."""
+    _task_spec(task)
+    return LITERAL_TASKS.get(task, task)
+
+
 def task_defaults(task: str) -> dict[str, Any]:
     """All overridable parameters of ``task`` with their defaults (a fresh dict)."""
     spec = _task_spec(task)
+    name = calibrated_task(task)
     if spec["suite"] == "paper":
         out = {**COMMON_DEFAULTS, **(PAPER_DOOR_DEFAULTS if spec["env"] == "Door" else PAPER_WIPE_DEFAULTS)}
     else:
         out = {**COMMON_DEFAULTS, **STOCK_DEFAULTS, **(DOOR_DEFAULTS if spec["env"] == "Door" else WIPE_DEFAULTS)}
+    if task in LITERAL_TASKS:
+        out.update(LITERAL_OVERRIDES[spec["env"]])
     for key in set().union(*_CONTROLLER_KEYS.values()) - _CONTROLLER_KEYS[spec["controller"]]:
         out.pop(key, None)
-    if task == "door_damped":
+    if name == "door_damped":
         out["hinge_damping"] = 50.0  # the paper's Door transfer: damping x5 (the suite's door_damping 50)
-    if task == "door_damped_rs":
+    if name == "door_damped_rs":
         out["hinge_damping_scale"] = 5.0  # x5 on robosuite's 0.1
-    if task in ("wipe_circles", "wipe_circles_rs"):
+    if name in ("wipe_circles", "wipe_circles_rs"):
         out.update(CIRCLE_DEFAULTS)
     return out
 
@@ -224,7 +287,7 @@ def resolve_params(task: str, overrides: dict[str, Any]) -> dict[str, Any]:
     params.update(overrides)
     if "torque_limit" in params and not params["torque_limit"] > 0:
         raise ValueError(f"torque_limit must be positive (Nm), got {params['torque_limit']}")
-    if task in ("wipe_circles", "wipe_circles_rs"):
+    if "radius_range" in params:
         lo, hi = params["radius_range"]
         if not 0 < lo <= hi:
             raise ValueError(f"radius_range must satisfy 0 < low <= high, got {params['radius_range']}")
@@ -308,7 +371,7 @@ def _controller_config(controller: str, params: dict[str, Any]) -> dict[str, Any
         limit = float(params["torque_limit"])
         part.update(input_max=1, input_min=-1, output_max=limit, output_min=-limit)
     elif controller == "JOINT_TORQUE":
-        limit = params["torque_scale"] * PANDA_TORQUE_LIMITS
+        limit = params["torque_scale"] * STOCK_TORQUE_BASIS
         part.update(output_max=limit.tolist(), output_min=(-limit).tolist())
     elif controller == "JOINT_POSITION":
         delta = params["joint_delta"]
@@ -327,7 +390,7 @@ def _robosuite_class(task: str) -> type:
     if suite == "paper":
         if env == "Door":
             return paper_tasks.PaperDoor
-        return paper_tasks.PaperCirclesWipe if task == "wipe_circles" else paper_tasks.PaperWipe
+        return paper_tasks.PaperCirclesWipe if calibrated_task(task) == "wipe_circles" else paper_tasks.PaperWipe
     if env == "Door":
         return tasks.DampedDoor
     return tasks.CirclesWipe if task == "wipe_circles_rs" else tasks.Wipe
@@ -340,7 +403,8 @@ def _task_kwargs(task: str, params: dict[str, Any]) -> dict[str, Any]:
     if suite == "robosuite":
         kwargs.update(reward_shaping=params["reward_shaping"], reward_scale=params["reward_scale"])
     if env == "Door" and suite == "paper":
-        kwargs.update(hinge_damping=params["hinge_damping"], hinge_frictionloss=params["hinge_frictionloss"])
+        kwargs.update(hinge_damping=params["hinge_damping"], hinge_frictionloss=params["hinge_frictionloss"],
+                      suite_gripper=params["suite_gripper"])
     elif env == "Door":
         kwargs.update(use_latch=params["use_latch"], hinge_damping_scale=params["hinge_damping_scale"])
     else:

@@ -42,16 +42,32 @@ def check_task(task: str) -> None:
 
 
 def base_task(task: str) -> str:
-    """The base task whose expert data and LASER a task uses: the task of the same robosuite env and
-    suite (door_damped -> door, wipe_circles -> wipe, door_damped_rs -> door_rs; paper Exp2
-    transfers a base task's LASER)."""
-    from laser_lib.envs import TASKS
+    """The base task whose expert data and LASER a task uses: the task of the same robosuite env, suite
+    and reading (door_damped -> door, wipe_circles -> wipe, door_damped_literal -> door_literal,
+    door_damped_rs -> door_rs; paper Exp2 transfers a base task's LASER)."""
+    from laser_lib.envs import LITERAL_TASKS, TASKS
 
     check_task(task)
-    base = TASKS[task]["env"].lower() + ("_rs" if TASKS[task]["suite"] == "robosuite" else "")
+    suffix = "_rs" if TASKS[task]["suite"] == "robosuite" else "_literal" if task in LITERAL_TASKS else ""
+    base = TASKS[task]["env"].lower() + suffix
     if base not in TASKS:
         raise ValueError(f"task {task!r} has no base task ({base!r} is not in envs.TASKS)")
     return base
+
+
+# Evaluation's env steps per training env step, at most, in the study's and the paper's profiles
+# (tests/test_task_readings.py): at Wipe's horizon 1000 an evaluation episode costs 4x the literal one.
+EVAL_SHARE_LIMIT = 0.15
+
+
+def eval_share(task: str, total_steps: int, eval_every: int, eval_episodes: int, horizon: int = 0) -> float:
+    """Upper bound on a run's evaluation env steps per training env step: an evaluation at step 0 and
+    every ``eval_every`` env steps, each ``eval_episodes`` episodes of the task's horizon (``horizon``
+    if non-zero; episodes that end early cost less)."""
+    from laser_lib.envs import task_defaults
+
+    length = horizon or task_defaults(task)["horizon"]
+    return (total_steps // eval_every + 1) * eval_episodes * length / total_steps
 
 
 class NotebookConfig:
@@ -129,7 +145,7 @@ class RunConfig(NotebookConfig):
     eval_every: int = 10_000  # env steps between evaluations
     eval_episodes: int = 5  # deterministic episodes per evaluation
     checkpoint_every: int = 25_000  # env steps between checkpoints (runs resume from them)
-    horizon: int = 0  # episode length override; 0 keeps the task default of 250
+    horizon: int = 0  # episode length override; 0 keeps the task's default (Door 250, Wipe 1000, *_literal 250)
     sac_learning_rate: float = 5e-4  # SACConfig.learning_rate
     sac_batch_size: int = 128  # SACConfig.batch_size
     sac_gradient_steps: int = 8  # SACConfig.gradient_steps: updates per vector step

@@ -47,7 +47,8 @@ Q_LIMIT_TOLERANCE = 0.1  # rad
 # i.e. (0.85, 0.30, 0.537) m from the base; robosuite 1.5's Door has its base at (-0.56, 0, 0.912) m.
 # robosuite 1.5's own door differs (its lever 0.32 m from the hinge against the suite's bar at 0.48 m,
 # 2.4 kg against 10.4 kg, a horizontal lever against a vertical bar), so the suite's door itself is used.
-# Neither can be opened with the suite's +-1 Nm joint torques (``tools/door_feasibility.py``).
+# Neither can be opened with the suite's +-1 Nm joint torques (``door_literal``); ``door``'s 10 Nm per unit
+# action opens this one (``laser_lib.envs.DOOR_TORQUE_LIMIT``, tools/door_calibration.py).
 DOOR_BODY_POS = (0.29, 0.30, 1.449)
 DOOR_BODY_QUAT = (1.0, 0.0, 0.0, 0.0)
 # The Door start pose (``tools/solve_start_poses.py``): the suite's start pose ``[-0.0107, -0.0560,
@@ -64,6 +65,21 @@ DOOR_START_FINGERS = (0.0105, -0.0105)
 # of the robot base and 0.88 m above the floor, i.e. 8 cm above the 0.8 m table top, tool face down, the
 # redundant joint kept away from the limits (every joint >= 0.77 rad from them).
 WIPE_START_QPOS = (0.17816, 0.99386, -0.14858, -1.81557, 0.3613, 2.78296, 0.54249)
+# The suite's finger position actuators (``panda_gripper.xml``): kp 1e6 (robosuite 1.5: 1000) with the same
+# +-20 N force range, so a closed command presses the bar with the full 20 N (robosuite 1.5's kp gives
+# ~10 N at the bar's 10.5 mm a finger). Not carried over: the suite's finger joints have no armature and
+# no frictionloss, robosuite 1.5's 1.0 each; without them the bar slips out of the pads under the scripted
+# opener's pull at every torque scale (max hinge 0.20-0.36 rad at 10 Nm; with them 1.04 rad, held:
+# results/measurements/door_calibration.md), so robosuite 1.5's finger joints stay.
+SUITE_FINGER_KP = 1e6
+
+
+def suite_gripper_action(action: np.ndarray) -> np.ndarray:
+    """The suite's ``PandaGripper.format_action``: (1,) action in [-1, 1] -> (2,) finger commands in
+    [-1, 1] (-1 open, 1 closed), applied directly at every step. robosuite 1.5's moves a remembered
+    command by 0.2 a step toward the action's sign from half open at construction, so a closed grasp
+    at reset opens in the first steps whatever the policy does."""
+    return np.array([-1.0, 1.0]) * action[0]
 
 
 class SuiteDoorObject(MujocoXMLObject):
@@ -168,18 +184,25 @@ class PaperDoor(_SuiteChecks, Door):
     - the reward (``reward()``) and observation (``_task_state``) below; robosuite's own Door reward,
       success and observables are not used. Success is the hinge within 0.05 rad of the goal and still.
 
-    With the suite's +-1 Nm joint torques the door cannot be opened: the arm holds at most ~6 Nm
-    against the hinge's 10 Nm frictionloss, so the hinge only creeps (``tools/door_feasibility.py``).
+    - the suite's gripper with ``suite_gripper`` (the calibrated tasks): the finger command is the action
+      itself (``suite_gripper_action``) and the fingers' kp is the suite's 1e6 (``SUITE_FINGER_KP``);
+      robosuite 1.5's finger joints (armature and frictionloss 1) are kept, see ``SUITE_FINGER_KP``.
+
+    With the suite's +-1 Nm joint torques (``door_literal``) the door cannot be opened: the scripted
+    opener moves the hinge 0.03 rad in an episode against its 10 Nm frictionloss; at 10 Nm per unit
+    action it opens the door to the goal and holds it (results/measurements/door_calibration.md).
     """
 
     HINGE_GOAL = 1.04  # rad; door_open.py ``hinge_goal``
     # LeanStep: this task's reward and observables read no robot ``recent_*`` buffer (sensordata only).
     LEAN_BUFFERS_READ: tuple[str, ...] = ()
 
-    def __init__(self, *args, hinge_damping: float = 10.0, hinge_frictionloss: float = 10.0, **kwargs):
+    def __init__(self, *args, hinge_damping: float = 10.0, hinge_frictionloss: float = 10.0,
+                 suite_gripper: bool = True, **kwargs):
         if hinge_damping < 0 or hinge_frictionloss < 0:
             raise ValueError(f"hinge damping and frictionloss must be >= 0, got {hinge_damping}, {hinge_frictionloss}")
         self.hinge_damping, self.hinge_frictionloss = float(hinge_damping), float(hinge_frictionloss)
+        self.suite_gripper = bool(suite_gripper)
         self.terminated_early = False
         super().__init__(*args, use_latch=False, **kwargs)
 
@@ -196,9 +219,21 @@ class PaperDoor(_SuiteChecks, Door):
     def _load_robots(self):
         super()._load_robots()
         self.robots[0].init_qpos = np.array(DOOR_START_QPOS)  # robosuite adds its init noise to this
+        if self.suite_gripper:  # an instance attribute: robosuite's and LeanStep's set_goal both call it
+            self.robots[0].gripper["right"].format_action = suite_gripper_action
+
+    def _apply_suite_gripper(self) -> None:
+        """The suite's finger actuator gain on the compiled model (``SUITE_FINGER_KP``; MuJoCo's position
+        actuator: force = kp * ctrl - kp * q, clipped to the force range)."""
+        model = self.sim.model
+        for name in self.robots[0].gripper["right"].actuators:
+            act = model.actuator_name2id(name)
+            model.actuator_gainprm[act, 0], model.actuator_biasprm[act, 1] = SUITE_FINGER_KP, -SUITE_FINGER_KP
 
     def _reset_internal(self):
         super()._reset_internal()  # robosuite samples a door placement: replaced by the suite's below
+        if self.suite_gripper:
+            self._apply_suite_gripper()
         model, data = self.sim.model, self.sim.data
         door_body = model.body_name2id(self.door.root_body)
         model.body_pos[door_body], model.body_quat[door_body] = DOOR_BODY_POS, DOOR_BODY_QUAT

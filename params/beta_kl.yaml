@@ -42,6 +42,12 @@ profiles:
     eval_episodes: 3
     checkpoint_every: 5000
     laser_epochs: 30
+    overrides:
+      # Wipe's horizon is 1000 (2026-12-18): one episode every 5k steps costs 3,000 env steps of
+      # evaluation a run, less than the 4,500 of 3 episodes every 2k at the literal horizon 250.
+      - match: {task: wipe}
+        eval_every: 5000
+        eval_episodes: 1
   study:
     # One seed per task and weight (issue 19), at the ablations' 100k env steps (Fig. 2's budget
     # here): 6 runs, 600k env steps, ~50 min at ~200 env steps/s. The weight 0.01 run repeats
@@ -59,4 +65,7 @@ profiles:
     seeds: [0, 1, 2]
     total_steps: 600000  # Wipe's LASER reaches 300 at 600k in the paper
     eval_every: 25000
+    # 3 episodes: at Wipe's horizon 1000 an evaluation costs 3,000 env steps, 12% of the 25k between
+    # them (experiments.EVAL_SHARE_LIMIT: 15%)
+    eval_episodes: 3
     checkpoint_every: 50000

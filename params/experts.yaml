@@ -31,6 +31,12 @@ profiles:
     eval_every: 5000
     checkpoint_every: 5000
     expert_episodes: 100
+    overrides:
+      # Wipe's horizon is 1000 (2026-12-18): 25 episodes are the 25k transitions 100 were at 250, and
+      # one evaluation episode every 5k steps costs 5,000 env steps of evaluation (5 cost 25,000).
+      - match: {task: wipe}
+        expert_episodes: 25
+        eval_episodes: 1
   study:
     # The study (issue 19): original-space SAC on the paper's tasks until its curve has flattened,
     # 3 seeds, at the budgets where the paper decides the claims of the original space (Door

@@ -40,6 +40,12 @@ profiles:
     eval_episodes: 3
     checkpoint_every: 5000
     laser_epochs: 30
+    overrides:
+      # Wipe's horizon is 1000 (2026-12-18): one episode every 5k steps costs 3,000 env steps of
+      # evaluation a run, less than the 4,500 of 3 episodes every 2k at the literal horizon 250.
+      - match: {task: wipe}
+        eval_every: 5000
+        eval_episodes: 1
   study:
     # The study (issue 19), each claim at the budget where the paper decides it: Exp1 Door, LASER
     # > 100 zero-shot against the original space's 500k (CDVAE and OSC 200k); Exp1 Wipe, 300 at
@@ -79,4 +85,7 @@ profiles:
     variant: [original, osc, CDVAE, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]
     total_steps: 1500000  # the longest plotted range (Wipe, original space: 1.5M)
     eval_every: 25000
+    # 3 episodes: at Wipe's horizon 1000 an evaluation costs 3,000 env steps, 12% of the 25k between
+    # them (experiments.EVAL_SHARE_LIMIT: 15%)
+    eval_episodes: 3
     checkpoint_every: 50000

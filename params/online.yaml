@@ -33,6 +33,12 @@ profiles:
     eval_episodes: 3
     checkpoint_every: 5000
     laser_refit_every: 2500  # 3 refits of LASER's normalisers and box within the 10k steps (paper: 10k)
+    overrides:
+      # Wipe's horizon is 1000 (2026-12-18): one episode every 5k steps costs 3,000 env steps of
+      # evaluation a run, less than the 4,500 of 3 episodes every 2k at the literal horizon 250.
+      - match: {task: wipe}
+        eval_every: 5000
+        eval_episodes: 1
   study:
     # The study (issue 19): Exp3, online LASER against the original space (the experts' study
     # runs, joined by the analysis) at 600k on Door and 700k on Wipe. Cost at ~170 env steps/s
@@ -57,4 +63,7 @@ profiles:
     variant: [online, online_nograd]
     total_steps: 1500000
     eval_every: 25000
+    # 3 episodes: at Wipe's horizon 1000 an evaluation costs 3,000 env steps, 12% of the 25k between
+    # them (experiments.EVAL_SHARE_LIMIT: 15%)
+    eval_episodes: 3
     checkpoint_every: 50000

@@ -32,6 +32,12 @@ profiles:
     eval_every: 2000
     eval_episodes: 3
     checkpoint_every: 5000
+    overrides:
+      # Wipe's horizon is 1000 (2026-12-18): one episode every 5k steps costs 3,000 env steps of
+      # evaluation a run, less than the 4,500 of 3 episodes every 2k at the literal horizon 250.
+      - match: {task: wipe_circles}
+        eval_every: 5000
+        eval_episodes: 1
   study:
     # The study (issue 19): Exp2 Door damped, 100 zero-shot with LASER against > 200k in the
     # original space (original 300k, CDVAE 100k); Exp2 Wipe circles, 300 at 600k against 1.4M
@@ -59,4 +65,7 @@ profiles:
     seeds: [0, 1, 2, 3, 4]
     total_steps: 1500000
     eval_every: 25000
+    # 3 episodes: at Wipe's horizon 1000 an evaluation costs 3,000 env steps, 12% of the 25k between
+    # them (experiments.EVAL_SHARE_LIMIT: 15%)
+    eval_episodes: 3
     checkpoint_every: 50000

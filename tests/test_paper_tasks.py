@@ -180,14 +180,6 @@ def test_door_torque_penalty_above_ten_newton_metres():
     assert s._reward_terms()["torque"] == pytest.approx(-0.5 * 13.0)
 
 
-def test_door_torque_action_is_one_newton_metre_plus_gravity_compensation():
-    env, s = _door()
-    action = np.r_[np.linspace(-1, 1, 7), 0.0].astype(np.float32)
-    env.step(action)
-    ctrl = s.robots[0].composite_controller.part_controllers["right"]
-    np.testing.assert_allclose(ctrl.goal_torque, action[:7].astype(float), atol=1e-12)
-
-
 # ------------------------------------------------------------------------------------------- Wipe
 
 

@@ -326,17 +326,20 @@ def test_provenance_names_the_changed_files_of_a_dirty_tree(tmp_path, monkeypatc
 
 
 def test_a_revised_task_definition_makes_its_runs_conflict(tmp_path, fake_papermill, monkeypatch):
-    """A task whose definition changed (envs.TASK_REVISIONS bumped) no longer matches the runs made
-    on the earlier definition; revision 1 is not hashed (records from before revisions stay valid)."""
+    """A run made on an earlier definition of its task (e.g. the first study's ``door``, revision 2,
+    now ``door_literal``) is refused naming the revision; revision 1 is not hashed (records from
+    before revisions stay valid)."""
     from laser_lib import envs
 
     experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
-    assert main(experts, results=results) == 0
+    with monkeypatch.context() as patch:  # the run as the first study made it
+        patch.setitem(envs.TASK_REVISIONS, "door", 2)
+        assert main(experts, results=results) == 0
     request = json.loads((results / "experts/door-s0" / rr.REQUEST).read_text())
-    assert request["task_revision"] == envs.task_revision("door") == 2
-    wipe = sweep.Run("wipe-s0", {}, tmp_path, REPO / "notebooks/00_experts.ipynb", config={"task": "wipe"})
-    assert "task_revision" not in wipe.request()
-    monkeypatch.setitem(envs.TASK_REVISIONS, "door", 3)
+    assert request["task_revision"] == 2 and envs.task_revision("door") == 3
+    literal = sweep.Run("wipe_literal-s0", {}, tmp_path, REPO / "notebooks/00_experts.ipynb",
+                        config={"task": "wipe_literal"})
+    assert "task_revision" not in literal.request()
     with pytest.raises(sweep.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
         main(experts, results=results)
     assert fake_papermill == ["door-s0"]
