@@ -125,8 +125,8 @@ def task_revision(task: str) -> int:
     return TASK_REVISIONS.get(task, 1)
 
 # The Panda's joint actuator limits (Nm) in robosuite 1.5's model (``actuator_ctrlrange``): the robot
-# clips every commanded torque, gravity compensation included, to these (tests/test_envs.py reads them
-# off the model).
+# clips every commanded torque, gravity compensation included, to these (tests/test_task_readings.py
+# reads them off the model).
 PANDA_ACTUATOR_LIMITS = np.array([80.0, 80.0, 80.0, 80.0, 80.0, 12.0, 12.0])
 # What the stock tasks' ``torque_scale`` multiplies: the Panda datasheet's 87 Nm on joints 1-4 and 12 Nm
 # on 5-7, which the study took for the model's limits until 2026-12-18 (the model has 80 on joints 1-5).
@@ -156,9 +156,9 @@ PAPER_DOOR_DEFAULTS: dict[str, Any] = {
     # Nm at action 1.0 on every joint, plus gravity compensation, clipped to the actuators: calibrated
     # (DOOR_TORQUE_LIMIT; the suite's joint_tor.py applies the action unscaled, 1 Nm: *_literal)
     "torque_limit": DOOR_TORQUE_LIMIT,
-    # the suite's Panda gripper (panda_gripper.xml / panda_gripper.py): fingers commanded directly by
-    # the action (1 closed, -1 open), kp 1e6, no finger armature or frictionloss; False = robosuite 1.5's
-    # (kp 1000, armature and frictionloss 1, the command moving 0.2 a step from half open: *_literal)
+    # the suite's Panda gripper (panda_gripper.xml / panda_gripper.py): fingers commanded directly by the
+    # action (1 closed, -1 open) with kp 1e6; robosuite 1.5's finger joints kept (paper_tasks.SUITE_FINGER_KP).
+    # False = robosuite 1.5's gripper (kp 1000, the command moving 0.2 a step from half open: *_literal)
     "suite_gripper": True,
     "hinge_damping": 10.0,  # N m s/rad; door_small.xml (robosuite 1.5: 0.1)
     "hinge_frictionloss": 10.0,  # N m; door_small.xml (robosuite 1.5: 0)
