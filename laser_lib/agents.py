@@ -11,7 +11,10 @@ parallel envs (the paper used 16, Sec. V-A). A run directory holds:
 
 Evaluation: every ``eval_every`` env steps (and always at step 0, where the paper reads its
 zero-shot claims) the deterministic policy runs ``eval_episodes`` episodes on a separate env whose
-episode seeds are the same at every evaluation, so curve points differ only by the policy.
+episode seeds are the same at every evaluation, so curve points differ only by the policy. The
+same episodes' actions give the row's where-the-policy-acts columns (laser_lib/policy_stats.py:
+latent entries near the latent box's edge, |z| in the encoder means' stds, action entries at the
+action box's edge) and SAC's entropy coefficient then.
 
 Resume: ``train(cfg, resume=True)`` continues from the latest complete checkpoint; evaluations
 after it are recomputed, so the curve has no gap and no duplicated step. Interrupted episodes
@@ -38,6 +41,7 @@ import pandas as pd
 from stable_baselines3 import SAC
 
 from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
+from laser_lib.policy_stats import EVAL_ACTION_COLUMNS
 from laser_lib.runrecord import sha256
 from laser_lib.sac import LeanUpdate
 from laser_lib.seeding import seed_everything
@@ -48,7 +52,11 @@ CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps
                  # online LASER only (NaN otherwise): mean LASER loss terms since the last evaluation
                  # and the space's health (OnlineLaserSAC.pop_laser_log, laser_lib/online.py)
                  "laser_rec", "laser_dyn", "laser_kl", "laser_kl_dims", "laser_edge_frac",
-                 "laser_box_halfwidth", "laser_refit_shift"]
+                 "laser_box_halfwidth", "laser_refit_shift",
+                 # where the evaluated policy acts (every action space; latent columns NaN in the
+                 # original and OSC spaces): over the deterministic actions of this row's evaluation
+                 # episodes (evaluate(where_it_acts=True), laser_lib/policy_stats.py; issue 41)
+                 *EVAL_ACTION_COLUMNS]
 # original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")
@@ -219,26 +227,53 @@ def _make_eval_env(cfg: TrainConfig):
     return env
 
 
-def evaluate(model, env, episodes: int, seed: int) -> dict[str, float]:
+def evaluate(model, env, episodes: int, seed: int, where_it_acts: bool = False) -> dict[str, float]:
     """Deterministic-policy return over ``episodes`` episodes whose reset seeds are seed, seed+1, ...
 
     Returns return_mean, return_std (sum of rewards per episode), success_rate (robosuite's
-    success at any step of the episode) and episodes.
+    success at any step of the episode) and episodes. With ``where_it_acts``, also the
+    ``policy_stats.EVAL_ACTION_COLUMNS`` over these episodes' deterministic actions (every step
+    of every episode: ``_where_it_acts``); reading them draws no random number and changes no action.
     """
     returns, successes = [], []
+    steps: dict[str, list] = {"obs": [], "action": [], "decoded": []}
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
         total, success, done = 0.0, False, False
         while not done:
             action, _ = model.predict(obs, deterministic=True)
+            steps["obs"].append(obs)
+            steps["action"].append(action)
             obs, reward, terminated, truncated, info = env.step(action)
+            steps["decoded"].append(info.get("decoded_action", action))
             total += reward
             success = success or bool(info.get("is_success", False))
             done = terminated or truncated
         returns.append(total)
         successes.append(success)
-    return {"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)),
-            "success_rate": float(np.mean(successes)), "episodes": episodes}
+    out = {"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)),
+           "success_rate": float(np.mean(successes)), "episodes": episodes}
+    if where_it_acts:
+        out.update(_where_it_acts(model, env, *(np.asarray(steps[k]) for k in ("obs", "action", "decoded"))))
+    return out
+
+
+def _where_it_acts(model, env, obs: np.ndarray, action: np.ndarray, decoded: np.ndarray) -> dict[str, float]:
+    """``policy_stats.EVAL_ACTION_COLUMNS`` of an evaluation's steps: obs (N, d_o), the policy's
+    action (N, d) and the action the task env got (N, d_a). In an offline LASER space (the eval
+    env is a ``LatentActionWrapper``) the policy's action is the latent z and the env got its
+    decoding; with an online LASER the policy's action is already decoded and z is read from its
+    actor (``OnlineLaserSAC.latent_actions``); in the original and OSC spaces there is no z."""
+    from laser_lib.policy_stats import ent_coef, eval_action_stats
+    from laser_lib.wrappers import LatentActionWrapper
+
+    if isinstance(env, LatentActionWrapper):
+        space, latent, laser = env.env.action_space, action, env.laser
+    elif hasattr(model, "latent_actions"):
+        space, latent, laser = env.action_space, model.latent_actions(obs), model.laser
+    else:
+        space, latent, laser = env.action_space, None, None
+    return {**eval_action_stats(decoded, (space.low, space.high), latent, laser), "ent_coef": ent_coef(model)}
 
 
 class CheckedSAC(OverlappedUpdates, SAC):
@@ -336,7 +371,7 @@ def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[
             steps = int(self.model.num_timesteps)
             row = {"run_id": cfg.run_id, "task": cfg.task, "action_space": cfg.action_space,
                    "variant": cfg.variant, "seed": cfg.seed, "env_steps": steps,
-                   **evaluate(self.model, eval_env, cfg.eval_episodes, seed=cfg.seed + 20_000)}
+                   **evaluate(self.model, eval_env, cfg.eval_episodes, seed=cfg.seed + 20_000, where_it_acts=True)}
             # Online LASER: mean loss terms since the last evaluation (OnlineLaserSAC.pop_laser_log).
             row.update(getattr(self.model, "pop_laser_log", dict)())
             row["wall_s"] = round(time.perf_counter() - self._t0, 2)

@@ -70,6 +70,7 @@ ACTIVE_FRACTION = 0.05  # latent_activity: a dim is active if its score >= 5% of
 PRIOR_BOX = 3.0  # latent action box of an unfitted model: +-3 sigma of the N(0, 1) prior
 BOX_MARGIN = 0.1  # fitted latent box: quantile range widened by 10% of its width on each side
 BOX_MIN_HALF_WIDTH = 1e-2  # so a collapsed (inactive) dim still gives a non-degenerate Box
+LATENT_STAT_BUFFERS = ("latent_mu_mean", "latent_mu_std")  # fit_latent_box's encoder-mean stats
 
 
 @dataclass(frozen=True)
@@ -234,6 +235,20 @@ class Laser(nn.Module):
         self.register_buffer("action_high", box_high)
         self.register_buffer("latent_low", torch.full((self.latent_dim,), -PRIOR_BOX))
         self.register_buffer("latent_high", torch.full((self.latent_dim,), PRIOR_BOX))
+        # Per-dim mean and std of the encoder's means on the data the box is fitted on
+        # (fit_latent_box): where, and how spread, the data lives in the latent space. The curves
+        # read the policy's latent actions against them (laser_lib/policy_stats.py). N(0, 1)'s
+        # until fitted, as the prior box; NaN (unknown) in checkpoints saved before they existed.
+        for name, fill in zip(LATENT_STAT_BUFFERS, (0.0, 1.0)):
+            self.register_buffer(name, torch.full((self.latent_dim,), fill))
+
+    def _load_from_state_dict(self, state_dict: dict[str, Any], prefix: str, *args: Any) -> None:
+        """torch's loading hook (also under an SB3 policy): a state saved before the encoder-mean
+        stats existed loads them as NaN, unknown, instead of failing on the missing keys."""
+        for name in LATENT_STAT_BUFFERS:
+            if prefix + name not in state_dict:
+                state_dict[prefix + name] = torch.full((self.latent_dim,), float("nan"))
+        super()._load_from_state_dict(state_dict, prefix, *args)
 
     # ------------------------------------------------------------------ torch core
     def _device(self) -> torch.device:
@@ -419,20 +434,29 @@ class Laser(nn.Module):
 
     def fit_latent_box(self, dataset: TransitionDataset | Mapping[str, Any]) -> None:
         """Set the latent action box from the encoded data: per dim, the [q, 1-q] quantiles of mu
-        (q = config.latent_box_quantile) widened by BOX_MARGIN of the width on each side."""
+        (q = config.latent_box_quantile) widened by BOX_MARGIN of the width on each side; and the
+        per-dim mean and std of mu (the std floored at STD_FLOOR: a collapsed dim), kept with it."""
         ds = self._as_dataset(dataset)
         mu, _ = self.encode(ds.action, ds.robot_state)
+        mu = mu.astype(np.float64)
         q = self.config.latent_box_quantile
-        lo, hi = np.quantile(mu.astype(np.float64), [q, 1.0 - q], axis=0)
+        lo, hi = np.quantile(mu, [q, 1.0 - q], axis=0)
         centre, half = (lo + hi) / 2, np.maximum((hi - lo) * (0.5 + BOX_MARGIN), BOX_MIN_HALF_WIDTH)
         self.latent_low.copy_(torch.as_tensor(centre - half))
         self.latent_high.copy_(torch.as_tensor(centre + half))
+        self.latent_mu_mean.copy_(torch.as_tensor(mu.mean(0)))
+        self.latent_mu_std.copy_(torch.as_tensor(np.maximum(mu.std(0), STD_FLOOR)))
 
     def latent_box(self) -> tuple[np.ndarray, np.ndarray]:
         """(low, high), each (latent_dim,) float32: the latent action space an agent acts in.
         +-PRIOR_BOX until ``fit`` (or ``fit_latent_box``) has seen data."""
         return (self.latent_low.cpu().numpy().astype(np.float32),
                 self.latent_high.cpu().numpy().astype(np.float32))
+
+    def latent_mu_stats(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, std), each (latent_dim,) float64: the encoder means' per-dim mean and std on the
+        box's fit data (``fit_latent_box``); 0 and 1 (the prior) before it, NaN if not stored."""
+        return tuple(getattr(self, n).cpu().numpy().astype(np.float64) for n in LATENT_STAT_BUFFERS)
 
     @staticmethod
     def _check_finite(terms: dict[str, torch.Tensor], epoch: int) -> None:

@@ -63,6 +63,9 @@ same KL per latent dim, ";"-joined), laser_edge_frac (share of the actor's decod
 within 1% of the box's edge, over its update batches), laser_box_halfwidth (mean half-width of
 the latent box now) and laser_refit_shift (mean |a_new - a_old| of the deterministic policy's
 actions on a replay batch caused by the box refits since the last evaluation; NaN if none).
+Beside them, as on every curve (``agents.evaluate``, laser_lib/policy_stats.py), where the evaluated
+deterministic policy acts: its latent z (``latent_actions``) against the box and the encoder means'
+stats fitted with it, its decoded actions against the action box, and SAC's ent_coef.
 """
 
 from __future__ import annotations
@@ -86,10 +89,13 @@ from torch.nn import functional as F
 
 from laser_lib.envs import robot_state_dim
 from laser_lib.laser import PRIOR_BOX, Laser, LaserConfig
+from laser_lib.policy_stats import ACTION_EDGE_TOL
 from laser_lib.vecenv import OverlappedUpdates
 
 LASER_TERMS = ("rec", "dyn", "kl")
-EDGE_TOL = 0.01  # laser_edge_frac: an action entry within 1% of the box's half-width from its edge
+# laser_edge_frac: an action entry within 1% of the box's half-width from its edge (the curves'
+# eval_action_edge_frac uses the same tolerance on the evaluation's actions)
+EDGE_TOL = ACTION_EDGE_TOL
 
 
 @dataclass
@@ -187,12 +193,21 @@ class LatentLaserActor(Actor):
 
     def decode_latent(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """Squashed latent u (N, k) in (-1, 1) and obs (N, d_o) -> action (N, d_a) in [-1, 1]."""
-        low, high = self.laser.latent_low, self.laser.latent_high
-        z = low + (u + 1.0) * 0.5 * (high - low)
+        z = self.in_box(u)
         s_r = obs[..., : self.robot_state_dim].float()
         with nullcontext() if self.decoder_grad else _frozen(self.laser.decoder):
             a = self.laser.decode_torch(s_r, z)
         return clamp_st(a) if self.laser.config.decoder_output == "linear" else a
+
+    def in_box(self, u: torch.Tensor) -> torch.Tensor:
+        """Squashed latent u (N, k) in (-1, 1) -> z (N, k) in LASER's latent box."""
+        low, high = self.laser.latent_low, self.laser.latent_high
+        return low + (u + 1.0) * 0.5 * (high - low)
+
+    def latent_action(self, obs: torch.Tensor, deterministic: bool = True) -> torch.Tensor:
+        """The latent z (N, k) in LASER's box that ``forward`` decodes for obs (N, d_o)."""
+        mean, log_std, _ = self.get_action_dist_params(obs)
+        return self.in_box(self.action_dist.actions_from_params(mean, log_std, deterministic=deterministic))
 
     def latent_action_log_prob(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Sampled latent u (N, k) in (-1, 1) and its tanh-Gaussian log-prob (N,)."""
@@ -391,6 +406,13 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         out["laser_refit_shift"] = sums["refit_shift"] / n_refits if n_refits else float("nan")
         self._laser_sums = _empty_sums()
         return out
+
+    @torch.no_grad()
+    def latent_actions(self, obs: np.ndarray) -> np.ndarray:
+        """The deterministic policy's latent actions z (N, k) for observations (N, d_o): the z its
+        ``predict(obs, deterministic=True)`` decodes (the curves' latent columns, agents.evaluate)."""
+        obs_t, _ = self.policy.obs_to_tensor(np.asarray(obs, dtype=np.float32))
+        return self.actor.latent_action(obs_t, deterministic=True).cpu().numpy().astype(np.float64)
 
     def save_laser(self, path: str | Path) -> Path:
         """Save the learned LASER (``Laser.save``) as the policy uses it (its normalisers and the

@@ -12,6 +12,7 @@ from stable_baselines3.common.logger import configure
 
 from laser_lib import agents
 from laser_lib.agents import CURVE_COLUMNS, SACConfig, TrainConfig, collect, fit_laser, train
+from test_policy_stats import check_where_it_acts
 
 torch.set_num_threads(1)
 
@@ -33,6 +34,8 @@ def check_curve(curve: pd.DataFrame, budget: int) -> None:
     assert np.all(np.diff(steps) > 0), f"env steps not strictly increasing: {steps}"
     assert steps[-1] == budget
     assert np.isfinite(curve["return_mean"]).all()
+    check_where_it_acts(curve)
+
 
 
 @pytest.fixture(scope="module")

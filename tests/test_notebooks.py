@@ -21,6 +21,7 @@ import yaml
 
 from laser_lib import analysis, experiments, sweep
 from laser_lib import runrecord as rr
+from test_policy_stats import check_where_it_acts
 
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOK_CONFIGS = experiments.NOTEBOOK_CONFIGS
@@ -183,7 +184,9 @@ def test_every_run_has_its_artefacts_and_provenance(smoke_results):
                 {k: v for k, v in request.items() if k != "identity"})  # notebook, config, depends, task revision
             assert set(sweep.run_status(run.run_dir)["artefacts"]) == set(run.artefacts)
             if exp != "qualitative":
-                assert list(pd.read_csv(run.run_dir / "curve.csv").columns) == analysis_columns()
+                curve = pd.read_csv(run.run_dir / "curve.csv")
+                assert list(curve.columns) == analysis_columns()
+                check_where_it_acts(curve)  # every row; all four columns in a LASER space (issue 41)
 
 
 def analysis_columns() -> list[str]:

@@ -14,6 +14,7 @@ from laser_lib import agents
 from laser_lib.agents import SACConfig, TrainConfig, train
 from laser_lib.laser import PRIOR_BOX, Laser
 from laser_lib.online import OnlineConfig, OnlineLaserSAC
+from test_policy_stats import check_where_it_acts
 
 torch.set_num_threads(1)
 
@@ -228,6 +229,13 @@ def test_first_fit_warms_up_then_the_policy_acts_in_the_fitted_box(tmp_path):
     saved = Laser.load(model.save_laser(tmp_path / "laser.pt"))
     np.testing.assert_array_equal(saved.latent_box()[0], low)  # the box the policy used,
     np.testing.assert_array_equal(saved.latent_box()[1], high)  # not a refit at save time
+    # the curves' latent columns read the z that the deterministic policy decodes
+    obs_np = obs.numpy()
+    z = model.latent_actions(obs_np)
+    assert z.shape == (5, K) and ((z >= low) & (z <= high)).all()
+    np.testing.assert_allclose(model.laser.decode(obs_np[:, :SR_DIM], z.astype(np.float32)),
+                               model.predict(obs_np, deterministic=True)[0], atol=1e-6)
+    assert not np.allclose(saved.latent_mu_stats()[1], 1.0)  # the encoder means' std, fitted with the box
 
 
 @pytest.mark.parametrize("fit_box,box_data", [(True, "warmup"), (True, "replay"), (False, "warmup")])
@@ -303,6 +311,7 @@ def test_online_run_resume_and_transfer(tmp_path, monkeypatch, base, transfer):
     assert np.isfinite(curve["return_mean"]).all()
     rec = curve["laser_rec"].to_numpy()
     assert np.isnan(rec[0]) and np.isfinite(rec[1:]).all()  # no LASER update before step 0
+    check_where_it_acts(curve)
     print(f"{base}: laser_rec per evaluation {np.round(rec, 3).tolist()}")
     laser = Laser.load(tmp_path / "online" / "laser_final.pt", expected_task=base)
     # Eq. 1 in standardised units: predicting the mean action scores d_a (an untrained tanh decoder
@@ -317,6 +326,7 @@ def test_online_run_resume_and_transfer(tmp_path, monkeypatch, base, transfer):
                          eval_every=300, checkpoint_every=300, online={})
     t_curve = train(tcfg)
     assert t_curve["env_steps"].tolist() == [0, 300] and np.isfinite(t_curve["return_mean"]).all()
+    check_where_it_acts(t_curve)
 
 
 def test_same_seed_same_online_curve(tmp_path):
