@@ -60,6 +60,8 @@ CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps
 # original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")
+# SACConfig.warmup: the warm-up's actions, uniform in the action box or LASER's prior (LASER spaces)
+WARMUPS = ("uniform", "prior")
 # the analytical baseline of each base task
 OSC_TWINS = {"door": "door_osc", "wipe": "wipe_osc", "door_rs": "door_osc_rs", "wipe_rs": "wipe_osc_rs"}
 
@@ -79,6 +81,10 @@ class SACConfig:
     ent_coef: str | float = "auto"  # "auto" tunes the entropy coefficient to target_entropy
     target_entropy: str | float = "auto"  # "auto" = -action_dim
     learning_starts: int = 2_000  # env steps of uniform random actions before the first update
+    # What those warm-up steps act: "uniform" in the action box (SB3's); "prior" = LASER's prior
+    # N(0, I) clipped to the latent box, for a LASER space only (issue 41: the box's outer region
+    # decodes to actions unlike any expert's, and the critic first learns from the warm-up).
+    warmup: str = "uniform"
     gradient_steps: int = 8  # updates per vector step; with 16 envs, 8 = update-to-data 1/2
     target_update_interval: int = 5  # gradient steps between target-critic updates
     # Run a vector step's updates while a WorkerVecEnv simulates it (vecenv.OverlappedUpdates):
@@ -95,6 +101,8 @@ class SACConfig:
         self.net_arch = tuple(int(h) for h in self.net_arch)
         if self.learning_rate <= 0 or self.batch_size < 1 or self.gradient_steps < 1:
             raise ValueError("learning_rate, batch_size and gradient_steps must be positive")
+        if self.warmup not in WARMUPS:
+            raise ValueError(f"warmup must be one of {WARMUPS}, got {self.warmup!r}")
 
 
 @dataclass
@@ -130,6 +138,9 @@ class TrainConfig:
             raise ValueError("action_space='laser' needs laser_path")
         if self.action_space == "laser" and not Path(self.laser_path).is_file():
             raise FileNotFoundError(f"LASER checkpoint not found: {self.laser_path}")
+        if self.sac.warmup == "prior" and self.action_space != "laser":
+            raise ValueError(f"warmup='prior' samples LASER's latent prior: an offline LASER space "
+                             f"(action_space='laser') only, got action_space={self.action_space!r}")
         _ = self.env_task  # raises when action_space="osc" and the task has no OSC twin
         for name in ("total_steps", "n_envs", "eval_every", "eval_episodes", "checkpoint_every", "keep_checkpoints"):
             if getattr(self, name) < 1:
@@ -289,9 +300,21 @@ class CheckedSAC(OverlappedUpdates, SAC):
     without SB3's per-update Python; models it does not cover fall back to SB3's ``train``.
     """
 
-    def __init__(self, *args: Any, lean_update: bool = True, **kwargs: Any):
-        self.lean_update = lean_update
+    def __init__(self, *args: Any, lean_update: bool = True, warmup: str = "uniform", **kwargs: Any):
+        self.lean_update, self.warmup = lean_update, warmup
         super().__init__(*args, **kwargs)
+
+    def _sample_action(self, learning_starts: int, action_noise: Any = None,
+                       n_envs: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """SB3's, but for ``warmup="prior"`` (SACConfig.warmup) the warm-up's actions are N(0, I)
+        clipped to the action box (the latent box of a LASER space), drawn from the action
+        space's seeded generator as SB3's uniform ones are; (env action, replay-buffer action)."""
+        if self.warmup != "prior" or self.num_timesteps >= learning_starts:
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+        space = self.action_space
+        draws = np.clip(space.np_random.standard_normal((n_envs, *space.shape)), space.low, space.high)
+        scaled = self.policy.scale_action(draws.astype(space.dtype))
+        return self.policy.unscale_action(scaled), scaled
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -354,7 +377,8 @@ def _build_model(cfg: TrainConfig, venv):
                target_entropy=s.target_entropy, target_update_interval=s.target_update_interval,
                policy_kwargs={"net_arch": list(s.net_arch), **_optimizer_kwargs(s), **extra.pop("policy_kwargs", {})},
                seed=cfg.seed, device="cpu", verbose=0, overlap_updates=s.overlap_updates,
-               **({} if cfg.action_space == "online" else {"lean_update": s.lean_update}), **extra)
+               **({} if cfg.action_space == "online" else {"lean_update": s.lean_update, "warmup": s.warmup}),
+               **extra)
 
 
 def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[dict], state: dict):

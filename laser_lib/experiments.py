@@ -18,7 +18,7 @@ import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -105,6 +105,17 @@ class NotebookConfig:
                 raise TypeError(f"{type(self).__name__}.{f.name} must be {want.__name__}, "
                                 f"got {type(value).__name__} {value!r}{hint}")
 
+    # Fields added after runs were recorded with this config -> the value every such run had.
+    # A field here enters a run's identity only when set to another value (request_config), so
+    # the runs recorded before it keep their identity; changing its default still changes it.
+    ADDED_FIELDS: ClassVar[dict[str, Any]] = {}
+
+    def request_config(self) -> dict[str, Any]:
+        """The config as a run's request records it (runrecord): every field, defaults included,
+        but an ADDED_FIELDS field at the value the runs recorded before it had."""
+        added = type(self).ADDED_FIELDS
+        return {k: v for k, v in dataclasses.asdict(self).items() if k not in added or v != added[k]}
+
     def dependencies(self) -> list[Path]:
         """What this run reads that other runs or the repository made: run folders (their
         identity in status.json) and files (their checksum). They enter the run's identity."""
@@ -137,10 +148,12 @@ class RunConfig(NotebookConfig):
     sac_buffer_size: int = 1_000_000  # SACConfig.buffer_size
     sac_hidden: int = 256  # width of SAC's two hidden layers
 
-    def train_config(self, **kw: Any) -> TrainConfig:
+    def train_config(self, warmup: str = "uniform", **kw: Any) -> TrainConfig:
+        """The TrainConfig of this run; ``warmup``: SACConfig.warmup, the rest TrainConfig fields."""
         sac = SACConfig(learning_rate=self.sac_learning_rate, batch_size=self.sac_batch_size,
                         gradient_steps=self.sac_gradient_steps, learning_starts=self.sac_learning_starts,
-                        buffer_size=self.sac_buffer_size, net_arch=(self.sac_hidden, self.sac_hidden))
+                        buffer_size=self.sac_buffer_size, net_arch=(self.sac_hidden, self.sac_hidden),
+                        warmup=warmup)
         overrides = {"horizon": self.horizon} if self.horizon else {}
         return TrainConfig(task=self.task, run_dir=self.run_dir, total_steps=self.total_steps,
                            n_envs=self.n_envs, vec_env=self.vec_env, seed=self.seed, eval_every=self.eval_every,
@@ -200,6 +213,12 @@ class OfflineConfig(RunConfig):
     laser_batch_size: int = 256  # LASER batch (ours)
     laser_learning_rate: float = 1e-3  # LASER Adam lr (ours)
     laser_beta_kl: float = 0.01  # KL weight of the variational variants (paper Sec. V-A: 0.01); AE variants have none
+    latent_box_sds: float = 0.0  # the latent box SAC acts in: 0 keeps the fitted quantile box (the first study's); s > 0 makes it the encoder means' mean +- s of their stds per dim (issue 41: 2, 1.5); LASER spaces only
+    sac_warmup: str = "uniform"  # SAC's warm-up actions (SACConfig.warmup): "uniform" in the box (the first study's) or "prior", LASER's N(0, I) clipped to the latent box; LASER spaces only
+
+    # issue 41's knobs of the LASER space, added after the first study: at these values a run is
+    # the one recorded before them (same identity)
+    ADDED_FIELDS: ClassVar[dict[str, Any]] = {"latent_box_sds": 0.0, "sac_warmup": "uniform"}
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -207,6 +226,15 @@ class OfflineConfig(RunConfig):
             raise ValueError(f"laser_beta_kl must be finite and >= 0, got {self.laser_beta_kl}")
         if self.variant not in ("original", "osc", *VARIANTS):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, osc, {list(VARIANTS)}")
+        if not (np.isfinite(self.latent_box_sds) and self.latent_box_sds >= 0):
+            raise ValueError(f"latent_box_sds must be finite and >= 0 (0: the quantile box), got {self.latent_box_sds}")
+        from laser_lib.agents import WARMUPS
+
+        if self.sac_warmup not in WARMUPS:
+            raise ValueError(f"sac_warmup must be one of {WARMUPS}, got {self.sac_warmup!r}")
+        if not self.uses_laser and (self.latent_box_sds != 0 or self.sac_warmup != "uniform"):
+            raise ValueError(f"latent_box_sds and sac_warmup set the LASER space's latent box and warm-up; "
+                             f"the {self.variant} space has neither (leave them at 0 and 'uniform')")
         if self.uses_laser:
             base_task(self.task)  # a LASER run needs a base task's expert data (raises when there is none)
 
@@ -359,9 +387,20 @@ def run_offline(cfg: OfflineConfig) -> dict[str, Any]:
     if cfg.variant in ("original", "osc"):
         return {"curve": train(cfg.train_config(action_space=cfg.variant, variant=cfg.variant), resume=True),
                 "laser_history": None}
-    _, history = fit_offline_laser(cfg)
-    tcfg = cfg.train_config(action_space="laser", laser_path=str(cfg.laser_path), variant=cfg.variant)
+    laser, history = fit_offline_laser(cfg)
+    tcfg = cfg.train_config(action_space="laser", laser_path=str(sac_space(cfg, laser)), variant=cfg.variant,
+                            warmup=cfg.sac_warmup)
     return {"curve": train(tcfg, resume=True), "laser_history": history}
+
+
+def sac_space(cfg: OfflineConfig, laser: Laser) -> Path:
+    """The LASER file SAC acts through: the fitted (or reused) laser.pt itself with its quantile
+    box, or, for latent_box_sds > 0, a copy in run_dir (laser_space.pt) whose latent box is the
+    encoder means' mean +- latent_box_sds stds (``Laser.set_latent_box_sds``; same weights)."""
+    if cfg.latent_box_sds == 0:
+        return cfg.laser_path
+    laser.set_latent_box_sds(cfg.latent_box_sds)
+    return laser.save(Path(cfg.run_dir) / "laser_space.pt")
 
 
 def run_online(cfg: OnlineConfig) -> dict[str, Any]:

@@ -453,6 +453,20 @@ class Laser(nn.Module):
         return (self.latent_low.cpu().numpy().astype(np.float32),
                 self.latent_high.cpu().numpy().astype(np.float32))
 
+    def set_latent_box_sds(self, sds: float) -> None:
+        """Replace the latent box by the encoder means' mean +- ``sds`` of their stds per dim (the
+        stats ``fit_latent_box`` keeps; half-widths floored at BOX_MIN_HALF_WIDTH), e.g. 2 or 1.5
+        instead of the quantile box's ~3.3 (issue 41). ValueError for a LASER without the stats."""
+        if not (np.isfinite(sds) and sds > 0):
+            raise ValueError(f"sds must be finite and > 0, got {sds}")
+        mean, std = self.latent_mu_stats()
+        if not np.isfinite(std).all():
+            raise ValueError("this LASER stores no encoder-mean stats (saved before they were kept): "
+                             "fit it again for a box in encoder-mean stds")
+        half = np.maximum(sds * std, BOX_MIN_HALF_WIDTH)
+        self.latent_low.copy_(torch.as_tensor(mean - half))
+        self.latent_high.copy_(torch.as_tensor(mean + half))
+
     def latent_mu_stats(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean, std), each (latent_dim,) float64: the encoder means' per-dim mean and std on the
         box's fit data (``fit_latent_box``); 0 and 1 (the prior) before it, NaN if not stored."""

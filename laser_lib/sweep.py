@@ -186,7 +186,7 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
         run_params = {k: _format(v, fmt) for k, v in run_params.items()}
         cfg = _typed_config(notebook, run_params, f"{path}: profile {profile}: run {run_id}")
         sweep.runs.append(Run(run_id=run_id, params=run_params, run_dir=_abs(run_dir), notebook=notebook,
-                              config=dataclasses.asdict(cfg) if cfg else dict(run_params),
+                              config=cfg.request_config() if cfg else dict(run_params),
                               dependencies=[str(d) for d in cfg.dependencies()] if cfg else [],
                               artefacts=cfg.artefacts() if cfg else []))
     return sweep

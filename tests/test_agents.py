@@ -360,3 +360,30 @@ def test_rollout_clips_of_runs_without_their_final_policy_are_refused_before_any
     with pytest.raises(FileNotFoundError, match="door-CDVAE-s0/model_final.zip"):
         experiments.run_qualitative(cfg)
     assert not (tmp_path / "qual").exists()  # refused before anything was computed or written
+
+
+def test_a_laser_run_in_a_box_of_encoder_mean_stds_with_the_prior_warmup(tmp_path, experts):
+    """issue 41's knobs through the notebook's config: SAC acts in laser_space.pt, laser.pt's
+    weights with the box mean +- 1.5 stds, and its warm-up samples the prior (run.json)."""
+    import json
+
+    from laser_lib import experiments
+    from laser_lib.laser import Laser
+
+    expert_dir = tmp_path / "experts" / "door-s0"
+    collect(experts["door"], "door", episodes=3, n_envs=2, progress=False, **SHORT).save(expert_dir / "expert.npz")
+    cfg = experiments.OfflineConfig(task="door", run_dir=str(tmp_path / "run"), experts_root=str(tmp_path / "experts"),
+                                    laser_epochs=2, laser_hidden=16, laser_batch_size=32, total_steps=200, n_envs=2,
+                                    vec_env="dummy", horizon=20, eval_every=100, eval_episodes=1, checkpoint_every=100,
+                                    sac_hidden=32, sac_batch_size=16, sac_gradient_steps=1, sac_learning_starts=50,
+                                    sac_buffer_size=5000, latent_box_sds=1.5, sac_warmup="prior")
+    curve = experiments.run_offline(cfg)["curve"]
+    check_curve(curve, 200)
+    fitted, space = Laser.load(cfg.laser_path), Laser.load(tmp_path / "run" / "laser_space.pt")
+    mean, std = fitted.latent_mu_stats()
+    np.testing.assert_allclose(space.latent_box()[0], mean - 1.5 * std, rtol=1e-5)
+    np.testing.assert_allclose(space.latent_box()[1], mean + 1.5 * std, rtol=1e-5)
+    assert not np.allclose(fitted.latent_box()[1], space.latent_box()[1])  # laser.pt keeps the quantile box
+    assert all(torch.equal(v, space.state_dict()[k]) for k, v in fitted.state_dict().items() if k.startswith("decoder"))
+    run = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert run["sac"]["warmup"] == "prior" and run["laser_path"].endswith("laser_space.pt")
