@@ -23,7 +23,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pandas as pd
 
-from laser_lib.agents import SACConfig, TrainConfig, collect, latest_checkpoint, train
+from laser_lib.agents import WARMUPS, SACConfig, TrainConfig, collect, latest_checkpoint, train
 from laser_lib.laser import VARIANTS, Laser, LaserConfig
 from laser_lib.runrecord import run_name
 
@@ -228,8 +228,6 @@ class OfflineConfig(RunConfig):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, osc, {list(VARIANTS)}")
         if not (np.isfinite(self.latent_box_sds) and self.latent_box_sds >= 0):
             raise ValueError(f"latent_box_sds must be finite and >= 0 (0: the quantile box), got {self.latent_box_sds}")
-        from laser_lib.agents import WARMUPS
-
         if self.sac_warmup not in WARMUPS:
             raise ValueError(f"sac_warmup must be one of {WARMUPS}, got {self.sac_warmup!r}")
         if not self.uses_laser and (self.latent_box_sds != 0 or self.sac_warmup != "uniform"):

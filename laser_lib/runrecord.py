@@ -1,7 +1,8 @@
 """What a run folder records about itself, and whether that makes the run done.
 
 A run's *request* is what it was asked to do: the notebook, its typed config (every field,
-defaults included, so a changed default changes it too) and the
+defaults included, so a changed default changes it too; a field added after runs were recorded
+only when set away from the value those runs had: ``NotebookConfig.ADDED_FIELDS``) and the
 identity of everything it reads that another run or the repository made (``depends``: a run
 folder -> that run's identity, a file -> ``sha256:<checksum>``). Its *identity* is the SHA-256 of
 the request (canonical JSON). ``request.json`` is written when the run starts, ``status.json``
