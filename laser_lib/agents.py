@@ -11,7 +11,10 @@ parallel envs (the paper used 16, Sec. V-A). A run directory holds:
 
 Evaluation: every ``eval_every`` env steps (and always at step 0, where the paper reads its
 zero-shot claims) the deterministic policy runs ``eval_episodes`` episodes on a separate env whose
-episode seeds are the same at every evaluation, so curve points differ only by the policy.
+episode seeds are the same at every evaluation, so curve points differ only by the policy. The
+same episodes' actions give the row's where-the-policy-acts columns (laser_lib/policy_stats.py:
+latent entries near the latent box's edge, |z| in the encoder means' stds, action entries at the
+action box's edge) and SAC's entropy coefficient then.
 
 Resume: ``train(cfg, resume=True)`` continues from the latest complete checkpoint; evaluations
 after it are recomputed, so the curve has no gap and no duplicated step. Interrupted episodes
@@ -38,6 +41,7 @@ import pandas as pd
 from stable_baselines3 import SAC
 
 from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
+from laser_lib.policy_stats import EVAL_ACTION_COLUMNS
 from laser_lib.runrecord import sha256
 from laser_lib.sac import LeanUpdate
 from laser_lib.seeding import seed_everything
@@ -48,10 +52,16 @@ CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps
                  # online LASER only (NaN otherwise): mean LASER loss terms since the last evaluation
                  # and the space's health (OnlineLaserSAC.pop_laser_log, laser_lib/online.py)
                  "laser_rec", "laser_dyn", "laser_kl", "laser_kl_dims", "laser_edge_frac",
-                 "laser_box_halfwidth", "laser_refit_shift"]
+                 "laser_box_halfwidth", "laser_refit_shift",
+                 # where the evaluated policy acts (every action space; latent columns NaN in the
+                 # original and OSC spaces): over the deterministic actions of this row's evaluation
+                 # episodes (evaluate(where_it_acts=True), laser_lib/policy_stats.py; issue 41)
+                 *EVAL_ACTION_COLUMNS]
 # original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")
+# SACConfig.warmup: the warm-up's actions, uniform in the action box or LASER's prior (LASER spaces)
+WARMUPS = ("uniform", "prior")
 # the analytical baseline of each base task
 OSC_TWINS = {"door": "door_osc", "wipe": "wipe_osc", "door_literal": "door_osc_literal",
              "wipe_literal": "wipe_osc_literal", "door_rs": "door_osc_rs", "wipe_rs": "wipe_osc_rs"}
@@ -72,6 +82,10 @@ class SACConfig:
     ent_coef: str | float = "auto"  # "auto" tunes the entropy coefficient to target_entropy
     target_entropy: str | float = "auto"  # "auto" = -action_dim
     learning_starts: int = 2_000  # env steps of uniform random actions before the first update
+    # What those warm-up steps act: "uniform" in the action box (SB3's); "prior" = LASER's prior
+    # N(0, I) clipped to the latent box, for a LASER space only (issue 41: the box's outer region
+    # decodes to actions unlike any expert's, and the critic first learns from the warm-up).
+    warmup: str = "uniform"
     gradient_steps: int = 8  # updates per vector step; with 16 envs, 8 = update-to-data 1/2
     target_update_interval: int = 5  # gradient steps between target-critic updates
     # Run a vector step's updates while a WorkerVecEnv simulates it (vecenv.OverlappedUpdates):
@@ -88,6 +102,8 @@ class SACConfig:
         self.net_arch = tuple(int(h) for h in self.net_arch)
         if self.learning_rate <= 0 or self.batch_size < 1 or self.gradient_steps < 1:
             raise ValueError("learning_rate, batch_size and gradient_steps must be positive")
+        if self.warmup not in WARMUPS:
+            raise ValueError(f"warmup must be one of {WARMUPS}, got {self.warmup!r}")
 
 
 @dataclass
@@ -123,6 +139,9 @@ class TrainConfig:
             raise ValueError("action_space='laser' needs laser_path")
         if self.action_space == "laser" and not Path(self.laser_path).is_file():
             raise FileNotFoundError(f"LASER checkpoint not found: {self.laser_path}")
+        if self.sac.warmup == "prior" and self.action_space != "laser":
+            raise ValueError(f"warmup='prior' samples LASER's latent prior: an offline LASER space "
+                             f"(action_space='laser') only, got action_space={self.action_space!r}")
         _ = self.env_task  # raises when action_space="osc" and the task has no OSC twin
         for name in ("total_steps", "n_envs", "eval_every", "eval_episodes", "checkpoint_every", "keep_checkpoints"):
             if getattr(self, name) < 1:
@@ -220,26 +239,53 @@ def _make_eval_env(cfg: TrainConfig):
     return env
 
 
-def evaluate(model, env, episodes: int, seed: int) -> dict[str, float]:
+def evaluate(model, env, episodes: int, seed: int, where_it_acts: bool = False) -> dict[str, float]:
     """Deterministic-policy return over ``episodes`` episodes whose reset seeds are seed, seed+1, ...
 
     Returns return_mean, return_std (sum of rewards per episode), success_rate (robosuite's
-    success at any step of the episode) and episodes.
+    success at any step of the episode) and episodes. With ``where_it_acts``, also the
+    ``policy_stats.EVAL_ACTION_COLUMNS`` over these episodes' deterministic actions (every step
+    of every episode: ``_where_it_acts``); reading them draws no random number and changes no action.
     """
     returns, successes = [], []
+    steps: dict[str, list] = {"obs": [], "action": [], "decoded": []}
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
         total, success, done = 0.0, False, False
         while not done:
             action, _ = model.predict(obs, deterministic=True)
+            steps["obs"].append(obs)
+            steps["action"].append(action)
             obs, reward, terminated, truncated, info = env.step(action)
+            steps["decoded"].append(info.get("decoded_action", action))
             total += reward
             success = success or bool(info.get("is_success", False))
             done = terminated or truncated
         returns.append(total)
         successes.append(success)
-    return {"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)),
-            "success_rate": float(np.mean(successes)), "episodes": episodes}
+    out = {"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)),
+           "success_rate": float(np.mean(successes)), "episodes": episodes}
+    if where_it_acts:
+        out.update(_where_it_acts(model, env, *(np.asarray(steps[k]) for k in ("obs", "action", "decoded"))))
+    return out
+
+
+def _where_it_acts(model, env, obs: np.ndarray, action: np.ndarray, decoded: np.ndarray) -> dict[str, float]:
+    """``policy_stats.EVAL_ACTION_COLUMNS`` of an evaluation's steps: obs (N, d_o), the policy's
+    action (N, d) and the action the task env got (N, d_a). In an offline LASER space (the eval
+    env is a ``LatentActionWrapper``) the policy's action is the latent z and the env got its
+    decoding; with an online LASER the policy's action is already decoded and z is read from its
+    actor (``OnlineLaserSAC.latent_actions``); in the original and OSC spaces there is no z."""
+    from laser_lib.policy_stats import ent_coef, eval_action_stats
+    from laser_lib.wrappers import LatentActionWrapper
+
+    if isinstance(env, LatentActionWrapper):
+        space, latent, laser = env.env.action_space, action, env.laser
+    elif hasattr(model, "latent_actions"):
+        space, latent, laser = env.action_space, model.latent_actions(obs), model.laser
+    else:
+        space, latent, laser = env.action_space, None, None
+    return {**eval_action_stats(decoded, (space.low, space.high), latent, laser), "ent_coef": ent_coef(model)}
 
 
 class CheckedSAC(OverlappedUpdates, SAC):
@@ -255,9 +301,21 @@ class CheckedSAC(OverlappedUpdates, SAC):
     without SB3's per-update Python; models it does not cover fall back to SB3's ``train``.
     """
 
-    def __init__(self, *args: Any, lean_update: bool = True, **kwargs: Any):
-        self.lean_update = lean_update
+    def __init__(self, *args: Any, lean_update: bool = True, warmup: str = "uniform", **kwargs: Any):
+        self.lean_update, self.warmup = lean_update, warmup
         super().__init__(*args, **kwargs)
+
+    def _sample_action(self, learning_starts: int, action_noise: Any = None,
+                       n_envs: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """SB3's, but for ``warmup="prior"`` (SACConfig.warmup) the warm-up's actions are N(0, I)
+        clipped to the action box (the latent box of a LASER space), drawn from the action
+        space's seeded generator as SB3's uniform ones are; (env action, replay-buffer action)."""
+        if self.warmup != "prior" or self.num_timesteps >= learning_starts:
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+        space = self.action_space
+        draws = np.clip(space.np_random.standard_normal((n_envs, *space.shape)), space.low, space.high)
+        scaled = self.policy.scale_action(draws.astype(space.dtype))
+        return self.policy.unscale_action(scaled), scaled
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -320,7 +378,8 @@ def _build_model(cfg: TrainConfig, venv):
                target_entropy=s.target_entropy, target_update_interval=s.target_update_interval,
                policy_kwargs={"net_arch": list(s.net_arch), **_optimizer_kwargs(s), **extra.pop("policy_kwargs", {})},
                seed=cfg.seed, device="cpu", verbose=0, overlap_updates=s.overlap_updates,
-               **({} if cfg.action_space == "online" else {"lean_update": s.lean_update}), **extra)
+               **({} if cfg.action_space == "online" else {"lean_update": s.lean_update, "warmup": s.warmup}),
+               **extra)
 
 
 def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[dict], state: dict):
@@ -337,7 +396,7 @@ def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[
             steps = int(self.model.num_timesteps)
             row = {"run_id": cfg.run_id, "task": cfg.task, "action_space": cfg.action_space,
                    "variant": cfg.variant, "seed": cfg.seed, "env_steps": steps,
-                   **evaluate(self.model, eval_env, cfg.eval_episodes, seed=cfg.seed + 20_000)}
+                   **evaluate(self.model, eval_env, cfg.eval_episodes, seed=cfg.seed + 20_000, where_it_acts=True)}
             # Online LASER: mean loss terms since the last evaluation (OnlineLaserSAC.pop_laser_log).
             row.update(getattr(self.model, "pop_laser_log", dict)())
             row["wall_s"] = round(time.perf_counter() - self._t0, 2)
