@@ -39,7 +39,7 @@ from stable_baselines3 import SAC
 
 from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
 from laser_lib.runrecord import sha256
-from laser_lib.sac import LeanUpdate
+from laser_lib.sac import LeanUpdate, PairedUpdate
 from laser_lib.seeding import seed_everything
 from laser_lib.vecenv import OverlappedUpdates
 
@@ -82,6 +82,10 @@ class SACConfig:
     # sac.LeanUpdate: SB3's update op for op (bitwise the same weights) without its per-update
     # Python (distribution objects, logger, .item()s); False = SB3's SAC.train.
     lean_update: bool = True
+    # Within the lean update, sac.PairedUpdate: both critics as one batched network (stacked
+    # weights, one bmm per layer), bitwise the same weights as LeanUpdate (tests/test_agents.py),
+    # fewer dispatches; False = LeanUpdate's per-critic calls.
+    paired_critics: bool = True
 
     def __post_init__(self) -> None:
         self.net_arch = tuple(int(h) for h in self.net_arch)
@@ -251,11 +255,14 @@ class CheckedSAC(OverlappedUpdates, SAC):
     computes only what reaches the actor (7-9% of an update on this CPU, batch 128, [256, 256]).
 
     With ``lean_update`` (default) the updates run in ``sac.LeanUpdate``, the same update bitwise
-    without SB3's per-update Python; models it does not cover fall back to SB3's ``train``.
+    without SB3's per-update Python, and with ``paired_critics`` (default) in its subclass
+    ``sac.PairedUpdate`` (both critics batched, bitwise the same again); models they do not
+    cover fall back to ``LeanUpdate`` and to SB3's ``train``.
     """
 
-    def __init__(self, *args: Any, lean_update: bool = True, **kwargs: Any):
+    def __init__(self, *args: Any, lean_update: bool = True, paired_critics: bool = True, **kwargs: Any):
         self.lean_update = lean_update
+        self.paired_critics = paired_critics
         super().__init__(*args, **kwargs)
 
     def _setup_model(self) -> None:
@@ -282,7 +289,8 @@ class CheckedSAC(OverlappedUpdates, SAC):
 
     def _lean_train(self, gradient_steps: int, batch_size: int) -> None:
         """``sac.LeanUpdate``'s updates, logged under SB3's keys (once per call, as SB3 logs)."""
-        means = LeanUpdate(self).train(gradient_steps, batch_size)
+        update = PairedUpdate if self.paired_critics and PairedUpdate.supports(self) else LeanUpdate
+        means = update(self).train(gradient_steps, batch_size)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         for name, value in means.items():
             self.logger.record(f"train/{name}", value)
@@ -319,7 +327,7 @@ def _build_model(cfg: TrainConfig, venv):
                target_entropy=s.target_entropy, target_update_interval=s.target_update_interval,
                policy_kwargs={"net_arch": list(s.net_arch), **_optimizer_kwargs(s), **extra.pop("policy_kwargs", {})},
                seed=cfg.seed, device="cpu", verbose=0, overlap_updates=s.overlap_updates,
-               **({} if cfg.action_space == "online" else {"lean_update": s.lean_update}), **extra)
+               **({} if cfg.action_space == "online" else {"lean_update": s.lean_update, "paired_critics": s.paired_critics}), **extra)
 
 
 def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[dict], state: dict):

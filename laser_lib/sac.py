@@ -297,3 +297,195 @@ class Bf16LeanUpdate(LeanUpdate):
     def q_values(self, critic: torch.nn.Module, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, ...]:
         x = torch.cat([critic.features_extractor(obs), actions], dim=1)
         return tuple(self._mlp(q_net, x, last_fp32=True) for q_net in critic.q_networks)
+
+
+# --------------------------------------------------------------------------------------------
+# Both critics as one batched network: the same numbers, half the critic dispatches
+# --------------------------------------------------------------------------------------------
+
+
+class StackedCritics:
+    """The ``n_critics`` Q-networks of an SB3 ``ContinuousCritic`` as one batched MLP.
+
+    Each layer's weights of all critics live in one stacked tensor, (C, out, in) and (C, out),
+    and the SB3 parameters are views of it (``param.data = stacked[i]``): the modules, their
+    optimizer (its state is keyed by the same parameter objects), ``state_dict``, ``save`` and
+    ``load`` see the same weights, and an optimizer step on the views moves the stack. A hidden
+    layer of all critics is then one ``baddbmm``/``bmm`` instead of C ``addmm``/``mm`` (MKL runs each
+    matrix of the batch through the same sgemm, so the values are bitwise those of the per-critic
+    calls; ``tests/test_agents.py`` checks it); the output layers (out = 1, where MKL's ``addmm``
+    takes another kernel than its batched gemm) stay per-critic ``addmm``.
+
+    Shapes: B = batch, C = critics, x = (B, obs + action) the critics' input (``ContinuousCritic``'s
+    ``cat([features, actions])``), hidden activations (C, B, H).
+    """
+
+    def __init__(self, critic: torch.nn.Module):
+        q_nets = critic.q_networks
+        linears = [[m for m in q if isinstance(m, torch.nn.Linear)] for q in q_nets]
+        stacks = getattr(critic, "_stacked_layers", None)
+        if stacks is None or not _are_views(stacks, linears):
+            stacks = [(_restack([lin[j].weight for lin in linears]), _restack([lin[j].bias for lin in linears]))
+                      for j in range(len(linears[0]))]
+            critic._stacked_layers = stacks  # plain attribute: not a parameter, not in state_dict
+        self.hidden, self.out = stacks[:-1], stacks[-1]
+        self.tensors = [t for layer in stacks for t in layer]  # every weight once (Polyak updates)
+
+    @staticmethod
+    def supports(critic: torch.nn.Module) -> bool:
+        """Whether every Q-network is Linear (ReLU Linear)* with one output, all of one shape."""
+        q_nets = getattr(critic, "q_networks", None)
+        if not q_nets:
+            return False
+        kinds = [[type(m) for m in q] for q in q_nets]
+        shapes = [[tuple(p.shape) for p in q.parameters()] for q in q_nets]
+        pattern = kinds[0]
+        return (len(pattern) >= 3 and all(k == pattern for k in kinds) and all(s == shapes[0] for s in shapes)
+                and all(k is torch.nn.Linear for k in pattern[::2]) and all(k is torch.nn.ReLU for k in pattern[1::2])
+                and len(pattern) % 2 == 1 and shapes[0][-1] == (1,)
+                and all(m.bias is not None for q in q_nets for m in q if isinstance(m, torch.nn.Linear)))
+
+    def forward(self, x: torch.Tensor) -> tuple[tuple[torch.Tensor, ...], list[torch.Tensor]]:
+        """The C Q-values (each (B, 1), as ``ContinuousCritic.forward``) and the hidden activations
+        [(C, B, H), ...] the backward passes need. Run it under ``torch.no_grad``."""
+        h = x.expand(len(self.out[0]), *x.shape)
+        acts = []
+        for weight, bias in self.hidden:  # Linear then ReLU: addmm's bias-then-gemm, relu in place
+            h = torch.baddbmm(bias.unsqueeze(1), h, weight.transpose(1, 2)).relu_()
+            acts.append(h)
+        weight, bias = self.out
+        return tuple(torch.addmm(bias[i], h[i], weight[i].t()) for i in range(len(weight))), acts
+
+    def _backward(self, grad_q: tuple[torch.Tensor, ...], acts: list[torch.Tensor], x: torch.Tensor | None):
+        """Backpropagate dL/dq (C tensors (B, 1)) with the kernels torch's autograd runs for
+        ``addmm`` and ``relu`` (``mm_mat1_backward``, ``mm_mat2_backward``, ``threshold_backward``),
+        batched over the critics. With ``x`` given: the weight and bias gradients, stored in the
+        parameters' ``.grad``; else the gradient of the input, (C, B, in) one per critic."""
+        g = torch.stack(grad_q)  # (C, B, 1)
+        layers = [*self.hidden, self.out]
+        inputs = [x.expand(len(g), *x.shape) if x is not None else None, *acts]
+        for j in range(len(layers) - 1, -1, -1):
+            weight, bias = layers[j]
+            if x is not None:  # dL/dW = g^T h_in (autograd: grad.t().mm(mat1)), dL/db = sum over the batch
+                _set_grads(weight, torch.bmm(g.transpose(1, 2), inputs[j]))
+                _set_grads(bias, g.sum(1))
+            if j == 0 and x is not None:
+                return None
+            g = torch.bmm(g, weight)  # dL/dh_in = g W (autograd: grad.mm(mat2.t()))
+            if j > 0:
+                g = torch.ops.aten.threshold_backward(g, acts[j - 1], 0)
+        return g
+
+    def backward_weights(self, grad_q: tuple[torch.Tensor, ...], x: torch.Tensor, acts: list[torch.Tensor]) -> None:
+        """The critic loss's gradients of every weight and bias, set as the parameters' ``.grad``."""
+        self._backward(grad_q, acts, x)
+
+    def backward_input(self, grad_q: tuple[torch.Tensor, ...], acts: list[torch.Tensor]) -> torch.Tensor:
+        """dL/dx (B, in) summed over the critics, as autograd accumulates the shared input's gradient."""
+        g = self._backward(grad_q, acts, None)
+        total = g[0]
+        for i in range(1, len(g)):
+            total = total + g[i]
+        return total
+
+
+def _restack(params: list[torch.nn.Parameter]) -> torch.Tensor:
+    """One (C, ...) tensor holding ``params``' values; each parameter becomes a view of it."""
+    stacked = torch.stack([p.detach() for p in params])
+    for i, p in enumerate(params):
+        p.data = stacked[i]
+    stacked._param_views = params  # the parameters whose storage this is
+    return stacked
+
+
+def _are_views(stacks: list, linears: list) -> bool:
+    """Whether ``stacks`` still hold ``linears``' weights (nothing re-allocated a parameter since)."""
+    for j, (weight, bias) in enumerate(stacks):
+        for i, lin in enumerate(linears):
+            if j >= len(lin) or lin[j].weight.data_ptr() != weight[i].data_ptr() \
+                    or lin[j].bias.data_ptr() != bias[i].data_ptr():
+                return False
+    return len(stacks) == len(linears[0])
+
+
+def _set_grads(stacked: torch.Tensor, grad: torch.Tensor) -> None:
+    """Give each parameter view of ``stacked`` its slice of ``grad`` (C, ...) as ``.grad``."""
+    for i, p in enumerate(stacked._param_views):
+        p.grad = grad[i]
+
+
+class PairedUpdate(LeanUpdate):
+    """``LeanUpdate`` with both critics as one batched network (``StackedCritics``): bitwise the
+    same update (so SB3's), fewer dispatches.
+
+    The critics' forward and backward passes run without autograd, batched over the critics, with
+    the kernels autograd would run; autograd keeps the small heads (losses, the tanh-Gaussian, the
+    actor): dL/dq comes from ``torch.autograd.grad`` on the Q-values as leaves, and the actor's
+    backward gets the critics' part of dL/d(action) as a second root, which autograd adds at the
+    same node, to the same terms, as SB3's single backward does. The actor's backward therefore
+    never touches the critics' weights (SB3 computes their gradients there and discards them).
+    """
+
+    def __init__(self, model: Any):
+        super().__init__(model)
+        if not (StackedCritics.supports(self.critic) and StackedCritics.supports(self.critic_target)):
+            raise ValueError("PairedUpdate needs critics of Linear (ReLU Linear)* layers with one output each")
+        self.critics = StackedCritics(self.critic)
+        self.targets = StackedCritics(self.critic_target)
+        self.actor_params = list(self.actor.parameters())
+
+    @staticmethod
+    def supports(model: Any) -> bool:
+        return LeanUpdate.supports(model) and StackedCritics.supports(model.critic) \
+            and StackedCritics.supports(model.critic_target)
+
+    def polyak(self) -> None:
+        """SB3's Polyak update over the stacked tensors (the same elementwise maths, fewer tensors)."""
+        tau = self.model.tau
+        with torch.no_grad():
+            torch._foreach_mul_(self.targets.tensors, 1 - tau)
+            torch._foreach_add_(self.targets.tensors, self.critics.tensors, alpha=tau)
+
+    def step(self, gradient_step: int, batch_size: int) -> tuple[torch.Tensor, ...]:
+        m = self.model
+        obs, actions, next_obs, dones, rewards = self.sample(batch_size)
+        obs, next_obs = obs.float(), next_obs.float()  # ContinuousCritic's preprocess_obs (Box: .float())
+        actions_pi, log_prob = self.action_log_prob(obs)
+        log_prob = log_prob.reshape(-1, 1)
+        ent_coef_loss = None
+        if m.ent_coef_optimizer is not None and m.log_ent_coef is not None:
+            ent_coef = torch.exp(m.log_ent_coef.detach())
+            ent_coef_loss = -(m.log_ent_coef * (log_prob + m.target_entropy).detach()).mean()
+            zero_grad(m.ent_coef_optimizer)
+            ent_coef_loss.backward()
+            adam_step(m.ent_coef_optimizer)
+        else:
+            ent_coef = m.ent_coef_tensor
+        with torch.no_grad():  # soft Bellman target (SAC Eq. 3 with the clipped double-Q minimum)
+            next_actions, next_log_prob = self.action_log_prob(next_obs)
+            next_q = torch.cat(self.targets.forward(torch.cat([next_obs, next_actions], dim=1))[0], dim=1)
+            next_q, _ = torch.min(next_q, dim=1, keepdim=True)
+            next_q = next_q - ent_coef * next_log_prob.reshape(-1, 1)
+            target_q = rewards + (1 - dones) * m.gamma * next_q
+            x = torch.cat([obs, actions], dim=1)
+            current_q, acts = self.critics.forward(x)
+        current_q = [q.requires_grad_() for q in current_q]
+        critic_loss = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)
+        grad_q = torch.autograd.grad(critic_loss, current_q)
+        zero_grad(self.critic.optimizer)
+        self.critics.backward_weights(grad_q, x, acts)
+        adam_step(self.critic.optimizer)
+        with torch.no_grad():
+            q_pi, acts = self.critics.forward(torch.cat([obs, actions_pi.detach()], dim=1))
+        q_pi = [q.requires_grad_() for q in q_pi]
+        min_q_pi, _ = torch.min(torch.cat(q_pi, dim=1), dim=1, keepdim=True)
+        actor_loss = (ent_coef * log_prob - min_q_pi).mean()
+        grad_q_pi = torch.autograd.grad(actor_loss, q_pi, retain_graph=True)
+        grad_action = self.critics.backward_input(grad_q_pi, acts)[:, obs.shape[1]:]
+        zero_grad(self.actor.optimizer)
+        torch.autograd.backward([actor_loss, actions_pi], [None, grad_action], inputs=self.actor_params)
+        adam_step(self.actor.optimizer)
+        if gradient_step % m.target_update_interval == 0:  # SB3 counts within one train call
+            self.polyak()
+        ent_loss = ent_coef_loss.detach() if ent_coef_loss is not None else None
+        return actor_loss.detach(), critic_loss.detach(), ent_loss, ent_coef.detach().reshape(())

@@ -179,23 +179,24 @@ def _state(model) -> torch.Tensor:
 
 @pytest.mark.parametrize("fused,ent_coef", [(False, "auto"), (True, "auto"), (True, 0.05)])
 def test_sac_updates_equal_sb3_updates_bitwise(fused, ent_coef):
-    """CheckedSAC's two update paths (SB3's train with the actor loss's critic weight gradients
-    skipped, and sac.LeanUpdate) give SB3's weights, optimizer states and logged losses, bitwise,
+    """CheckedSAC's three update paths (SB3's train with the actor loss's critic weight gradients
+    skipped, sac.LeanUpdate and sac.PairedUpdate) give SB3's weights, optimizer states and logged losses, bitwise,
     through learn(): rollouts, replay sampling and updates draw from the same random streams."""
     import gymnasium as gym
     from stable_baselines3 import SAC
 
-    from laser_lib.sac import LeanUpdate
+    from laser_lib.sac import LeanUpdate, PairedUpdate
 
     kwargs = dict(learning_starts=50, batch_size=32, gradient_steps=3, target_update_interval=2, seed=0,
                   device="cpu", ent_coef=ent_coef,
                   policy_kwargs={"net_arch": [32, 32], "optimizer_kwargs": {"fused": fused}})
     builds = [partial(SAC, **kwargs), partial(agents.CheckedSAC, lean_update=False, **kwargs),
-              partial(agents.CheckedSAC, **kwargs)]
+              partial(agents.CheckedSAC, paired_critics=False, **kwargs), partial(agents.CheckedSAC, **kwargs)]
     # one after the other: construction seeds the global random streams that learn() draws from
     models = [build("MlpPolicy", gym.make("Pendulum-v1")).learn(200) for build in builds]
     assert LeanUpdate.supports(models[2])  # else CheckedSAC would have fallen back to SB3's train
-    assert models[0]._n_updates == models[1]._n_updates == models[2]._n_updates > 0
+    assert PairedUpdate.supports(models[3]) and models[3].critic._stacked_layers  # the default ran PairedUpdate
+    assert len({m._n_updates for m in models}) == 1 and models[0]._n_updates > 0
     sb3 = _state(models[0])
     for m in models[1:]:
         assert torch.equal(sb3, _state(m))
@@ -226,6 +227,70 @@ def test_lean_update_equals_sb3_train_on_a_fixed_buffer_at_the_study_settings():
             m.train(n, 128)
     assert models[0]._n_updates == models[1]._n_updates == 50
     assert torch.equal(_state(models[0]), _state(models[1]))
+
+
+def _study_model(paired: bool, seed: int = 0, fill_seed: int = 0) -> agents.CheckedSAC:
+    """A CheckedSAC at the study's SAC settings ([256, 256], batch 128, fused Adam) on Door-sized
+    spaces, its 16-env buffer filled with random transitions (the same for the same fill_seed)."""
+    s = SACConfig()
+    model = agents.CheckedSAC("MlpPolicy", _BoxEnv(), buffer_size=64 * 16, batch_size=s.batch_size,
+                              gradient_steps=s.gradient_steps, target_update_interval=s.target_update_interval,
+                              learning_rate=s.learning_rate, tau=s.tau, gamma=s.gamma, seed=seed, device="cpu",
+                              paired_critics=paired, policy_kwargs={"net_arch": list(s.net_arch),
+                                                                    **agents._optimizer_kwargs(s)})
+    model.set_logger(configure(None, [""]))
+    rng = np.random.default_rng(fill_seed)
+    buf = model.replay_buffer
+    for name in ("observations", "next_observations", "actions", "rewards"):
+        getattr(buf, name)[:] = rng.uniform(-1, 1, getattr(buf, name).shape)
+    buf.dones[:] = rng.random(buf.dones.shape) < 0.01
+    buf.full = True
+    return model
+
+
+def _train_calls(model, calls: int, seed: int) -> None:
+    torch.manual_seed(seed), np.random.seed(seed)
+    for _ in range(calls):
+        model.train(model.gradient_steps, model.batch_size)
+
+
+def test_paired_update_equals_lean_update_bitwise_after_hundreds_of_updates():
+    """PairedUpdate (both critics as one batched network) and LeanUpdate (hence SB3's SAC.train,
+    tested above) at the study's sizes: after 320 updates on one fixed buffer the weights, target
+    weights, entropy coefficient and Adam moments are bitwise the same, and so are the losses."""
+    models = [_study_model(paired) for paired in (False, True)]
+    for m in models:
+        _train_calls(m, 40, seed=3)
+    assert models[0]._n_updates == models[1]._n_updates == 320
+    assert not hasattr(models[0].critic, "_stacked_layers") and models[1].critic._stacked_layers
+    assert torch.equal(_state(models[0]), _state(models[1]))
+    assert models[0].logger.name_to_value == models[1].logger.name_to_value
+    # the SB3 parameters are views of the stacks: what the optimizer moved is what the bmm reads
+    (w1, _), *_ = models[1].critic._stacked_layers
+    assert models[1].critic.qf1[0].weight.data_ptr() == w1[1].data_ptr()
+
+
+def test_paired_update_models_save_load_and_resume_as_sb3_models(tmp_path):
+    """A model trained on PairedUpdate saves an ordinary SB3 file: stable-baselines3's own SAC
+    loads the same weights from it, and a CheckedSAC loaded from it continues bitwise as the
+    model that saved it (and as a LeanUpdate model would)."""
+    from stable_baselines3 import SAC
+
+    model = _study_model(paired=True)
+    _train_calls(model, 3, seed=1)
+    model.save(tmp_path / "m.zip")
+    plain = SAC.load(tmp_path / "m.zip", device="cpu")
+    for a, b in zip(model.policy.state_dict().values(), plain.policy.state_dict().values()):
+        assert torch.equal(a, b)
+    resumed = {paired: agents.CheckedSAC.load(tmp_path / "m.zip", device="cpu", paired_critics=paired)
+               for paired in (False, True)}
+    fresh = _study_model(paired=True)  # only for the buffer, which the zip does not hold
+    for m in (model, *resumed.values()):
+        m.replay_buffer = fresh.replay_buffer
+        m.set_logger(configure(None, [""]))
+        _train_calls(m, 2, seed=2)
+    assert torch.equal(_state(model), _state(resumed[True]))
+    assert torch.equal(_state(model), _state(resumed[False]))
 
 
 def test_lean_update_is_used_only_where_it_reproduces_sb3():
