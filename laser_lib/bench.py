@@ -41,6 +41,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 from functools import partial
 from pathlib import Path
@@ -139,14 +140,15 @@ def random_actions(venv, vector_steps: int) -> tuple[int, float]:
 
 
 def sac_training(venv, task: str, measured_steps: int, overlap: bool | None, seed: int = 0,
-                 gradient_steps: int = 1, lean_update: bool = True) -> tuple[int, float]:
+                 gradient_steps: int = 1, lean_update: bool = True, paired_critics: bool = True) -> tuple[int, float]:
     """Env steps and seconds of SAC training after ``learning_starts``, ``gradient_steps`` updates
     per vector step.
 
     ``overlap=None`` is stable-baselines3's own SAC with the project's hyperparameters; True/False
     the project's model exactly as training builds it (``agents._build_model``: CheckedSAC, fused
-    Adam) with or without overlapped updates, its updates in ``sac.LeanUpdate`` (``lean_update``)
-    or in SB3's ``SAC.train`` (the project's path before it).
+    Adam) with or without overlapped updates, its updates in ``sac.LeanUpdate`` (``lean_update``;
+    with ``paired_critics`` in its batched-critics subclass ``sac.PairedUpdate``) or in SB3's
+    ``SAC.train`` (the project's path before it).
     """
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
@@ -155,7 +157,8 @@ def sac_training(venv, task: str, measured_steps: int, overlap: bool | None, see
 
     warmup = 10 * venv.num_envs
     s = SACConfig(gradient_steps=gradient_steps, learning_starts=warmup,
-                  buffer_size=warmup + measured_steps + 1024, overlap_updates=bool(overlap), lean_update=lean_update)
+                  buffer_size=warmup + measured_steps + 1024, overlap_updates=bool(overlap), lean_update=lean_update,
+                  paired_critics=paired_critics)
     marks: dict[str, float] = {}
 
     class Timer(BaseCallback):
@@ -271,31 +274,34 @@ def ratios(table: pd.DataFrame) -> pd.DataFrame:
 # The study's workload: 16 envs, 8 updates per vector step (update-to-data 1/2)
 # --------------------------------------------------------------------------------------------
 
-STUDY_RUNS = {  # row name -> (vec env of PATHS, overlapped updates (None = SB3's own SAC), lean_update)
-    "stock": ("stock", None, False),  # (b): SubprocVecEnv of robosuite envs, SB3's SAC
-    "project_sb3_train": ("project", True, False),  # the project's path before sac.LeanUpdate
-    "project_lean": ("project", True, True),  # the project's path now (SACConfig defaults)
+STUDY_RUNS = {  # row name -> (vec env of PATHS, overlapped updates (None = SB3's own SAC), lean_update,
+    #                        paired_critics)
+    "stock": ("stock", None, False, False),  # (b): SubprocVecEnv of robosuite envs, SB3's SAC
+    "project_sb3_train": ("project", True, False, False),  # the project's path before sac.LeanUpdate
+    "project_lean": ("project", True, True, False),  # the path of the first study (sac.LeanUpdate)
 }
 STUDY_ENV_STEPS = 20_000_000  # the study profile's env steps (issue 19's estimate)
 
 
 def study_workload(tasks: list[str], n_envs: int, gradient_steps: int, sac_steps: int, rounds: int,
-                   bar=None) -> pd.DataFrame:
-    """Env steps/s of SAC training at the study's workload for each of ``STUDY_RUNS``.
+                   bar=None, runs: dict | None = None) -> pd.DataFrame:
+    """Env steps/s of SAC training at the study's workload for each of ``runs`` (``STUDY_RUNS``).
 
     ``gradient_steps`` updates per vector step of ``n_envs`` envs (the study: 8 on 16, i.e.
     update-to-data 1/2), ``sac_steps`` env steps timed per run after the warm-up. The runs
     alternate within each of ``rounds`` rounds (order reversed every other round) on vec envs
     that stay alive, so a drift of the shared machine's speed falls on all of them.
     """
+    runs = STUDY_RUNS if runs is None else runs
     rows = []
     for task in tasks:
-        venvs = {path: make_vec_env(task, n_envs=n_envs, seed=0, **PATHS[path]) for path in ("stock", "project")}
+        venvs = {path: make_vec_env(task, n_envs=n_envs, seed=0, **PATHS[path])
+                 for path in sorted({spec[0] for spec in runs.values()})}
         for r in range(rounds):
-            for name in list(STUDY_RUNS)[:: 1 if r % 2 == 0 else -1]:
-                path, overlap, lean = STUDY_RUNS[name]
+            for name in list(runs)[:: 1 if r % 2 == 0 else -1]:
+                path, overlap, lean, paired = runs[name]
                 steps, wall = sac_training(venvs[path], task, sac_steps, overlap, gradient_steps=gradient_steps,
-                                           lean_update=lean)
+                                           lean_update=lean, paired_critics=paired)
                 rows.append(_row(task, name, "sac_study", n_envs, steps, wall, round_=r,
                                  note=f"{gradient_steps} updates per vector step"))
         for venv in venvs.values():
@@ -305,7 +311,8 @@ def study_workload(tasks: list[str], n_envs: int, gradient_steps: int, sac_steps
     return pd.DataFrame(rows)
 
 
-def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: int = 8) -> pd.DataFrame:
+def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: int = 8,
+                  builds: dict | None = None, gemm_floor: bool = False) -> pd.DataFrame:
     """Milliseconds per SAC update on a fixed buffer, the SAC alone (no envs stepping).
 
     Three models on ``task``'s spaces with the project's SAC settings (batch 128, [256, 256]) and
@@ -313,6 +320,10 @@ def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: 
     CheckedSAC with SB3's train (fused Adam; the path before ``sac.LeanUpdate``) and with
     ``LeanUpdate``. Each block runs ``calls_per_block`` train calls of ``gradient_steps`` updates
     per model, the models in turn; one row per (model, block). Block 0 is a warm-up, not timed.
+    ``builds`` (name -> (SAC class, constructor keywords)) replaces the three models. Each row has
+    the block's wall time and this thread's CPU time (``time.thread_time``: what the update itself
+    cost, less what other processes on the machine took from it). ``gemm_floor`` adds the row
+    ``gemm_only``: the matrix products of the same updates alone (``GemmOnly``), in turn with them.
     """
     import torch
     from stable_baselines3 import SAC
@@ -325,8 +336,8 @@ def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: 
     spaces = (env.observation_space, env.action_space)
     env.close()
     s = SACConfig()
-    builds = {"stock": (SAC, {}), "project_sb3_train": (CheckedSAC, {"lean_update": False}),
-              "project_lean": (CheckedSAC, {"lean_update": True})}
+    builds = builds or {"stock": (SAC, {}), "project_sb3_train": (CheckedSAC, {"lean_update": False}),
+                        "project_lean": (CheckedSAC, {"lean_update": True, "paired_critics": False})}
     models = {}
     for name, (cls, extra) in builds.items():
         policy_kwargs = {"net_arch": list(s.net_arch), **({} if cls is SAC else _optimizer_kwargs(s))}
@@ -337,21 +348,72 @@ def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: 
         model.set_logger(configure(None, [""]))
         _fill_buffer(model.replay_buffer, np.random.default_rng(1))
         models[name] = model
+    if gemm_floor:
+        models["gemm_only"] = GemmOnly(spaces[0].shape[0], spaces[1].shape[0], s.net_arch, s.batch_size)
     rows, threads = [], torch.get_num_threads()
     torch.set_num_threads(1)  # as in training, where the learner's updates run on one thread
     for block in range(blocks + 1):
         for name, model in models.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             for _ in range(calls_per_block):
                 model.train(gradient_steps, s.batch_size)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
             if block:
                 updates = calls_per_block * gradient_steps
                 rows.append({"task": task, "path": name, "block": block, "updates": updates,
                              "wall_s": round(wall, 4), "ms_per_update": round(1e3 * wall / updates, 3),
+                             "cpu_s": round(cpu, 4), "cpu_ms_per_update": round(1e3 * cpu / updates, 3),
                              "cpu_count": os.cpu_count()})
     torch.set_num_threads(threads)
     return pd.DataFrame(rows)
+
+
+class GemmOnly:
+    """The matrix products of ``sac.PairedUpdate``'s SAC updates and nothing else: the same shapes
+    (batch B, observation O, action A, hidden sizes, two critics batched), on fixed random
+    operands. ``train(n, _)`` runs those of n updates: what an update costs if everything but its
+    matrix products were free (the floor no update path of this arithmetic goes below)."""
+
+    def __init__(self, obs_dim: int, action_dim: int, hidden: tuple[int, ...], batch: int, critics: int = 2):
+        import torch
+
+        r = torch.randn
+        a_sizes, c_sizes = [obs_dim, *hidden], [obs_dim + action_dim, *hidden]
+        self.actor = [r(n, k) for k, n in zip(a_sizes, a_sizes[1:])]  # trunk weights (out, in)
+        self.heads = [r(action_dim, hidden[-1]) for _ in range(2)]  # mean, log-std
+        self.critic = [r(critics, n, k) for k, n in zip(c_sizes, [*c_sizes[1:], 1])]  # (C, out, in)
+        self.a_in = [r(batch, k) for k in a_sizes]  # layer inputs / gradients at each width
+        self.c_in = [r(critics, batch, k) for k in [*c_sizes, 1]]
+        self.g_head = r(batch, action_dim)
+
+    def _one_update(self) -> None:
+        import torch
+
+        for _ in range(2):  # the actor on obs and on next_obs
+            for w, x in zip(self.actor, self.a_in):
+                torch.mm(x, w.t())
+            for w in self.heads:
+                torch.mm(self.a_in[-1], w.t())
+        for _ in range(3):  # target critics, critics on (obs, action), critics on (obs, actor's action)
+            for w, x in zip(self.critic, self.c_in):
+                torch.bmm(x, w.transpose(1, 2))
+        for j in range(len(self.critic) - 1, -1, -1):  # critic loss: weight gradients, hidden gradients
+            torch.bmm(self.c_in[j + 1].transpose(1, 2), self.c_in[j])
+            if j:
+                torch.bmm(self.c_in[j + 1], self.critic[j])
+        for j in range(len(self.critic) - 1, -1, -1):  # actor loss through the critics: input gradients
+            torch.bmm(self.c_in[j + 1], self.critic[j])
+        for w in self.heads:  # actor loss: head and trunk weight and input gradients
+            torch.mm(self.g_head.t(), self.a_in[-1])
+            torch.mm(self.g_head, w)
+        for j in range(len(self.actor) - 1, -1, -1):
+            torch.mm(self.a_in[j + 1].t(), self.a_in[j])
+            if j:
+                torch.mm(self.a_in[j + 1], self.actor[j])
+
+    def train(self, gradient_steps: int, batch_size: int) -> None:
+        for _ in range(gradient_steps):
+            self._one_update()
 
 
 class _SpacesEnv(gym.Env):
@@ -426,6 +488,84 @@ def write_study(table: pd.DataFrame, updates: pd.DataFrame, out: Path, n_envs: i
     if len(updates):
         text += "\n\n" + _markdown(updates)
     (out / "study_throughput.md").write_text(text + "\n")
+    return summary
+
+
+# --------------------------------------------------------------------------------------------
+# The second study: the first study's update (sac.LeanUpdate) against sac.PairedUpdate
+# --------------------------------------------------------------------------------------------
+
+STUDY2_RUNS = {  # row name -> STUDY_RUNS' fields; both the project's path, overlapped
+    "lean": ("project", True, True, False),  # sac.LeanUpdate: the first study's update
+    "paired": ("project", True, True, True),  # sac.PairedUpdate (SACConfig defaults): the same numbers
+}
+STUDY2_ENV_STEPS = 38_000_000  # the second study's budget (issue 37)
+
+
+def study2_update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: int = 8) -> pd.DataFrame:
+    """``update_timing`` of LeanUpdate, PairedUpdate and their matrix products alone (``GemmOnly``)."""
+    from laser_lib.agents import CheckedSAC
+
+    builds = {name: (CheckedSAC, {"lean_update": lean, "paired_critics": paired})
+              for name, (_, _, lean, paired) in STUDY2_RUNS.items()}
+    return update_timing(task, blocks, calls_per_block, gradient_steps, builds=builds, gemm_floor=True)
+
+
+def study2_ratios(table: pd.DataFrame, updates: pd.DataFrame, new: str = "paired", base: str = "lean",
+                  study_env_steps: int = STUDY2_ENV_STEPS) -> pd.DataFrame:
+    """Per task: env steps/s of ``base`` and ``new`` pooled over rounds, new/base pooled and per
+    round, hours of ``study_env_steps`` on each, and ms/update (wall and thread CPU) of each and
+    of ``gemm_only``, with new/base per block: the ratios of alternating rounds and blocks, so a
+    change of the shared machine's load falls on both paths."""
+    out = []
+    for task in table["task"].unique():
+        t = table[table["task"] == task]
+        sums = t.groupby("path")[["env_steps", "wall_s"]].sum()
+        rate = sums["env_steps"] / sums["wall_s"]
+        per_round = t.set_index(["path", "round"])["env_steps_per_s"]
+        rounds = sorted(t["round"].unique())
+        row = {"task": task, f"{base} env steps/s": round(rate[base], 1), f"{new} env steps/s": round(rate[new], 1),
+               f"{new}/{base}": round(rate[new] / rate[base], 3),
+               f"{new}/{base} per round": " ".join(f"{per_round[(new, r)] / per_round[(base, r)]:.2f}" for r in rounds)}
+        for name in (base, new):
+            row[f"{name} h per {study_env_steps / 1e6:g}M"] = round(study_env_steps / rate[name] / 3600, 1)
+        u = updates[updates["task"] == task]
+        if len(u):
+            sums = u.groupby("path")[["wall_s", "cpu_s", "updates"]].sum()
+            for name in (base, new, "gemm_only"):
+                row[f"{name} ms/update"] = round(1e3 * sums.loc[name, "wall_s"] / sums.loc[name, "updates"], 2)
+                row[f"{name} CPU ms/update"] = round(1e3 * sums.loc[name, "cpu_s"] / sums.loc[name, "updates"], 2)
+            row[f"update {base}/{new}"] = round(sums.loc[base, "wall_s"] / sums.loc[new, "wall_s"], 3)
+            row[f"update {base}/{new} CPU"] = round(sums.loc[base, "cpu_s"] / sums.loc[new, "cpu_s"], 3)
+            per_block = u.set_index(["path", "block"])["wall_s"]
+            row[f"update {base}/{new} per block"] = " ".join(
+                f"{per_block[(base, b)] / per_block[(new, b)]:.2f}" for b in sorted(u["block"].unique()))
+            row[f"update {base}/gemm_only CPU"] = round(sums.loc[base, "cpu_s"] / sums.loc["gemm_only", "cpu_s"], 3)
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def write_study2(table: pd.DataFrame, updates: pd.DataFrame, out: Path, n_envs: int, gradient_steps: int,
+                 rounds: int, command: str) -> pd.DataFrame:
+    """Write ``study2_throughput.csv``, ``study2_updates.csv`` and ``study2_throughput.md``."""
+    summary = study2_ratios(table, updates)
+    table.to_csv(out / "study2_throughput.csv", index=False)
+    updates.to_csv(out / "study2_updates.csv", index=False)
+    header = (f"# The second study's SAC update: LeanUpdate vs PairedUpdate ({os.cpu_count()} cores, "
+              f"{platform.processor() or platform.machine()}, {n_envs} envs, {gradient_steps} updates per "
+              f"vector step)\n\nGenerated by `{command}`. Env steps per second of SAC training (one run, "
+              f"its two worker processes, updates overlapped, no evaluation) after the warm-up, {rounds} rounds "
+              f"alternating the two paths (order reversed every other round); rates pool each path's rounds; "
+              f"hours are {STUDY2_ENV_STEPS:,} env steps at that rate. ms/update: each update path alone on a "
+              f"fixed buffer, and `gemm_only` (the same updates' matrix products alone), in alternating blocks "
+              f"(`study2_updates.csv`); CPU ms is this thread's CPU time. Both paths give bitwise the same "
+              f"weights (tests/test_agents.py). Load average of the machine when the run ended (1, 5, 15 "
+              f"min): {' / '.join(f'{x:.1f}' for x in os.getloadavg())}.\n\n")
+    summary_t = summary.set_index("task").T.reset_index().rename(columns={"index": "quantity"})
+    text = header + _markdown(summary_t) + "\n\n" + _markdown(table)
+    if len(updates):
+        text += "\n\n" + _markdown(updates)
+    (out / "study2_throughput.md").write_text(text + "\n")
     return summary
 
 
@@ -542,9 +682,10 @@ def main(argv: list[str] | None = None) -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--tasks", nargs="+", default=["door", "wipe"], choices=sorted(TASKS))
-    parser.add_argument("--parts", nargs="+", default=["paths", "study"], choices=["paths", "study", "bf16"],
+    parser.add_argument("--parts", nargs="+", default=["paths", "study"], choices=["paths", "study", "study2", "bf16"],
                         help="paths: (a)-(c), 1 update per vector step (throughput.*); study: the study's "
                              "workload and the per-update timing (study_throughput.*, sac_updates.csv); "
+                             "study2: the same for LeanUpdate vs PairedUpdate (study2_throughput.*, study2_updates.csv); "
                              "bf16: sac.Bf16LeanUpdate against the fp32 update on a fixed buffer (bf16_comparison.*)")
     parser.add_argument("--bf16-updates", type=int, default=1000, help="updates of the bf16 comparison")
     parser.add_argument("--n-envs", type=int, default=16)
@@ -578,6 +719,15 @@ def main(argv: list[str] | None = None) -> None:
             table = study_workload(args.tasks, args.n_envs, args.study_gradient_steps, args.study_steps,
                                    args.study_rounds, bar)
         summary = write_study(table, updates, out, args.n_envs, args.study_gradient_steps, args.study_rounds)
+        print(summary.set_index("task").T.to_string())
+    if "study2" in args.parts:
+        updates = pd.concat([study2_update_timing(task, args.update_blocks, args.update_calls, args.study_gradient_steps)
+                             for task in args.tasks], ignore_index=True)
+        with tqdm(total=len(args.tasks), desc="second-study workload (tasks)") as bar:
+            table = study_workload(args.tasks, args.n_envs, args.study_gradient_steps, args.study_steps,
+                                   args.study_rounds, bar, runs=STUDY2_RUNS)
+        command = "python -m laser_lib.bench " + " ".join(argv if argv is not None else sys.argv[1:])
+        summary = write_study2(table, updates, out, args.n_envs, args.study_gradient_steps, args.study_rounds, command)
         print(summary.set_index("task").T.to_string())
     if "bf16" in args.parts:
         table = pd.concat([bf16_comparison(task, args.bf16_updates) for task in args.tasks], ignore_index=True)

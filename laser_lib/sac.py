@@ -300,7 +300,7 @@ class Bf16LeanUpdate(LeanUpdate):
 
 
 # --------------------------------------------------------------------------------------------
-# Both critics as one batched network: the same numbers, half the critic dispatches
+# Both critics as one batched network, the MLPs without autograd: the same numbers, fewer dispatches
 # --------------------------------------------------------------------------------------------
 
 
@@ -389,6 +389,13 @@ class StackedCritics:
         return total
 
 
+def _is_relu_mlp(layers: torch.nn.Module) -> bool:
+    """Whether ``layers`` is a Sequential of (Linear with bias, ReLU) pairs."""
+    kinds = [type(m) for m in layers] if isinstance(layers, torch.nn.Sequential) else []
+    return (len(kinds) >= 2 and len(kinds) % 2 == 0 and all(k is torch.nn.Linear for k in kinds[::2])
+            and all(k is torch.nn.ReLU for k in kinds[1::2]) and all(m.bias is not None for m in layers[::2]))
+
+
 def _restack(params: list[torch.nn.Parameter]) -> torch.Tensor:
     """One (C, ...) tensor holding ``params``' values; each parameter becomes a view of it."""
     stacked = torch.stack([p.detach() for p in params])
@@ -415,29 +422,69 @@ def _set_grads(stacked: torch.Tensor, grad: torch.Tensor) -> None:
 
 
 class PairedUpdate(LeanUpdate):
-    """``LeanUpdate`` with both critics as one batched network (``StackedCritics``): bitwise the
-    same update (so SB3's), fewer dispatches.
+    """``LeanUpdate`` with both critics as one batched network (``StackedCritics``) and the MLPs'
+    passes written out: bitwise the same update (so SB3's), fewer dispatches.
 
-    The critics' forward and backward passes run without autograd, batched over the critics, with
-    the kernels autograd would run; autograd keeps the small heads (losses, the tanh-Gaussian, the
-    actor): dL/dq comes from ``torch.autograd.grad`` on the Q-values as leaves, and the actor's
-    backward gets the critics' part of dL/d(action) as a second root, which autograd adds at the
-    same node, to the same terms, as SB3's single backward does. The actor's backward therefore
-    never touches the critics' weights (SB3 computes their gradients there and discards them).
+    The actor's and the critics' layers run without autograd, with the kernels autograd runs for
+    ``addmm`` and ``relu`` (batched over the critics; the actor on obs and next_obs as one batch of
+    2B rows, whose rows MKL computes as in two calls). Autograd keeps the small heads between them
+    (the tanh-Gaussian, the losses) on their outputs as leaves: dL/dq comes from
+    ``torch.autograd.grad`` on the Q-values, and the actor loss's dL/d(mean), dL/d(log-std) from
+    one more pass over the head whose roots are the loss and the actor's action, the latter with
+    the critics' part of dL/d(action), which autograd adds at the same node to the same terms as
+    SB3's single backward does. So the actor's backward never touches the critics' weights (SB3
+    computes their gradients there and discards them), and no autograd graph spans the MLPs.
+
+    What it saves is dispatch and autograd bookkeeping, not arithmetic: on this CPU the update's
+    matrix products alone (``bench.GemmOnly``) cost about half of LeanUpdate's time
+    (``results/benchmarks/study2_throughput.md``).
     """
 
     def __init__(self, model: Any):
         super().__init__(model)
-        if not (StackedCritics.supports(self.critic) and StackedCritics.supports(self.critic_target)):
-            raise ValueError("PairedUpdate needs critics of Linear (ReLU Linear)* layers with one output each")
+        if not (StackedCritics.supports(self.critic) and StackedCritics.supports(self.critic_target)
+                and _is_relu_mlp(self.actor.latent_pi)):
+            raise ValueError("PairedUpdate needs critics of Linear (ReLU Linear)* layers with one output "
+                             "each and an actor trunk of (Linear ReLU)* layers")
         self.critics = StackedCritics(self.critic)
         self.targets = StackedCritics(self.critic_target)
-        self.actor_params = list(self.actor.parameters())
+        self.trunk = [m for m in self.actor.latent_pi if isinstance(m, torch.nn.Linear)]
 
     @staticmethod
     def supports(model: Any) -> bool:
         return LeanUpdate.supports(model) and StackedCritics.supports(model.critic) \
-            and StackedCritics.supports(model.critic_target)
+            and StackedCritics.supports(model.critic_target) and _is_relu_mlp(model.actor.latent_pi)
+
+    # ------------------------------------------------------------------ the actor without autograd
+
+    def actor_forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, list[torch.Tensor]]:
+        """``Actor``'s mean (B, A) and unclamped log-std (B, A) from ``obs`` (B, O), and the trunk's
+        activations [(B, H), ...] (its input first) for ``actor_backward``. Run it under no_grad."""
+        h, acts = obs, [obs]
+        for layer in self.trunk:
+            h = torch.addmm(layer.bias, h, layer.weight.t()).relu_()
+            acts.append(h)
+        mu, log_std = self.actor.mu, self.actor.log_std
+        return torch.addmm(mu.bias, h, mu.weight.t()), torch.addmm(log_std.bias, h, log_std.weight.t()), acts
+
+    def actor_backward(self, grad_mean: torch.Tensor, grad_log_std: torch.Tensor, acts: list[torch.Tensor]) -> None:
+        """The actor loss's gradients of the actor's weights from dL/d(mean) and dL/d(log-std)
+        (B, A), with autograd's kernels for addmm and relu, set as the parameters' ``.grad``."""
+        mu, log_std = self.actor.mu, self.actor.log_std
+        h = acts[-1]
+        for layer, g in ((mu, grad_mean), (log_std, grad_log_std)):
+            layer.weight.grad, layer.bias.grad = g.t().mm(h), g.sum(0)
+        g = grad_mean.mm(mu.weight) + grad_log_std.mm(log_std.weight)  # the trunk output's two uses
+        for j in range(len(self.trunk) - 1, -1, -1):
+            g = torch.ops.aten.threshold_backward(g, acts[j + 1], 0)
+            layer = self.trunk[j]
+            layer.weight.grad, layer.bias.grad = g.t().mm(acts[j]), g.sum(0)
+            if j:
+                g = g.mm(layer.weight)
+
+    def action_head(self, mean: torch.Tensor, log_std: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``Actor.action_log_prob`` past the trunk: the clamp and the tanh-Gaussian sample."""
+        return _tanh_gaussian(mean, torch.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX), self.epsilon)
 
     def polyak(self) -> None:
         """SB3's Polyak update over the stacked tensors (the same elementwise maths, fewer tensors)."""
@@ -449,8 +496,14 @@ class PairedUpdate(LeanUpdate):
     def step(self, gradient_step: int, batch_size: int) -> tuple[torch.Tensor, ...]:
         m = self.model
         obs, actions, next_obs, dones, rewards = self.sample(batch_size)
-        obs, next_obs = obs.float(), next_obs.float()  # ContinuousCritic's preprocess_obs (Box: .float())
-        actions_pi, log_prob = self.action_log_prob(obs)
+        obs, next_obs = obs.float(), next_obs.float()  # SB3's preprocess_obs (Box: .float())
+        n = len(obs)
+        with torch.no_grad():  # the actor on obs and next_obs as one batch (its rows are computed
+            # as in two calls, bitwise): its weights do not change before the actor's step
+            means, log_stds, actor_acts = self.actor_forward(torch.cat([obs, next_obs]))
+        actor_acts = [a[:n] for a in actor_acts]
+        mean, log_std = means[:n].detach().requires_grad_(), log_stds[:n].detach().requires_grad_()
+        actions_pi, log_prob = self.action_head(mean, log_std)
         log_prob = log_prob.reshape(-1, 1)
         ent_coef_loss = None
         if m.ent_coef_optimizer is not None and m.log_ent_coef is not None:
@@ -462,7 +515,7 @@ class PairedUpdate(LeanUpdate):
         else:
             ent_coef = m.ent_coef_tensor
         with torch.no_grad():  # soft Bellman target (SAC Eq. 3 with the clipped double-Q minimum)
-            next_actions, next_log_prob = self.action_log_prob(next_obs)
+            next_actions, next_log_prob = self.action_head(means[n:], log_stds[n:])  # SB3's second draw
             next_q = torch.cat(self.targets.forward(torch.cat([next_obs, next_actions], dim=1))[0], dim=1)
             next_q, _ = torch.min(next_q, dim=1, keepdim=True)
             next_q = next_q - ent_coef * next_log_prob.reshape(-1, 1)
@@ -482,8 +535,9 @@ class PairedUpdate(LeanUpdate):
         actor_loss = (ent_coef * log_prob - min_q_pi).mean()
         grad_q_pi = torch.autograd.grad(actor_loss, q_pi, retain_graph=True)
         grad_action = self.critics.backward_input(grad_q_pi, acts)[:, obs.shape[1]:]
+        grad_mean, grad_log_std = torch.autograd.grad([actor_loss, actions_pi], [mean, log_std], [None, grad_action])
         zero_grad(self.actor.optimizer)
-        torch.autograd.backward([actor_loss, actions_pi], [None, grad_action], inputs=self.actor_params)
+        self.actor_backward(grad_mean, grad_log_std, actor_acts)
         adam_step(self.actor.optimizer)
         if gradient_step % m.target_update_interval == 0:  # SB3 counts within one train call
             self.polyak()

@@ -68,3 +68,42 @@ def test_study_workload_rows_alternate_and_ratios_and_hours_come_from_them(tmp_p
     ms = updates.groupby("path")["wall_s"].sum() / updates.groupby("path")["updates"].sum() * 1e3
     assert np.isclose(summary["update sb3_train/lean"], ms["project_sb3_train"] / ms["project_lean"], atol=0.01)
     assert "project_lean/project_sb3_train" in (tmp_path / "study_throughput.md").read_text()
+
+
+def test_study2_alternates_lean_and_paired_and_its_ratios_and_hours_come_from_the_rows(tmp_path):
+    bench.main(["--tasks", "door", "--parts", "study2", "--n-envs", "2", "--study-steps", "16",
+                "--study-rounds", "2", "--study-gradient-steps", "2", "--update-blocks", "2",
+                "--update-calls", "1", "--out", str(tmp_path)])
+    table = pd.read_csv(tmp_path / "study2_throughput.csv")
+    assert table["path"].tolist() == ["lean", "paired", "paired", "lean"]  # reversed in the second round
+    assert (table["env_steps_per_s"] > 0).all()
+    updates = pd.read_csv(tmp_path / "study2_updates.csv")
+    assert set(updates["path"]) == {"lean", "paired", "gemm_only"} and (updates["cpu_ms_per_update"] > 0).all()
+    assert updates.groupby("path")["block"].nunique().eq(2).all()  # warm-up block not recorded
+    summary = bench.study2_ratios(table, updates).set_index("task").loc["door"]
+    sums = table.groupby("path")[["env_steps", "wall_s"]].sum()
+    rate = sums["env_steps"] / sums["wall_s"]
+    assert np.isclose(summary["paired/lean"], rate["paired"] / rate["lean"], atol=0.001)
+    assert np.isclose(summary["lean h per 38M"], 38e6 / rate["lean"] / 3600, rtol=0.01)
+    assert len(summary["paired/lean per round"].split()) == 2
+    cpu = updates.groupby("path")["cpu_s"].sum()
+    assert np.isclose(summary["update lean/paired CPU"], cpu["lean"] / cpu["paired"], atol=0.001)
+    text = (tmp_path / "study2_throughput.md").read_text()
+    assert "python -m laser_lib.bench --tasks door --parts study2" in text and "gemm_only" in text
+
+
+def test_gemm_only_runs_the_products_of_an_update_at_its_shapes(monkeypatch):
+    import torch
+
+    gemm = bench.GemmOnly(obs_dim=46, action_dim=8, hidden=(32, 16), batch=4)
+    assert [tuple(w.shape) for w in gemm.critic] == [(2, 32, 54), (2, 16, 32), (2, 1, 16)]
+    assert [tuple(w.shape) for w in gemm.actor] == [(32, 46), (16, 32)]
+    calls = []
+    for name in ("mm", "bmm"):
+        real = getattr(torch, name)
+        monkeypatch.setattr(torch, name, lambda *a, _real=real, _name=name: calls.append(_name) or _real(*a))
+    gemm.train(2, 4)
+    # per update: actor forwards 2 x (2 trunk + 2 heads); critics 3 forwards x 3 layers, the critic
+    # loss's 3 weight + 2 input gradients, the actor loss's 3 input gradients through them; the
+    # actor's 2 x 2 head and 2 + 1 trunk gradients
+    assert calls.count("mm") == 2 * (8 + 4 + 3) and calls.count("bmm") == 2 * (9 + 5 + 3)
