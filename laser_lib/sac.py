@@ -356,12 +356,12 @@ class StackedCritics:
         weight, bias = self.out
         return tuple(torch.addmm(bias[i], h[i], weight[i].t()) for i in range(len(weight))), acts
 
-    def _backward(self, grad_q: tuple[torch.Tensor, ...], acts: list[torch.Tensor], x: torch.Tensor | None):
-        """Backpropagate dL/dq (C tensors (B, 1)) with the kernels torch's autograd runs for
+    def _backward(self, grad_q: torch.Tensor, acts: list[torch.Tensor], x: torch.Tensor | None):
+        """Backpropagate dL/dq (C, B, 1) with the kernels torch's autograd runs for
         ``addmm`` and ``relu`` (``mm_mat1_backward``, ``mm_mat2_backward``, ``threshold_backward``),
         batched over the critics. With ``x`` given: the weight and bias gradients, stored in the
         parameters' ``.grad``; else the gradient of the input, (C, B, in) one per critic."""
-        g = torch.stack(grad_q)  # (C, B, 1)
+        g = grad_q
         layers = [*self.hidden, self.out]
         inputs = [x.expand(len(g), *x.shape) if x is not None else None, *acts]
         for j in range(len(layers) - 1, -1, -1):
@@ -376,11 +376,11 @@ class StackedCritics:
                 g = torch.ops.aten.threshold_backward(g, acts[j - 1], 0)
         return g
 
-    def backward_weights(self, grad_q: tuple[torch.Tensor, ...], x: torch.Tensor, acts: list[torch.Tensor]) -> None:
+    def backward_weights(self, grad_q: torch.Tensor, x: torch.Tensor, acts: list[torch.Tensor]) -> None:
         """The critic loss's gradients of every weight and bias, set as the parameters' ``.grad``."""
         self._backward(grad_q, acts, x)
 
-    def backward_input(self, grad_q: tuple[torch.Tensor, ...], acts: list[torch.Tensor]) -> torch.Tensor:
+    def backward_input(self, grad_q: torch.Tensor, acts: list[torch.Tensor]) -> torch.Tensor:
         """dL/dx (B, in) summed over the critics, as autograd accumulates the shared input's gradient."""
         g = self._backward(grad_q, acts, None)
         total = g[0]
@@ -427,12 +427,13 @@ class PairedUpdate(LeanUpdate):
 
     The actor's and the critics' layers run without autograd, with the kernels autograd runs for
     ``addmm`` and ``relu`` (batched over the critics; the actor on obs and next_obs as one batch of
-    2B rows, whose rows MKL computes as in two calls). Autograd keeps the small heads between them
-    (the tanh-Gaussian, the losses) on their outputs as leaves: dL/dq comes from
-    ``torch.autograd.grad`` on the Q-values, and the actor loss's dL/d(mean), dL/d(log-std) from
-    one more pass over the head whose roots are the loss and the actor's action, the latter with
-    the critics' part of dL/d(action), which autograd adds at the same node to the same terms as
-    SB3's single backward does. So the actor's backward never touches the critics' weights (SB3
+    2B rows, whose rows MKL computes as in two calls). The losses' gradients of the Q-values are
+    written out as autograd's backward formulas compute them (``mse_loss_backward``; the
+    minimum's and the mean's, which give exactly -1/B). Autograd keeps the tanh-Gaussian head, on
+    the actor's mean and log-std as leaves: the actor loss's dL/d(mean), dL/d(log-std) come from
+    one pass over it whose roots are the loss and the actor's action, the latter with the critics'
+    part of dL/d(action), which autograd adds at the same node to the same terms as SB3's single
+    backward does. So the actor's backward never touches the critics' weights (SB3
     computes their gradients there and discards them), and no autograd graph spans the MLPs.
 
     What it saves is dispatch and autograd bookkeeping, not arithmetic: on this CPU the update's
@@ -522,18 +523,20 @@ class PairedUpdate(LeanUpdate):
             target_q = rewards + (1 - dones) * m.gamma * next_q
             x = torch.cat([obs, actions], dim=1)
             current_q, acts = self.critics.forward(x)
-        current_q = [q.requires_grad_() for q in current_q]
-        critic_loss = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)
-        grad_q = torch.autograd.grad(critic_loss, current_q)
+            critic_loss = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)  # SB3's loss (logged)
+            # its gradient of each Q-value as autograd computes it: mse_loss_backward's
+            # (2 / B) (q - target) times the 0.5 that reaches each term
+            grad_q = (torch.stack(current_q) - target_q).mul_(2.0 / n).mul_(0.5)  # (C, B, 1)
         zero_grad(self.critic.optimizer)
         self.critics.backward_weights(grad_q, x, acts)
         adam_step(self.critic.optimizer)
         with torch.no_grad():
             q_pi, acts = self.critics.forward(torch.cat([obs, actions_pi.detach()], dim=1))
-        q_pi = [q.requires_grad_() for q in q_pi]
-        min_q_pi, _ = torch.min(torch.cat(q_pi, dim=1), dim=1, keepdim=True)
+            min_q_pi, argmin = torch.min(torch.cat(q_pi, dim=1), dim=1, keepdim=True)
+            # dL/dq of the actor loss mean(ent_coef log_prob - min q) as autograd computes it:
+            # -1/B (exact) at each row's minimum (min's backward scatters there), 0 elsewhere
+            grad_q_pi = torch.zeros(n, len(q_pi)).scatter_(1, argmin, -1.0 / n).t().unsqueeze(-1)
         actor_loss = (ent_coef * log_prob - min_q_pi).mean()
-        grad_q_pi = torch.autograd.grad(actor_loss, q_pi, retain_graph=True)
         grad_action = self.critics.backward_input(grad_q_pi, acts)[:, obs.shape[1]:]
         grad_mean, grad_log_std = torch.autograd.grad([actor_loss, actions_pi], [mean, log_std], [None, grad_action])
         zero_grad(self.actor.optimizer)
