@@ -483,11 +483,7 @@ def write_study(table: pd.DataFrame, updates: pd.DataFrame, out: Path, n_envs: i
               f"{STUDY_ENV_STEPS:,} env steps at that rate. ms/update: the SAC alone on a fixed buffer, the "
               f"three models in alternating blocks (`sac_updates.csv`). Load average of the machine when the "
               f"run ended (1, 5, 15 min): {' / '.join(f'{x:.1f}' for x in os.getloadavg())}.\n\n")
-    summary_t = summary.set_index("task").T.reset_index().rename(columns={"index": "quantity"})
-    text = header + _markdown(summary_t) + "\n\n" + _markdown(table)
-    if len(updates):
-        text += "\n\n" + _markdown(updates)
-    (out / "study_throughput.md").write_text(text + "\n")
+    _write_tables(out / "study_throughput.md", header, summary, table, updates)
     return summary
 
 
@@ -561,11 +557,7 @@ def write_study2(table: pd.DataFrame, updates: pd.DataFrame, out: Path, n_envs: 
               f"(`study2_updates.csv`); CPU ms is this thread's CPU time. Both paths give bitwise the same "
               f"weights (tests/test_agents.py). Load average of the machine when the run ended (1, 5, 15 "
               f"min): {' / '.join(f'{x:.1f}' for x in os.getloadavg())}.\n\n")
-    summary_t = summary.set_index("task").T.reset_index().rename(columns={"index": "quantity"})
-    text = header + _markdown(summary_t) + "\n\n" + _markdown(table)
-    if len(updates):
-        text += "\n\n" + _markdown(updates)
-    (out / "study2_throughput.md").write_text(text + "\n")
+    _write_tables(out / "study2_throughput.md", header, summary, table, updates)
     return summary
 
 
@@ -669,6 +661,15 @@ def _weights(model) -> dict:
             for part in ("actor", "critic", "critic_target")}
     flat["log_ent_coef"] = model.log_ent_coef.detach().flatten().clone()
     return flat
+
+
+def _write_tables(path: Path, header: str, summary: pd.DataFrame, table: pd.DataFrame, updates: pd.DataFrame) -> None:
+    """A study benchmark's markdown: header, the summary transposed (a column per task), the rows."""
+    summary_t = summary.set_index("task").T.reset_index().rename(columns={"index": "quantity"})
+    text = header + _markdown(summary_t) + "\n\n" + _markdown(table)
+    if len(updates):
+        text += "\n\n" + _markdown(updates)
+    path.write_text(text + "\n")
 
 
 def _markdown(frame: pd.DataFrame) -> str:

@@ -181,6 +181,19 @@ class LeanUpdate:
             torch._foreach_mul_(self.target_params, 1 - tau)
             torch._foreach_add_(self.target_params, self.critic_params, alpha=tau)
 
+    def entropy_step(self, log_prob: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The entropy coefficient's step from the actor's log-density (B, 1): returns the
+        coefficient before the step (what this update's losses use) and its loss (None when fixed)."""
+        m = self.model
+        if m.ent_coef_optimizer is None or m.log_ent_coef is None:
+            return m.ent_coef_tensor, None
+        ent_coef = torch.exp(m.log_ent_coef.detach())
+        ent_coef_loss = -(m.log_ent_coef * (log_prob + m.target_entropy).detach()).mean()
+        zero_grad(m.ent_coef_optimizer)
+        ent_coef_loss.backward()
+        adam_step(m.ent_coef_optimizer)
+        return ent_coef, ent_coef_loss
+
     # ------------------------------------------------------------------ the update
 
     def step(self, gradient_step: int, batch_size: int) -> tuple[torch.Tensor, ...]:
@@ -190,15 +203,7 @@ class LeanUpdate:
         obs, actions, next_obs, dones, rewards = self.sample(batch_size)
         actions_pi, log_prob = self.action_log_prob(obs)
         log_prob = log_prob.reshape(-1, 1)
-        ent_coef_loss = None
-        if m.ent_coef_optimizer is not None and m.log_ent_coef is not None:
-            ent_coef = torch.exp(m.log_ent_coef.detach())
-            ent_coef_loss = -(m.log_ent_coef * (log_prob + m.target_entropy).detach()).mean()
-            zero_grad(m.ent_coef_optimizer)
-            ent_coef_loss.backward()
-            adam_step(m.ent_coef_optimizer)
-        else:
-            ent_coef = m.ent_coef_tensor
+        ent_coef, ent_coef_loss = self.entropy_step(log_prob)
         with torch.no_grad():  # soft Bellman target (SAC Eq. 3 with the clipped double-Q minimum)
             next_actions, next_log_prob = self.action_log_prob(next_obs)
             next_q = torch.cat(self.q_values(self.critic_target, next_obs, next_actions), dim=1)
@@ -506,15 +511,7 @@ class PairedUpdate(LeanUpdate):
         mean, log_std = means[:n].detach().requires_grad_(), log_stds[:n].detach().requires_grad_()
         actions_pi, log_prob = self.action_head(mean, log_std)
         log_prob = log_prob.reshape(-1, 1)
-        ent_coef_loss = None
-        if m.ent_coef_optimizer is not None and m.log_ent_coef is not None:
-            ent_coef = torch.exp(m.log_ent_coef.detach())
-            ent_coef_loss = -(m.log_ent_coef * (log_prob + m.target_entropy).detach()).mean()
-            zero_grad(m.ent_coef_optimizer)
-            ent_coef_loss.backward()
-            adam_step(m.ent_coef_optimizer)
-        else:
-            ent_coef = m.ent_coef_tensor
+        ent_coef, ent_coef_loss = self.entropy_step(log_prob)
         with torch.no_grad():  # soft Bellman target (SAC Eq. 3 with the clipped double-Q minimum)
             next_actions, next_log_prob = self.action_head(means[n:], log_stds[n:])  # SB3's second draw
             next_q = torch.cat(self.targets.forward(torch.cat([next_obs, next_actions], dim=1))[0], dim=1)
