@@ -33,6 +33,11 @@ stock (b), the project's path with SB3's ``SAC.train`` (before ``sac.LeanUpdate`
 project's path now, in alternating rounds, with the hours the study profile costs at each rate;
 and ``update_timing``, milliseconds per update of the same three SACs alone on a fixed buffer, in
 alternating blocks. Results: ``study_throughput.csv``/``.md`` and ``sac_updates.csv``.
+``--parts study2``: the same workload for the second study's two update paths, ``sac.LeanUpdate``
+(the first study's) and ``sac.PairedUpdate`` (bitwise the same update), in alternating rounds,
+with the hours of its 38M env steps on each, and ms/update (wall and thread CPU time) of each
+alone and of ``GemmOnly`` (the updates' matrix products alone, the floor of this arithmetic) in
+alternating blocks. Results: ``study2_throughput.csv``/``.md`` and ``study2_updates.csv``.
 ``--parts bf16``: ``bf16_comparison``, the bf16 experiment against the fp32 update.
 """
 
