@@ -44,6 +44,7 @@ alternating blocks. Results: ``study2_throughput.csv``/``.md`` and ``study2_upda
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import sys
@@ -317,7 +318,7 @@ def study_workload(tasks: list[str], n_envs: int, gradient_steps: int, sac_steps
 
 
 def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: int = 8,
-                  builds: dict | None = None, gemm_floor: bool = False) -> pd.DataFrame:
+                  builds: dict | None = None, gemm_floor: bool = False, lockstep: tuple[int, ...] = ()) -> pd.DataFrame:
     """Milliseconds per SAC update on a fixed buffer, the SAC alone (no envs stepping).
 
     Three models on ``task``'s spaces with the project's SAC settings (batch 128, [256, 256]) and
@@ -328,7 +329,9 @@ def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: 
     ``builds`` (name -> (SAC class, constructor keywords)) replaces the three models. Each row has
     the block's wall time and this thread's CPU time (``time.thread_time``: what the update itself
     cost, less what other processes on the machine took from it). ``gemm_floor`` adds the row
-    ``gemm_only``: the matrix products of the same updates alone (``GemmOnly``), in turn with them.
+    ``gemm_only``: the matrix products of the same updates alone (``GemmOnly``), in turn with them;
+    each K of ``lockstep`` the row ``lockstep_K`` (``LockstepProbe``), whose ``updates`` count
+    seed-updates (K per lockstep update).
     """
     import torch
     from stable_baselines3 import SAC
@@ -355,6 +358,8 @@ def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: 
         models[name] = model
     if gemm_floor:
         models["gemm_only"] = GemmOnly(spaces[0].shape[0], spaces[1].shape[0], s.net_arch, s.batch_size)
+    for k in lockstep:
+        models[f"lockstep_{k}"] = LockstepProbe(k, spaces[0].shape[0], spaces[1].shape[0], s.net_arch, s.batch_size)
     rows, threads = [], torch.get_num_threads()
     torch.set_num_threads(1)  # as in training, where the learner's updates run on one thread
     for block in range(blocks + 1):
@@ -364,7 +369,7 @@ def update_timing(task: str, blocks: int, calls_per_block: int, gradient_steps: 
                 model.train(gradient_steps, s.batch_size)
             wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
             if block:
-                updates = calls_per_block * gradient_steps
+                updates = calls_per_block * gradient_steps * getattr(model, "seeds", 1)
                 rows.append({"task": task, "path": name, "block": block, "updates": updates,
                              "wall_s": round(wall, 4), "ms_per_update": round(1e3 * wall / updates, 3),
                              "cpu_s": round(cpu, 4), "cpu_ms_per_update": round(1e3 * cpu / updates, 3),
@@ -419,6 +424,104 @@ class GemmOnly:
     def train(self, gradient_steps: int, batch_size: int) -> None:
         for _ in range(gradient_steps):
             self._one_update()
+
+
+class LockstepProbe:
+    """A cost model of K seeds' SAC updates in lockstep, for measuring, not for training.
+
+    One process holds K seeds' actors and 2K critics (and targets) as stacked weights (K, out, in) /
+    (2K, out, in); one update of all K is each layer one ``baddbmm`` over seeds (and critics),
+    losses summed over seeds (so each seed's gradients are its own), one fused Adam step per
+    network group over all seeds, Polyak with ``_foreach`` kernels, and the replay sample one
+    gather from K random buffers. The same maths per seed as SB3's SAC (batch, sizes, losses,
+    target entropy -A, tanh-Gaussian, clipped double Q) but not the same numbers (its own random
+    streams and initial weights), and no envs, no checks: it times what the dispatch costs when K
+    seeds share it. ``seeds`` = K seed-updates per update.
+    """
+
+    def __init__(self, seeds: int, obs_dim: int, action_dim: int, hidden: tuple[int, ...], batch: int,
+                 buffer_rows: int = 16 * 1024):
+        import torch
+
+        def param(*shape):
+            return torch.nn.Parameter(torch.randn(*shape) * 0.05)
+
+        def mlp(groups: int, sizes: list[int]) -> list:
+            return [p for k, n in zip(sizes, sizes[1:]) for p in (param(groups, n, k), param(groups, 1, n))]
+
+        self.seeds, self.batch, self.action_dim = seeds, batch, action_dim
+        self.actor = mlp(seeds, [obs_dim, *hidden, 2 * action_dim])  # mean and log-std from one last layer
+        self.critic = mlp(2 * seeds, [obs_dim + action_dim, *hidden, 1])
+        self.target = [p.detach().clone() for p in self.critic]
+        self.log_ent_coef = torch.nn.Parameter(torch.zeros(seeds, 1, 1))
+        self.optimizers = [torch.optim.Adam(ps, lr=5e-4, fused=True) for ps in (self.actor, self.critic)]
+        self.ent_optimizer = torch.optim.Adam([self.log_ent_coef], lr=5e-4)
+        rng = np.random.default_rng(0)
+        dims = {"obs": obs_dim, "next_obs": obs_dim, "actions": action_dim, "rewards": 1, "dones": 1}
+        self.buffer = {k: rng.standard_normal((seeds, buffer_rows, d)).astype(np.float32) for k, d in dims.items()}
+
+    @staticmethod
+    def _mlp(params: list, x):
+        import torch
+
+        for j in range(0, len(params), 2):
+            x = torch.baddbmm(params[j + 1], x, params[j].transpose(1, 2))
+            x = x.relu() if j + 2 < len(params) else x
+        return x
+
+    def _actor(self, obs):
+        import torch
+
+        out = self._mlp(self.actor, obs)
+        mean, log_std = out[..., :self.action_dim], out[..., self.action_dim:].clamp(-20, 2)
+        std = log_std.exp()
+        gaussian = mean + torch.randn_like(mean) * std
+        log_prob = (-((gaussian - mean) ** 2) / (2 * std**2) - std.log() - 0.5 * math.log(2 * math.pi)).sum(-1, keepdim=True)
+        action = torch.tanh(gaussian)
+        return action, log_prob - torch.log(1 - action**2 + 1e-6).sum(-1, keepdim=True)
+
+    def _q(self, params: list, obs, actions):
+        import torch
+
+        x = torch.cat([obs, actions], -1).repeat_interleave(2, 0)  # (2K, B, in): each seed's two critics
+        return self._mlp(params, x).view(self.seeds, 2, self.batch, 1)
+
+    def _update(self, gradient_step: int) -> None:
+        import torch
+
+        rows = np.random.randint(0, next(iter(self.buffer.values())).shape[1], size=(self.seeds, self.batch))
+        t = {k: torch.from_numpy(np.take_along_axis(v, rows[..., None], 1)) for k, v in self.buffer.items()}
+        actions_pi, log_prob = self._actor(t["obs"])
+        ent_coef = self.log_ent_coef.detach().exp()
+        ent_loss = -(self.log_ent_coef * (log_prob - self.action_dim).detach()).mean((1, 2)).sum()
+        self.ent_optimizer.zero_grad()
+        ent_loss.backward()
+        self.ent_optimizer.step()
+        with torch.no_grad():
+            next_actions, next_log_prob = self._actor(t["next_obs"])
+            next_q = self._q(self.target, t["next_obs"], next_actions).min(1).values - ent_coef * next_log_prob
+            target_q = t["rewards"] + (1 - t["dones"]) * 0.99 * next_q
+        q = self._q(self.critic, t["obs"], t["actions"])
+        critic_loss = 0.5 * ((q - target_q.unsqueeze(1)) ** 2).mean((2, 3)).sum()  # summed over seeds
+        self.optimizers[1].zero_grad()
+        critic_loss.backward()
+        self.optimizers[1].step()
+        for p in self.critic:
+            p.requires_grad_(False)
+        actor_loss = (ent_coef * log_prob - self._q(self.critic, t["obs"], actions_pi).min(1).values).mean((1, 2)).sum()
+        self.optimizers[0].zero_grad()
+        actor_loss.backward()
+        self.optimizers[0].step()
+        for p in self.critic:
+            p.requires_grad_(True)
+        if gradient_step % 5 == 0:
+            with torch.no_grad():
+                torch._foreach_mul_(self.target, 0.995)
+                torch._foreach_add_(self.target, self.critic, alpha=0.005)
+
+    def train(self, gradient_steps: int, batch_size: int) -> None:
+        for g in range(gradient_steps):
+            self._update(g)
 
 
 class _SpacesEnv(gym.Env):
@@ -566,6 +669,34 @@ def write_study2(table: pd.DataFrame, updates: pd.DataFrame, out: Path, n_envs: 
     return summary
 
 
+def write_lockstep(updates: pd.DataFrame, out: Path, command: str) -> pd.DataFrame:
+    """``lockstep_probe.csv``/``.md``: CPU and wall ms per (seed-)update of each row of ``updates``
+    pooled over blocks, and LeanUpdate's over each (per block too); returns that summary."""
+    rows = []
+    for task, u in updates.groupby("task", sort=False):
+        sums = u.groupby("path", sort=False)[["wall_s", "cpu_s", "updates"]].sum()
+        per_block = u.set_index(["path", "block"])
+        for name in sums.index:
+            rows.append({"task": task, "path": name,
+                         "ms per seed-update": round(1e3 * sums.loc[name, "wall_s"] / sums.loc[name, "updates"], 2),
+                         "CPU ms per seed-update": round(1e3 * sums.loc[name, "cpu_s"] / sums.loc[name, "updates"], 2),
+                         "lean/this CPU": round((sums.loc["lean", "cpu_s"] / sums.loc["lean", "updates"])
+                                                / (sums.loc[name, "cpu_s"] / sums.loc[name, "updates"]), 3),
+                         "lean/this CPU per block": " ".join(
+                             f"{(per_block.loc[('lean', b), 'cpu_s'] / per_block.loc[('lean', b), 'updates']) / (per_block.loc[(name, b), 'cpu_s'] / per_block.loc[(name, b), 'updates']):.2f}"
+                             for b in sorted(u["block"].unique()))})
+    summary = pd.DataFrame(rows)
+    updates.to_csv(out / "lockstep_probe.csv", index=False)
+    header = (f"# K seeds' SAC updates in lockstep: a cost probe ({os.cpu_count()} cores, "
+              f"{platform.processor() or platform.machine()})\n\nGenerated by `{command}`. ms per seed-update "
+              f"of LeanUpdate, PairedUpdate and `bench.LockstepProbe` (K seeds' updates as one stacked update: "
+              f"not SB3's numbers, no envs) on fixed buffers, in alternating blocks; CPU ms is this thread's "
+              f"CPU time. Load average of the machine when the run ended (1, 5, 15 min): "
+              f"{' / '.join(f'{x:.1f}' for x in os.getloadavg())}.\n\n")
+    (out / "lockstep_probe.md").write_text(header + _markdown(summary) + "\n\n" + _markdown(updates) + "\n")
+    return summary
+
+
 # --------------------------------------------------------------------------------------------
 # bf16 matmuls (sac.Bf16LeanUpdate): how far from the fp32 update, on a fixed buffer
 # --------------------------------------------------------------------------------------------
@@ -688,11 +819,16 @@ def main(argv: list[str] | None = None) -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--tasks", nargs="+", default=["door", "wipe"], choices=sorted(TASKS))
-    parser.add_argument("--parts", nargs="+", default=["paths", "study"], choices=["paths", "study", "study2", "bf16"],
+    parser.add_argument("--parts", nargs="+", default=["paths", "study"],
+                        choices=["paths", "study", "study2", "lockstep", "bf16"],
                         help="paths: (a)-(c), 1 update per vector step (throughput.*); study: the study's "
                              "workload and the per-update timing (study_throughput.*, sac_updates.csv); "
                              "study2: the same for LeanUpdate vs PairedUpdate (study2_throughput.*, study2_updates.csv); "
+                             "lockstep: ms per seed-update of LockstepProbe at --lockstep-seeds against both "
+                             "(lockstep_probe.*); "
                              "bf16: sac.Bf16LeanUpdate against the fp32 update on a fixed buffer (bf16_comparison.*)")
+    parser.add_argument("--lockstep-seeds", type=int, nargs="+", default=[2, 4],
+                        help="seeds per process of the lockstep part's LockstepProbe rows")
     parser.add_argument("--bf16-updates", type=int, default=1000, help="updates of the bf16 comparison")
     parser.add_argument("--n-envs", type=int, default=16)
     # Defaults time two full 250-step episodes per env, so each path pays its resets.
@@ -735,6 +871,18 @@ def main(argv: list[str] | None = None) -> None:
         command = "python -m laser_lib.bench " + " ".join(argv if argv is not None else sys.argv[1:])
         summary = write_study2(table, updates, out, args.n_envs, args.study_gradient_steps, args.study_rounds, command)
         print(summary.set_index("task").T.to_string())
+    if "lockstep" in args.parts:
+        from laser_lib.agents import CheckedSAC
+
+        if min(args.lockstep_seeds) < 1:
+            parser.error("--lockstep-seeds must be positive")
+        builds = {name: (CheckedSAC, {"lean_update": lean, "paired_critics": paired})
+                  for name, (_, _, lean, paired) in STUDY2_RUNS.items()}
+        updates = pd.concat([update_timing(task, args.update_blocks, args.update_calls, args.study_gradient_steps,
+                                           builds=builds, lockstep=tuple(args.lockstep_seeds)) for task in args.tasks],
+                            ignore_index=True)
+        print(write_lockstep(updates, out, "python -m laser_lib.bench " + " ".join(
+            argv if argv is not None else sys.argv[1:])).to_string(index=False))
     if "bf16" in args.parts:
         table = pd.concat([bf16_comparison(task, args.bf16_updates) for task in args.tasks], ignore_index=True)
         table.to_csv(out / "bf16_comparison.csv", index=False)

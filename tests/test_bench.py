@@ -107,3 +107,38 @@ def test_gemm_only_runs_the_products_of_an_update_at_its_shapes(monkeypatch):
     # loss's 3 weight + 2 input gradients, the actor loss's 3 input gradients through them; the
     # actor's 2 x 2 head and 2 + 1 trunk gradients
     assert calls.count("mm") == 2 * (8 + 4 + 3) and calls.count("bmm") == 2 * (9 + 5 + 3)
+
+
+def test_lockstep_probe_keeps_each_seeds_update_its_own():
+    """Seed 0 of a 2-seed LockstepProbe moves the same whatever seed 1's replay data is: the stacked
+    products, the losses summed over seeds and the elementwise Adam keep the seeds apart."""
+    import torch
+
+    probes = []
+    for other in (0.0, 5.0):
+        torch.manual_seed(0)
+        probe = bench.LockstepProbe(2, obs_dim=6, action_dim=2, hidden=(16, 16), batch=8, buffer_rows=64)
+        for array in probe.buffer.values():
+            array[1] += other  # seed 1's transitions differ between the two probes
+        np.random.seed(1), torch.manual_seed(1)
+        probe.train(3, 8)
+        probes.append(probe)
+    def seed0(probe):  # seed 0's actor (index 0), its two critics (indices 0, 1), its coefficient
+        parts = [p[:1] for p in probe.actor] + [p[:2] for p in probe.critic] + [probe.log_ent_coef[:1]]
+        return torch.cat([t.detach().flatten() for t in parts])
+
+    assert torch.equal(seed0(probes[0]), seed0(probes[1]))
+    assert not torch.equal(probes[0].actor[0].detach()[1], probes[1].actor[0].detach()[1])  # seed 1 did differ
+
+
+def test_lockstep_part_counts_seed_updates_and_its_ratios_come_from_the_rows(tmp_path):
+    bench.main(["--tasks", "door", "--parts", "lockstep", "--update-blocks", "2", "--update-calls", "1",
+                "--study-gradient-steps", "2", "--lockstep-seeds", "2", "--out", str(tmp_path)])
+    updates = pd.read_csv(tmp_path / "lockstep_probe.csv")
+    assert set(updates["path"]) == {"lean", "paired", "lockstep_2"}
+    per_block = updates.groupby("path")["updates"].first()
+    assert per_block["lockstep_2"] == 2 * per_block["lean"] == 4
+    sums = updates.groupby("path")[["cpu_s", "updates"]].sum()
+    ms = sums["cpu_s"] / sums["updates"]
+    text = (tmp_path / "lockstep_probe.md").read_text()
+    assert f"| door | lockstep_2 |" in text and f"{round(ms['lean'] / ms['lockstep_2'], 3)}" in text
