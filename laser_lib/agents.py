@@ -48,7 +48,11 @@ CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps
                  # online LASER only (NaN otherwise): mean LASER loss terms since the last evaluation
                  # and the space's health (OnlineLaserSAC.pop_laser_log, laser_lib/online.py)
                  "laser_rec", "laser_dyn", "laser_kl", "laser_kl_dims", "laser_edge_frac",
-                 "laser_box_halfwidth", "laser_refit_shift"]
+                 "laser_box_halfwidth", "laser_refit_shift",
+                 # online LASER only (NaN otherwise): its normalisers at the evaluation and the largest
+                 # weight Eq. 1 gives an action entry (OnlineLaserSAC.normaliser_log)
+                 "laser_action_std_min", "laser_action_std_max", "laser_state_std_min",
+                 "laser_state_std_max", "laser_rec_weight_max"]
 # original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")

@@ -63,6 +63,11 @@ same KL per latent dim, ";"-joined), laser_edge_frac (share of the actor's decod
 within 1% of the box's edge, over its update batches), laser_box_halfwidth (mean half-width of
 the latent box now) and laser_refit_shift (mean |a_new - a_old| of the deterministic policy's
 actions on a replay batch caused by the box refits since the last evaluation; NaN if none).
+The normalisers at the evaluation (``normaliser_log``), so that a divergence can be traced to them
+from the curve alone: laser_action_std_min / _max and laser_state_std_min / _max (the smallest and
+largest std of the action and robot-state normalisers) and laser_rec_weight_max, the largest
+weight b_rec / std_j^2 that Eq. 1's standardised squared error ((a_j - a_hat_j) / std_j)^2 gives
+an action entry j (``Laser.loss_terms``).
 """
 
 from __future__ import annotations
@@ -89,6 +94,8 @@ from laser_lib.laser import PRIOR_BOX, Laser, LaserConfig
 from laser_lib.vecenv import OverlappedUpdates
 
 LASER_TERMS = ("rec", "dyn", "kl")
+NORMALISER_LOG = ("laser_action_std_min", "laser_action_std_max", "laser_state_std_min",
+                  "laser_state_std_max", "laser_rec_weight_max")  # OnlineLaserSAC.normaliser_log
 EDGE_TOL = 0.01  # laser_edge_frac: an action entry within 1% of the box's half-width from its edge
 
 
@@ -389,8 +396,21 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         out["laser_edge_frac"] = sums["edge"] / edge_n if edge_n else float("nan")
         out["laser_box_halfwidth"] = float(((self.laser.latent_high - self.laser.latent_low) / 2).mean())
         out["laser_refit_shift"] = sums["refit_shift"] / n_refits if n_refits else float("nan")
+        out.update(self.normaliser_log())
         self._laser_sums = _empty_sums()
         return out
+
+    def normaliser_log(self) -> dict[str, float]:
+        """The normalisers now (module docstring, "Logged"): smallest / largest action and robot-state
+        std, and the largest weight b_rec / std_j^2 Eq. 1 gives an action entry j; NaN before the
+        first fit."""
+        laser = self.laser
+        if not bool(laser.normalisers_fitted):
+            return {name: float("nan") for name in NORMALISER_LOG}
+        a_std, s_std = laser.action_std.double(), laser.state_std.double()
+        return {"laser_action_std_min": float(a_std.min()), "laser_action_std_max": float(a_std.max()),
+                "laser_state_std_min": float(s_std.min()), "laser_state_std_max": float(s_std.max()),
+                "laser_rec_weight_max": float(laser.config.betas[0] / a_std.min() ** 2)}
 
     def save_laser(self, path: str | Path) -> Path:
         """Save the learned LASER (``Laser.save``) as the policy uses it (its normalisers and the

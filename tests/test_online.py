@@ -13,7 +13,7 @@ from stable_baselines3.common.logger import configure
 from laser_lib import agents
 from laser_lib.agents import SACConfig, TrainConfig, train
 from laser_lib.laser import PRIOR_BOX, Laser
-from laser_lib.online import OnlineConfig, OnlineLaserSAC
+from laser_lib.online import NORMALISER_LOG, OnlineConfig, OnlineLaserSAC
 
 torch.set_num_threads(1)
 
@@ -90,7 +90,8 @@ def test_laser_phase_trains_all_three_networks_and_is_logged():
     assert all(not same(before[n], params_of(getattr(model.laser, n))) for n in before)
     log = model.pop_laser_log()
     terms = ("laser_rec", "laser_dyn", "laser_kl", "laser_edge_frac", "laser_box_halfwidth")
-    assert set(log) == {*terms, "laser_kl_dims", "laser_refit_shift"} and set(log) <= set(agents.CURVE_COLUMNS)
+    assert set(log) == {*terms, "laser_kl_dims", "laser_refit_shift", *NORMALISER_LOG}
+    assert set(log) <= set(agents.CURVE_COLUMNS)
     assert all(np.isfinite(log[k]) for k in terms)
     kl_dims = [float(v) for v in log["laser_kl_dims"].split(";")]
     assert len(kl_dims) == K and np.isclose(sum(kl_dims), log["laser_kl"], rtol=1e-3)
@@ -266,6 +267,23 @@ def test_space_is_refitted_on_schedule(fit_box, box_data, monkeypatch):
         assert np.isnan(log["laser_refit_shift"])
 
 
+def test_normaliser_log_reads_the_normalisers_and_eq1_weight():
+    """The curve's normaliser columns are the fitted std's extremes and b_rec / min(action std)^2,
+    the weight Eq. 1 (Laser.loss_terms) gives the narrowest action entry; NaN before any fit."""
+    model = toy_model(laser_starts=0)
+    assert all(np.isnan(v) for v in model.normaliser_log().values())
+    rows = model._replay_rows()
+    rows["action"][:, 2] = 0.5 + 0.02 * rows["action"][:, 2]  # entry 2: std ~0.012 instead of ~0.58
+    model.laser.fit_normalisers(rows)
+    log = model.normaliser_log()
+    a_std, s_std = rows["action"].std(0), rows["robot_state"].std(0)
+    np.testing.assert_allclose([log["laser_action_std_min"], log["laser_action_std_max"]],
+                               [a_std[2], a_std.max()], rtol=1e-5)
+    np.testing.assert_allclose([log["laser_state_std_min"], log["laser_state_std_max"]],
+                               [s_std.min(), s_std.max()], rtol=1e-5)
+    np.testing.assert_allclose(log["laser_rec_weight_max"], 1 / a_std[2] ** 2, rtol=1e-4)
+
+
 def test_online_config_refuses_bad_schedules():
     for bad in ({"refit_every": -1}, {"laser_warmup_steps": -5}, {"latent_half_width": 0.0},
                 {"decoder_output": "clip"}, {"box_data": "expert"}):
@@ -303,6 +321,9 @@ def test_online_run_resume_and_transfer(tmp_path, monkeypatch, base, transfer):
     assert np.isfinite(curve["return_mean"]).all()
     rec = curve["laser_rec"].to_numpy()
     assert np.isnan(rec[0]) and np.isfinite(rec[1:]).all()  # no LASER update before step 0
+    norms = curve[list(NORMALISER_LOG)].to_numpy()  # the normalisers from the first LASER phase on
+    assert np.isnan(norms[0]).all() and np.isfinite(norms[1:]).all() and (norms[1:] > 0).all()
+    np.testing.assert_allclose(curve["laser_rec_weight_max"][1:], 1 / curve["laser_action_std_min"][1:] ** 2)
     print(f"{base}: laser_rec per evaluation {np.round(rec, 3).tolist()}")
     laser = Laser.load(tmp_path / "online" / "laser_final.pt", expected_task=base)
     # Eq. 1 in standardised units: predicting the mean action scores d_a (an untrained tanh decoder
