@@ -25,6 +25,7 @@ import pandas as pd
 
 from laser_lib.agents import SACConfig, TrainConfig, collect, latest_checkpoint, train
 from laser_lib.laser import VARIANTS, Laser, LaserConfig
+from laser_lib.online import REFIT_ROWS
 from laser_lib.runrecord import run_name
 
 # Python types of the annotations the configs use (annotations are strings under PEP 563).
@@ -58,6 +59,18 @@ class NotebookConfig:
     """A config whose fields are a notebook's parameters, checked when it is built: every value
     has its field's type (an int is taken for a float; a string is never taken for a bool or a
     number: YAML's '200' and papermill's ``-p retrain false`` are strings)."""
+
+    # Fields added after runs were recorded, each with the value that does what those runs did. A
+    # field holding that value stays out of the run's identity (``identity_config``; as a task's
+    # revision 1 does, sweep.Run.request), so a run recorded before the field existed keeps its
+    # identity where its profile names the old value; any other value enters the identity.
+    LEGACY_VALUES: dict[str, Any] = {}
+
+    def identity_config(self) -> dict[str, Any]:
+        """The config as a run's identity records it (runrecord): every field, defaults included,
+        less the ``LEGACY_VALUES`` fields that hold their legacy value."""
+        return {k: v for k, v in dataclasses.asdict(self).items()
+                if k not in self.LEGACY_VALUES or v != self.LEGACY_VALUES[k]}
 
     @classmethod
     def from_namespace(cls, namespace: dict[str, Any], before: set[str] | None = None):
@@ -248,11 +261,18 @@ class OnlineConfig(RunConfig):
     laser_steps: int = 1  # LASER gradient steps per phase
     laser_warmup_steps: int = 500  # LASER steps on the warm-up data before the latent box is first fitted
     laser_refit_every: int = 10_000  # env steps between refits of LASER's normalisers and latent box (0: once)
+    laser_refit_rows: str = "buffer"  # normalisers refitted on the whole replay "buffer" or its "newest" rows (online.OnlineConfig.refit_rows)
+
+    # The first study's runs (params/online.yaml, study) were made before laser_refit_rows existed,
+    # with what is now "newest"; their profile names it, and they keep their identity.
+    LEGACY_VALUES = {"laser_refit_rows": "newest"}
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.variant not in ("original", "online", "online_nograd"):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, online, online_nograd")
+        if self.laser_refit_rows not in REFIT_ROWS:
+            raise ValueError(f"laser_refit_rows must be one of {REFIT_ROWS}, got {self.laser_refit_rows!r}")
 
     def artefacts(self) -> list[str]:
         return super().artefacts() + (["laser_final.pt"] if self.variant != "original" else [])
@@ -371,7 +391,8 @@ def run_online(cfg: OnlineConfig) -> dict[str, Any]:
         return {"curve": train(cfg.train_config(action_space="original", variant="original"), resume=True)}
     online = {"latent_dim": cfg.latent_dim, "laser_starts": cfg.laser_starts, "laser_every": cfg.laser_every,
               "laser_steps": cfg.laser_steps, "decoder_grad": cfg.variant == "online",
-              "laser_warmup_steps": cfg.laser_warmup_steps, "refit_every": cfg.laser_refit_every}
+              "laser_warmup_steps": cfg.laser_warmup_steps, "refit_every": cfg.laser_refit_every,
+              "refit_rows": cfg.laser_refit_rows}
     tcfg = cfg.train_config(action_space="online", variant=cfg.variant, online=online)
     return {"curve": train(tcfg, resume=True)}
 

@@ -22,11 +22,23 @@ replay buffer, ``laser_warmup_steps`` Eq. 4 steps train LASER on it, and the lat
 to the encoder's means as the offline space's is (``Laser.fit_latent_box``), so the policy first
 acts where the decoder has seen data. Then before every ``laser_every``-th policy gradient step
 ``laser_steps`` LASER steps run on replay batches, and every ``refit_every`` env steps the
-normalisers are refitted on the newest ``box_window`` replay rows and the box on the encoder's
-current means of the warm-up rows kept from the first fit (``box_data="warmup"``). The normaliser
-refit is function-preserving (``Laser.refit_normalisers``: E, D, T are re-expressed in the new
-units), so it changes how Eq. 1-2 weigh dims, never the decoded actions; the box refit does move
-the policy's map u -> z, by how much is logged (``laser_refit_shift``, below).
+normalisers are refitted on the whole replay buffer (``refit_rows="buffer"``) and the box on the
+encoder's current means of the warm-up rows kept from the first fit (``box_data="warmup"``). The
+normaliser refit is function-preserving (``Laser.refit_normalisers``: E, D, T are re-expressed in
+the new units), so it changes how Eq. 1-2 weigh dims, never the decoded actions; the box refit does
+move the policy's map u -> z, by how much is logged (``laser_refit_shift``, below).
+
+Why the normalisers are refitted on the whole buffer, not on its newest ``box_window`` rows
+(``refit_rows="newest"``, the first study's rule; issue 38, results/measurements/online_refit.md):
+LASER's batches are drawn from the whole buffer, so the normaliser should describe those rows. The
+policy holds some action entries at the box's edge, so in its newest rows such an entry is nearly
+constant; a refit on them shrinks that entry's std, which multiplies its Eq. 1 weight 1/std^2 and
+the size of the encoder's normalised input ((a - mean) / std) on the older rows, where it still
+spreads. Under that rule Wipe diverged in 2 of 3 study seeds (laser_rec ~79,000 and ~185,000; with
+the tanh decoder's errors bounded by 2 that needs an entry's std <= 0.019). Fitted once on the
+warm-up rows (``refit_every=0``) the robot-state normaliser would keep the warm-up's spread, which
+uniform actions barely give the arm (Wipe: largest robot-state std 0.027, smallest at the 1e-3
+floor), so later states would enter the networks tens to hundreds of units from 0.
 
 Why the box is not refitted on the newest replay rows, as the offline box is on its data
 (``box_data="replay"``, measured in results/measurements/online_space_wipe_s0_replaybox, quick
@@ -96,6 +108,7 @@ from laser_lib.vecenv import OverlappedUpdates
 LASER_TERMS = ("rec", "dyn", "kl")
 NORMALISER_LOG = ("laser_action_std_min", "laser_action_std_max", "laser_state_std_min",
                   "laser_state_std_max", "laser_rec_weight_max")  # OnlineLaserSAC.normaliser_log
+REFIT_ROWS = ("buffer", "newest")  # OnlineConfig.refit_rows
 EDGE_TOL = 0.01  # laser_edge_frac: an action entry within 1% of the box's half-width from its edge
 
 
@@ -126,6 +139,9 @@ class OnlineConfig:
     latent_half_width: float = PRIOR_BOX  # prior box until the first fit: +-3 sigma of N(0, 1)
     refit_every: int = 10_000  # env steps between refits of normalisers and box; 0 = fit once
     box_window: int = 50_000  # newest replay rows each refit uses (ours)
+    refit_rows: str = "buffer"  # rows the normalisers are refitted on: "buffer" = the whole replay
+    #   buffer, the rows LASER's batches are drawn from; "newest" = the newest box_window rows (the
+    #   first study's rule; measured: it shrank a saturated action entry's std and diverged, module doc)
 
     def __post_init__(self) -> None:
         self.hidden_sizes = tuple(int(h) for h in self.hidden_sizes)
@@ -139,6 +155,8 @@ class OnlineConfig:
             raise ValueError(f"latent_half_width must be > 0, got {self.latent_half_width}")
         if self.box_data not in ("warmup", "replay"):
             raise ValueError(f"box_data must be 'warmup' or 'replay', got {self.box_data!r}")
+        if self.refit_rows not in REFIT_ROWS:
+            raise ValueError(f"refit_rows must be one of {REFIT_ROWS}, got {self.refit_rows!r}")
         self.laser_config(seed=0)  # validates variant, sizes, learning rate and decoder_output
 
     def laser_config(self, seed: int) -> LaserConfig:
@@ -324,10 +342,10 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         if newest is not None:
             n = min(n, math.ceil(newest / buf.n_envs))
         idx = (buf.pos - 1 - np.arange(n)) % buf.buffer_size
-        flat = {name: getattr(buf, name)[idx].reshape(n * buf.n_envs, -1)
-                for name in ("observations", "actions", "next_observations")}
-        return {"robot_state": flat["observations"][:, :d_r], "action": flat["actions"],
-                "next_robot_state": flat["next_observations"][:, :d_r]}
+        flat = {name: getattr(buf, name)[idx, :, :cols].reshape(n * buf.n_envs, -1)  # s_r only: a copy
+                for name, cols in (("observations", d_r), ("actions", None), ("next_observations", d_r))}
+        return {"robot_state": flat["observations"], "action": flat["actions"],
+                "next_robot_state": flat["next_observations"]}
 
     # ---------------------------------------------------------------- LASER updates
     def _laser_phase(self) -> None:
@@ -373,14 +391,14 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
 
     @torch.no_grad()
     def _refit_space(self) -> None:
-        """Refit normalisers (function-preserving) on the newest ``box_window`` replay rows and the
-        latent box on the ``box_data`` rows; log how far the box refit moved the policy's actions."""
-        rows = self._replay_rows(self.online.box_window)
-        self.laser.refit_normalisers(rows)
+        """Refit normalisers (function-preserving) on the ``refit_rows`` rows and the latent box on
+        the ``box_data`` rows; log how far the box refit moved the policy's actions."""
+        window = self.online.box_window
+        self.laser.refit_normalisers(self._replay_rows(None if self.online.refit_rows == "buffer" else window))
         if self.online.fit_latent_box:
             obs = self.replay_buffer.sample(self.online.batch_size, env=self._vec_normalize_env).observations
             before = self.actor(obs, deterministic=True)
-            self.laser.fit_latent_box(rows if self._warmup_rows is None else self._warmup_rows)
+            self.laser.fit_latent_box(self._replay_rows(window) if self._warmup_rows is None else self._warmup_rows)
             shift = (self.actor(obs, deterministic=True) - before).abs().mean().item()
             self._laser_sums["refit_shift"] += shift
             self._laser_sums["n_refits"] += 1

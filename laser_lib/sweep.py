@@ -85,7 +85,8 @@ class Run:
     params: dict[str, Any]  # resolved notebook parameters (run_dir included, as given: relative to REPO)
     run_dir: Path  # <results>/<experiment>/<run_id>, absolute
     notebook: Path  # the notebook to execute
-    config: dict[str, Any] = field(default_factory=dict)  # every config field, defaults included (identity)
+    config: dict[str, Any] = field(default_factory=dict)  # every config field, defaults included (identity;
+    #   less the fields at their legacy value, NotebookConfig.identity_config)
     dependencies: list[str] = field(default_factory=list)  # run folders / files it reads (config.dependencies())
     artefacts: list[str] = field(default_factory=list)  # files later runs read (config.artefacts())
     depends: dict[str, str] = field(default_factory=dict)  # dependency -> its identity; set at the run's turn
@@ -186,7 +187,7 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
         run_params = {k: _format(v, fmt) for k, v in run_params.items()}
         cfg = _typed_config(notebook, run_params, f"{path}: profile {profile}: run {run_id}")
         sweep.runs.append(Run(run_id=run_id, params=run_params, run_dir=_abs(run_dir), notebook=notebook,
-                              config=dataclasses.asdict(cfg) if cfg else dict(run_params),
+                              config=cfg.identity_config() if cfg else dict(run_params),
                               dependencies=[str(d) for d in cfg.dependencies()] if cfg else [],
                               artefacts=cfg.artefacts() if cfg else []))
     return sweep

@@ -42,6 +42,10 @@ profiles:
     eval_every: 25000
     eval_episodes: 20
     checkpoint_every: 25000
+    # The rule these runs were made with (before laser_refit_rows existed; it keeps their identity):
+    # normalisers refitted on the newest 50k replay rows. Wipe diverged in 2 of 3 seeds under it
+    # (issue 38, results/measurements/online_refit.md); later runs refit on the whole buffer.
+    laser_refit_rows: newest
     overrides:
       # Door's start and the deterministic policy are the same in every evaluation episode (no init
       # noise: door_open.py overwrites it; the door stands still): one episode measures what 20 would

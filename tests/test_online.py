@@ -284,9 +284,42 @@ def test_normaliser_log_reads_the_normalisers_and_eq1_weight():
     np.testing.assert_allclose(log["laser_rec_weight_max"], 1 / a_std[2] ** 2, rtol=1e-4)
 
 
+@pytest.mark.parametrize("refit_rows", ["buffer", "newest"])
+def test_a_refit_after_the_policy_saturates_an_action_entry(refit_rows):
+    """The first study's Wipe divergence (issue 38): the policy holds an action entry at the box's
+    edge, so the newest rows hold it near-constant. Refitted on them ("newest"), the normaliser's
+    std of that entry collapses and Eq. 1 weighs it by 1/std^2 on batches drawn from the whole
+    buffer, where the entry still spreads: predicting the buffer's mean action then scores far
+    above d_a. Refitted on the whole buffer (the default), the weight is that of the rows LASER
+    trains on, and the mean action scores d_a exactly."""
+    model = toy_model(laser_starts=0, laser_every=1, refit_every=100, refit_rows=refit_rows, box_window=64)
+    model.train(gradient_steps=1, batch_size=16)  # first fit: the 64 uniform warm-up rows
+    weight_before = model.normaliser_log()["laser_rec_weight_max"]
+    rng = np.random.default_rng(1)
+    for _ in range(64):  # the policy's rows: entry 2 saturated at the box's edge
+        obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
+        action = rng.uniform(-1, 1, (1, ACT_DIM)).astype(np.float32)
+        action[0, 2] = -1.0 + 1e-3 * rng.uniform()
+        model.replay_buffer.add(obs, obs + 0.1, action, rng.normal(size=1), np.zeros(1), [{}])
+    model.num_timesteps = 100
+    model.train(gradient_steps=1, batch_size=16)
+    assert model._n_refits == 1
+    a = model._replay_rows()["action"].astype(np.float64)  # the 128 rows LASER's batches come from
+    std = model.laser.action_std.double().numpy()
+    mean_score = (((a - a.mean(0)) / std) ** 2).mean(0).sum()  # Eq. 1 of the buffer's mean action
+    weight = model.normaliser_log()["laser_rec_weight_max"]
+    if refit_rows == "buffer":
+        np.testing.assert_allclose(std, a.std(0), rtol=1e-5)
+        np.testing.assert_allclose(mean_score, ACT_DIM, rtol=1e-4)
+        assert weight < 2 * weight_before  # entry 2: half its rows at -1, half uniform: spread stays
+    else:  # the first study's rule: entry 2's std is the floor, its weight ~10^6
+        assert std[2] < 1e-3 * 1.01 and weight > 1e4 * weight_before
+        assert mean_score > 1e4 * ACT_DIM
+
+
 def test_online_config_refuses_bad_schedules():
     for bad in ({"refit_every": -1}, {"laser_warmup_steps": -5}, {"latent_half_width": 0.0},
-                {"decoder_output": "clip"}, {"box_data": "expert"}):
+                {"decoder_output": "clip"}, {"box_data": "expert"}, {"refit_rows": "window"}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             OnlineConfig(**bad)
 

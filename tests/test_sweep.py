@@ -729,3 +729,20 @@ def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_
     assert "pruned results/offline/done-committed/checkpoints" in out
     assert [name for name in runs if (tmp_path / "results/offline" / name / "checkpoints").is_dir()] == \
         ["done-uncommitted", "training"]
+
+
+def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_keep_theirs():
+    """laser_refit_rows came after the first study's online runs (issue 38): at "newest", the rule
+    those runs used, it stays out of the config a run's identity hashes, so the study profile (which
+    names it) asks for the identities they recorded; the new default enters the identity."""
+    legacy = experiments.OnlineConfig(task="wipe", laser_refit_rows="newest").identity_config()
+    new = experiments.OnlineConfig(task="wipe").identity_config()
+    assert "laser_refit_rows" not in legacy and new.pop("laser_refit_rows") == "buffer"
+    assert legacy == new  # nothing else differs
+    runs = sweep.load_sweep(REPO / "params/online.yaml", "study", "results").runs
+    recorded = {run.run_id: rr.read_json(run.run_dir / rr.REQUEST) for run in runs}
+    assert any(recorded.values()), "no committed run of the online study found"
+    for run in runs:
+        if recorded[run.run_id] is not None:  # the committed study runs: same config, same identity
+            assert run.config == recorded[run.run_id]["config"], run.run_id
+            assert rr.identity(run.request()) == recorded[run.run_id]["identity"], run.run_id
