@@ -3,8 +3,11 @@
 ``plot_laser_space(curve)`` shows, per evaluation, what ``OnlineLaserSAC.pop_laser_log`` wrote to
 curve.csv (laser_lib/online.py, module docstring): the KL of each latent dim (Eq. 3; a dim near 0
 is unused, a dim growing without bound means the encoder is leaving the prior), the share of the
-actor's action entries at the action box's edge, and the latent box with the policy's action shift
-at each box refit. The Eq. 1-3 totals are in ``analysis.plot_online_losses``.
+actor's action entries at the action box's edge, the latent box with the policy's action shift
+at each box refit, and the normalisers' smallest action and robot-state std (Eq. 1 weighs an action
+entry by 1/std^2: a collapsing std is the first study's Wipe divergence, laser_lib/online.py; curves
+written before those columns existed leave that panel empty). The Eq. 1-3 totals are in
+``analysis.plot_online_losses``.
 """
 
 from __future__ import annotations
@@ -26,10 +29,11 @@ def kl_per_dim(curve: pd.DataFrame) -> pd.DataFrame:
 
 
 def plot_laser_space(curve: pd.DataFrame, path: str | Path | None = None):
-    """Three panels: KL per latent dim, action-edge share, latent box half-width (+ refit shift)."""
+    """Four panels: KL per latent dim, action-edge share, latent box half-width (+ refit shift),
+    the normalisers' smallest std."""
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.2))
+    fig, axes = plt.subplots(1, 4, figsize=(17, 3.2))
     kl = kl_per_dim(curve)
     if kl.shape[1] <= 1:
         for ax in axes:
@@ -46,6 +50,12 @@ def plot_laser_space(curve: pd.DataFrame, path: str | Path | None = None):
     axes[2].plot(curve["env_steps"], curve["laser_refit_shift"], "s", label="mean |da| at a refit")
     axes[2].set(xlabel="env steps", title="latent box and the policy's shift at refits")
     axes[2].legend(fontsize=7)
+    for col, label in (("laser_action_std_min", "action"), ("laser_state_std_min", "robot state")):
+        if col in curve and curve[col].notna().any():
+            axes[3].semilogy(curve["env_steps"], curve[col], "o-", label=f"{label} (smallest std)")
+    axes[3].set(xlabel="env steps", title="normalisers (Eq. 1 weight = 1 / action std^2)")
+    if axes[3].lines:
+        axes[3].legend(fontsize=7)
     return _finish(fig, path)
 
 

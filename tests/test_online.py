@@ -391,3 +391,20 @@ def test_kl_per_dim_reads_the_curve_column():
     assert list(out.columns) == ["env_steps", "kl_0", "kl_1"]
     np.testing.assert_array_equal(out.to_numpy(), [[2000, 1.5, 0.25], [4000, 2.0, 0.5]])
     assert kl_per_dim(pd.DataFrame({"env_steps": [0]})).columns.tolist() == ["env_steps"]  # no LASER
+
+
+def test_plot_laser_space_draws_the_normalisers_when_the_curve_has_them():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from laser_lib.online_plots import plot_laser_space
+
+    curve = pd.DataFrame({"env_steps": [0, 2000, 4000], "laser_kl_dims": [np.nan, "1.5;0.25", "2;0.5"],
+                          "laser_edge_frac": [np.nan, 0.5, 0.9], "laser_box_halfwidth": [3.0, 2.0, 2.5],
+                          "laser_refit_shift": [np.nan, np.nan, 0.1]})
+    old = plot_laser_space(curve)  # a curve written before the normaliser columns existed
+    new = plot_laser_space(curve.assign(laser_action_std_min=[np.nan, 0.5, 0.02],
+                                        laser_state_std_min=[np.nan, 1e-3, 5e-3]))
+    assert len(old.axes) == len(new.axes) == 4 and not old.axes[3].lines
+    np.testing.assert_array_equal(new.axes[3].lines[0].get_ydata()[1:], [0.5, 0.02])
+    assert len(new.axes[3].lines) == 2

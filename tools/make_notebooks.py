@@ -82,8 +82,9 @@ ONLINE_SPACE_MD = ("## Did the LASER space hold together while the policy traine
                    "Eq. 1 (`laser_rec`) is in standardised units: predicting the mean action scores the "
                    "action dimension (7-8), a working model is well below it. Below: the KL of each latent "
                    "dim (Eq. 3), the share of the actor's action entries at the box's edge (the decoder's "
-                   "tanh output cannot leave the box), and the latent box with the policy's mean action "
-                   "change at each refit (`laser_refit_every`).")
+                   "tanh output cannot leave the box), the latent box with the policy's mean action "
+                   "change at each refit (`laser_refit_every`), and the normalisers' smallest std (Eq. 1 "
+                   "weighs an action entry by 1/std^2; `laser_refit_rows`).")
 
 NOTEBOOKS = {
     "00_experts.ipynb": notebook(
