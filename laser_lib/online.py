@@ -35,10 +35,12 @@ policy holds some action entries at the box's edge, so in its newest rows such a
 constant; a refit on them shrinks that entry's std, which multiplies its Eq. 1 weight 1/std^2 and
 the size of the encoder's normalised input ((a - mean) / std) on the older rows, where it still
 spreads. Under that rule Wipe diverged in 2 of 3 study seeds (laser_rec ~79,000 and ~185,000; with
-the tanh decoder's errors bounded by 2 that needs an entry's std <= 0.019). Fitted once on the
-warm-up rows (``refit_every=0``) the robot-state normaliser would keep the warm-up's spread, which
-uniform actions barely give the arm (Wipe: largest robot-state std 0.027, smallest at the 1e-3
-floor), so later states would enter the networks tens to hundreds of units from 0.
+the tanh decoder's errors bounded by 2 that needs an entry's std <= 0.019). Measured: continued
+from one 50k checkpoint of Wipe, a refit on the newest 10k rows (two pinned entries, std 0.0044)
+took laser_rec 0.30 -> 38,713 and laser_kl 12 -> 13,752 by 60k; on the whole buffer 0.275 and 11.7.
+Fitted once on the warm-up rows (``refit_every=0``) the robot-state normaliser would keep the
+warm-up's spread, which uniform actions barely give the arm (Wipe: largest robot-state std 0.027,
+smallest at the 1e-3 floor): later states sit a 99th percentile of 22-49 stds from 0 under it.
 
 Why the box is not refitted on the newest replay rows, as the offline box is on its data
 (``box_data="replay"``, measured in results/measurements/online_space_wipe_s0_replaybox, quick
