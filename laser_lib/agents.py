@@ -56,7 +56,11 @@ CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps
                  # where the evaluated policy acts (every action space; latent columns NaN in the
                  # original and OSC spaces): over the deterministic actions of this row's evaluation
                  # episodes (evaluate(where_it_acts=True), laser_lib/policy_stats.py; issue 41)
-                 *EVAL_ACTION_COLUMNS]
+                 *EVAL_ACTION_COLUMNS,
+                 # online LASER only (NaN otherwise): its normalisers at the evaluation and the largest
+                 # weight Eq. 1 gives an action entry (OnlineLaserSAC.normaliser_log)
+                 "laser_action_std_min", "laser_action_std_max", "laser_state_std_min",
+                 "laser_state_std_max", "laser_rec_weight_max"]
 # original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")

@@ -85,7 +85,8 @@ class Run:
     params: dict[str, Any]  # resolved notebook parameters (run_dir included, as given: relative to REPO)
     run_dir: Path  # <results>/<experiment>/<run_id>, absolute
     notebook: Path  # the notebook to execute
-    config: dict[str, Any] = field(default_factory=dict)  # every config field, defaults included (identity)
+    config: dict[str, Any] = field(default_factory=dict)  # every config field, defaults included (identity;
+    #   but a field added later at the value earlier runs had: NotebookConfig.request_config)
     dependencies: list[str] = field(default_factory=list)  # run folders / files it reads (config.dependencies())
     artefacts: list[str] = field(default_factory=list)  # files later runs read (config.artefacts())
     depends: dict[str, str] = field(default_factory=dict)  # dependency -> its identity; set at the run's turn

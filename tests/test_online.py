@@ -13,7 +13,7 @@ from stable_baselines3.common.logger import configure
 from laser_lib import agents
 from laser_lib.agents import SACConfig, TrainConfig, train
 from laser_lib.laser import PRIOR_BOX, Laser
-from laser_lib.online import OnlineConfig, OnlineLaserSAC
+from laser_lib.online import NORMALISER_LOG, OnlineConfig, OnlineLaserSAC
 from test_policy_stats import check_where_it_acts
 
 torch.set_num_threads(1)
@@ -91,7 +91,8 @@ def test_laser_phase_trains_all_three_networks_and_is_logged():
     assert all(not same(before[n], params_of(getattr(model.laser, n))) for n in before)
     log = model.pop_laser_log()
     terms = ("laser_rec", "laser_dyn", "laser_kl", "laser_edge_frac", "laser_box_halfwidth")
-    assert set(log) == {*terms, "laser_kl_dims", "laser_refit_shift"} and set(log) <= set(agents.CURVE_COLUMNS)
+    assert set(log) == {*terms, "laser_kl_dims", "laser_refit_shift", *NORMALISER_LOG}
+    assert set(log) <= set(agents.CURVE_COLUMNS)
     assert all(np.isfinite(log[k]) for k in terms)
     kl_dims = [float(v) for v in log["laser_kl_dims"].split(";")]
     assert len(kl_dims) == K and np.isclose(sum(kl_dims), log["laser_kl"], rtol=1e-3)
@@ -274,9 +275,59 @@ def test_space_is_refitted_on_schedule(fit_box, box_data, monkeypatch):
         assert np.isnan(log["laser_refit_shift"])
 
 
+def test_normaliser_log_reads_the_normalisers_and_eq1_weight():
+    """The curve's normaliser columns are the fitted std's extremes and b_rec / min(action std)^2,
+    the weight Eq. 1 (Laser.loss_terms) gives the narrowest action entry; NaN before any fit."""
+    model = toy_model(laser_starts=0)
+    assert all(np.isnan(v) for v in model.normaliser_log().values())
+    rows = model._replay_rows()
+    rows["action"][:, 2] = 0.5 + 0.02 * rows["action"][:, 2]  # entry 2: std ~0.012 instead of ~0.58
+    model.laser.fit_normalisers(rows)
+    log = model.normaliser_log()
+    a_std, s_std = rows["action"].std(0), rows["robot_state"].std(0)
+    np.testing.assert_allclose([log["laser_action_std_min"], log["laser_action_std_max"]],
+                               [a_std[2], a_std.max()], rtol=1e-5)
+    np.testing.assert_allclose([log["laser_state_std_min"], log["laser_state_std_max"]],
+                               [s_std.min(), s_std.max()], rtol=1e-5)
+    np.testing.assert_allclose(log["laser_rec_weight_max"], 1 / a_std[2] ** 2, rtol=1e-4)
+
+
+@pytest.mark.parametrize("refit_rows", ["buffer", "newest"])
+def test_a_refit_after_the_policy_saturates_an_action_entry(refit_rows):
+    """The first study's Wipe divergence (issue 38): the policy holds an action entry at the box's
+    edge, so the newest rows hold it near-constant. Refitted on them ("newest"), the normaliser's
+    std of that entry collapses and Eq. 1 weighs it by 1/std^2 on batches drawn from the whole
+    buffer, where the entry still spreads: predicting the buffer's mean action then scores far
+    above d_a. Refitted on the whole buffer (the default), the weight is that of the rows LASER
+    trains on, and the mean action scores d_a exactly."""
+    model = toy_model(laser_starts=0, laser_every=1, refit_every=100, refit_rows=refit_rows, box_window=64)
+    model.train(gradient_steps=1, batch_size=16)  # first fit: the 64 uniform warm-up rows
+    weight_before = model.normaliser_log()["laser_rec_weight_max"]
+    rng = np.random.default_rng(1)
+    for _ in range(64):  # the policy's rows: entry 2 saturated at the box's edge
+        obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
+        action = rng.uniform(-1, 1, (1, ACT_DIM)).astype(np.float32)
+        action[0, 2] = -1.0 + 1e-3 * rng.uniform()
+        model.replay_buffer.add(obs, obs + 0.1, action, rng.normal(size=1), np.zeros(1), [{}])
+    model.num_timesteps = 100
+    model.train(gradient_steps=1, batch_size=16)
+    assert model._n_refits == 1
+    a = model._replay_rows()["action"].astype(np.float64)  # the 128 rows LASER's batches come from
+    std = model.laser.action_std.double().numpy()
+    mean_score = (((a - a.mean(0)) / std) ** 2).mean(0).sum()  # Eq. 1 of the buffer's mean action
+    weight = model.normaliser_log()["laser_rec_weight_max"]
+    if refit_rows == "buffer":
+        np.testing.assert_allclose(std, a.std(0), rtol=1e-5)
+        np.testing.assert_allclose(mean_score, ACT_DIM, rtol=1e-4)
+        assert weight < 2 * weight_before  # entry 2: half its rows at -1, half uniform: spread stays
+    else:  # the first study's rule: entry 2's std is the floor, its weight ~10^6
+        assert std[2] < 1e-3 * 1.01 and weight > 1e4 * weight_before
+        assert mean_score > 1e4 * ACT_DIM
+
+
 def test_online_config_refuses_bad_schedules():
     for bad in ({"refit_every": -1}, {"laser_warmup_steps": -5}, {"latent_half_width": 0.0},
-                {"decoder_output": "clip"}, {"box_data": "expert"}):
+                {"decoder_output": "clip"}, {"box_data": "expert"}, {"refit_rows": "window"}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             OnlineConfig(**bad)
 
@@ -312,6 +363,9 @@ def test_online_run_resume_and_transfer(tmp_path, monkeypatch, base, transfer):
     rec = curve["laser_rec"].to_numpy()
     assert np.isnan(rec[0]) and np.isfinite(rec[1:]).all()  # no LASER update before step 0
     check_where_it_acts(curve)
+    norms = curve[list(NORMALISER_LOG)].to_numpy()  # the normalisers from the first LASER phase on
+    assert np.isnan(norms[0]).all() and np.isfinite(norms[1:]).all() and (norms[1:] > 0).all()
+    np.testing.assert_allclose(curve["laser_rec_weight_max"][1:], 1 / curve["laser_action_std_min"][1:] ** 2)
     print(f"{base}: laser_rec per evaluation {np.round(rec, 3).tolist()}")
     laser = Laser.load(tmp_path / "online" / "laser_final.pt", expected_task=base)
     # Eq. 1 in standardised units: predicting the mean action scores d_a (an untrained tanh decoder
@@ -347,3 +401,20 @@ def test_kl_per_dim_reads_the_curve_column():
     assert list(out.columns) == ["env_steps", "kl_0", "kl_1"]
     np.testing.assert_array_equal(out.to_numpy(), [[2000, 1.5, 0.25], [4000, 2.0, 0.5]])
     assert kl_per_dim(pd.DataFrame({"env_steps": [0]})).columns.tolist() == ["env_steps"]  # no LASER
+
+
+def test_plot_laser_space_draws_the_normalisers_when_the_curve_has_them():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from laser_lib.online_plots import plot_laser_space
+
+    curve = pd.DataFrame({"env_steps": [0, 2000, 4000], "laser_kl_dims": [np.nan, "1.5;0.25", "2;0.5"],
+                          "laser_edge_frac": [np.nan, 0.5, 0.9], "laser_box_halfwidth": [3.0, 2.0, 2.5],
+                          "laser_refit_shift": [np.nan, np.nan, 0.1]})
+    old = plot_laser_space(curve)  # a curve written before the normaliser columns existed
+    new = plot_laser_space(curve.assign(laser_action_std_min=[np.nan, 0.5, 0.02],
+                                        laser_state_std_min=[np.nan, 1e-3, 5e-3]))
+    assert len(old.axes) == len(new.axes) == 4 and not old.axes[3].lines
+    np.testing.assert_array_equal(new.axes[3].lines[0].get_ydata()[1:], [0.5, 0.02])
+    assert len(new.axes[3].lines) == 2
