@@ -62,8 +62,10 @@ def test_sac_in_osc_space(tmp_path, task):
 @pytest.mark.parametrize("base,transfer", [("door", "door_damped"), ("wipe", "wipe_circles")])
 def test_expert_data_laser_and_transfer(tmp_path, experts, base, transfer):
     data = collect(experts[base], base, episodes=3, n_envs=2, progress=False, **SHORT)
-    assert len(data) == 3 * SHORT["horizon"]
-    assert sorted(set(data.episode.tolist())) == [0, 1, 2]
+    # whole episodes: each at most the horizon (the calibrated Door's flailing expert may end one early)
+    lengths = np.bincount(np.asarray(data.episode))
+    assert lengths.tolist() and len(lengths) == 3 and (lengths >= 1).all() and (lengths <= SHORT["horizon"]).all()
+    assert len(data) == lengths.sum()
     assert data.metadata["task"] == base and np.isfinite(data.metadata["expert_return_mean"])
     data_path = tmp_path / "expert.npz"
     data.save(data_path)
