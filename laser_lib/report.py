@@ -582,6 +582,8 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
     from laser_lib.analysis import EXPERT_FRACTION, PAPER_THRESHOLDS, iqm_ci
 
     results = Path(results)
+    claimed = {claim.task for claim in CLAIMS}  # the thresholds of the tasks the claims are on
+    thresholds = {task: value for task, value in PAPER_THRESHOLDS.items() if task in claimed}
     zero_returns = zero_action_returns(results)
     commits, wall, n_runs = _provenance(results)
     trained_steps, trained_s = _training_compute(results)
@@ -594,8 +596,8 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
              f"- compute: {trained_steps / 1e6:.2f}M env steps of training in {trained_s / 3600:.2f} h (summed over runs, "
              f"across resumes); run wall time of each run's last sitting, collection included: {wall / 3600:.2f} h",
              "- tasks: the paper's own Door and Wipe (`laser_lib.paper_tasks`), rewards on the paper's scale;",
-             "  absolute thresholds (the paper's): " + ", ".join(f"{t} {v:g}" for t, v in PAPER_THRESHOLDS.items()),
-             *yardstick_lines(results, PAPER_THRESHOLDS, {t: EXPERT_FRACTION * r for t, r in expert_returns.items()}),
+             "  absolute thresholds (the paper's): " + ", ".join(f"{t} {v:g}" for t, v in thresholds.items()),
+             *yardstick_lines(results, thresholds, {t: EXPERT_FRACTION * r for t, r in expert_returns.items()}),
              f"- relative threshold: {EXPERT_FRACTION:g} x the expert's final return per base task: "
              + ", ".join(f"{t} {EXPERT_FRACTION * r:.3g}" for t, r in sorted(expert_returns.items())),
              "- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state).",

@@ -748,4 +748,9 @@ def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_
     for run in runs:
         if recorded[run.run_id] is not None:  # the committed study runs: same config, same identity
             assert run.config == recorded[run.run_id]["config"], run.run_id
-            assert rr.identity(run.request()) == recorded[run.run_id]["identity"], run.run_id
+            # and the same identity once the task's revision is the one they ran on (issue 36 revised
+            # door and wipe after them: the calibrated tasks; the first study's are now *_literal)
+            request = {**run.request(), "task_revision": recorded[run.run_id].get("task_revision")}
+            if request["task_revision"] is None:
+                del request["task_revision"]
+            assert rr.identity(request) == recorded[run.run_id]["identity"], run.run_id
