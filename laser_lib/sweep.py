@@ -42,7 +42,12 @@ non-zero when any run failed. Long runs resume from their own checkpoints (``res
 Sweeps may run side by side with overlapping runs (the study's campaign runs several): a run is
 executed only by the process that holds its folder's ``run.lock`` (``flock``, released when that
 process ends, however it ends); another sweep that reaches it meanwhile leaves it alone and says
-so (exit status non-zero: not every run it was asked for is done).
+so; a run held elsewhere is not a failure (the exit status is 0 when no run failed).
+
+SIGINT (Ctrl-C) and SIGTERM stop a sweep (``python -m laser_lib.sweep``) within seconds: the
+notebook executing is stopped and its kernel shut down (with the env workers it started), the run
+is recorded as interrupted (``status.json``; the next sweep resumes it from its newest checkpoint),
+no further run starts, and the exit status is 128 + the signal's number (130, 143).
 """
 
 from __future__ import annotations
@@ -55,11 +60,12 @@ import itertools
 import json
 import os
 import platform
+import signal
 import subprocess
 import sys
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -73,6 +79,8 @@ REPO = Path(__file__).resolve().parents[1]
 RESERVED = {"seeds", "overrides"}
 LOCK = "run.lock"  # in each run folder: held by the process executing the run (``hold``)
 RUNNING = "running.json"  # in each run folder while it executes: pid, host, start time
+KERNEL_TAG = "LASER_SWEEP_RUN"  # set in the environment a run's kernel inherits (and its env workers)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 PACKAGES = ("laser_lib", "torch", "robosuite", "mujoco", "stable_baselines3", "gymnasium", "numpy",
             "pandas", "papermill", "rliable")
 
@@ -336,6 +344,79 @@ def hold(run_dir: Path):
     return lock
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM reached the sweep while a notebook executed (raised in the main thread, a
+    KeyboardInterrupt so that asyncio and papermill pass it up and shut the kernel down)."""
+
+
+@dataclass
+class StopRequest:
+    """What the sweep's signal handler saw: set by ``on_stop_signal``, read between runs."""
+
+    signame: str | None = None  # "SIGINT" / "SIGTERM" once one arrived; None: go on
+    armed: bool = False  # a notebook is executing: the first signal raises Interrupted at once
+
+
+STOP = StopRequest()
+
+
+def on_stop_signal(signum: int, _frame) -> None:
+    """The handler of SIGINT and SIGTERM while ``main`` runs: the first signal is recorded (no run
+    starts after it) and, while a notebook executes, stops it; later ones change nothing (the
+    records of the interrupted run are being written: one Ctrl-C is enough)."""
+    first = STOP.signame is None
+    STOP.signame = STOP.signame or signal.Signals(signum).name
+    if first and STOP.armed:
+        raise Interrupted(STOP.signame)
+    print(f"{signal.Signals(signum).name}: stopping after the records of the current run are written",
+          file=sys.stderr)
+
+
+def stop_tagged_processes(tag: str, grace_s: float = 5.0) -> list[int]:
+    """SIGTERM, then after ``grace_s`` SIGKILL, to every process whose environment holds
+    ``KERNEL_TAG=tag``: a run's kernel and the env workers it started (they inherit its environment,
+    and keep it when papermill's shutdown of the kernel left them orphaned). Returns their pids."""
+    def tagged() -> list[int]:
+        needle = f"{KERNEL_TAG}={tag}".encode()
+        pids = []
+        for proc in Path("/proc").glob("[0-9]*"):
+            try:
+                if int(proc.name) != os.getpid() and needle in (proc / "environ").read_bytes().split(b"\0"):
+                    pids.append(int(proc.name))
+            except (OSError, ValueError):
+                continue  # gone meanwhile, or not ours to read
+        return pids
+
+    found = tagged()
+    for sig, wait_s in ((signal.SIGTERM, grace_s), (signal.SIGKILL, 0.0)):
+        for pid in tagged():
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline and any(_pid_alive(pid) for pid in tagged()):
+            time.sleep(0.1)
+    return found
+
+
+def _execute_notebook(run: Run) -> None:
+    """papermill on the run's notebook, stoppable by SIGINT / SIGTERM (``Interrupted``) while ``main``
+    handles them; the kernel's environment carries ``KERNEL_TAG`` so that what it started can be found."""
+    import papermill as pm
+
+    os.environ[KERNEL_TAG] = f"{os.getpid()}:{run.run_dir}"
+    STOP.armed = True
+    try:
+        if STOP.signame is not None:  # arrived between the check before this run and now
+            raise Interrupted(STOP.signame)
+        pm.execute_notebook(str(run.notebook), str(run.run_dir / run.notebook.name), parameters=run.params,
+                            cwd=str(REPO), progress_bar=False, kernel_name="python3")
+    finally:
+        STOP.armed = False
+        os.environ.pop(KERNEL_TAG, None)
+
+
 def execute_run(run: Run) -> dict[str, Any]:
     """Execute one run's notebook; never raises: the status says done or failed (with traceback),
     or held when another process is executing the run (its folder is left as it is)."""
@@ -350,8 +431,6 @@ def execute_run(run: Run) -> dict[str, Any]:
 
 def _execute_held(run: Run) -> dict[str, Any]:
     """execute_run's work, once the run's lock is held."""
-    import papermill as pm
-
     earlier = earlier_sittings(run.run_dir)  # read before this execution replaces them
     (run.run_dir / rr.STATUS).unlink(missing_ok=True)
     _write_json_atomic(run.run_dir / "params.json", run.params)
@@ -363,12 +442,15 @@ def _execute_held(run: Run) -> dict[str, Any]:
     read = artefacts_read(run)
     t0 = time.perf_counter()
     try:
-        pm.execute_notebook(str(run.notebook), str(run.run_dir / run.notebook.name), parameters=run.params,
-                            cwd=str(REPO), progress_bar=False, kernel_name="python3")
+        _execute_notebook(run)
         recorded, missing = rr.checksums(run.run_dir, run.artefacts)
         status = {"status": "done", "identity": run.identity, "artefacts": recorded}
         if missing:
             status = {"status": "failed", "error": f"MissingArtefact: the notebook finished without writing {missing}"}
+    except Interrupted as err:  # papermill has shut the kernel down; what it started is stopped here
+        stop_tagged_processes(f"{os.getpid()}:{run.run_dir}")
+        status = {"status": "interrupted", "error": f"Interrupted: {err} stopped the sweep during this run; the next "
+                  "sweep resumes it from its newest checkpoint"}
     except Exception as err:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
         status = {"status": "failed", "error": error_line(err), "traceback": traceback.format_exc()[-8000:]}
     wall = time.perf_counter() - t0
@@ -685,6 +767,8 @@ def plan(sweep: Sweep, replace: bool = False, say=print) -> tuple[list[Run], lis
         run.warnings = checkpoint_warnings(run)
         for line in run.warnings:
             say(f"WARNING {line}")
+        if held_elsewhere(run.run_dir):  # its record is another process's work in progress, not an interruption
+            why = f"held by another process (pid {running_info(run.run_dir).get('pid', '?')}), which is executing it"
         say(f"[{sweep.experiment}] {run.run_id}: {why}")
         todo.append(run)
     return todo, settled
@@ -721,17 +805,38 @@ def run_sweep(sweep: Sweep, jobs: int = 1, progress: bool = True, executor: str 
         results += _run_ray(todo, address, max(jobs, 1), bar, on_done=lambda status: _report(sweep, status, say))
     elif jobs <= 1:
         for run in todo:
+            if STOP.signame is not None:  # SIGINT / SIGTERM: no further run starts
+                break
             bar.set_postfix_str(run.run_id)
             results.append(execute_run(run))
             _report(sweep, results[-1], say)
             bar.update(1)
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for fut in as_completed([pool.submit(execute_run, r) for r in todo]):
-                results.append(fut.result())
-                _report(sweep, results[-1], say)
-                bar.update(1)
+        results += _run_pool(todo, jobs, on_done=lambda status: (_report(sweep, status, say), bar.update(1)))
     bar.close()
+    return results
+
+
+def _run_pool(todo: list[Run], jobs: int, on_done) -> list[dict[str, Any]]:
+    """``todo`` in a pool of ``jobs`` processes (forked: they inherit the signal handler). A stop
+    signal to the sweep is passed on to the workers (each records its run as interrupted) and the
+    runs not started are cancelled."""
+    results = []
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        pending = {pool.submit(execute_run, r) for r in todo}
+        forwarded = False
+        while pending:
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            for fut in done:
+                if not fut.cancelled():
+                    results.append(fut.result())
+                    on_done(results[-1])
+            if STOP.signame is not None and not forwarded:
+                forwarded = True
+                for fut in pending:
+                    fut.cancel()
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    os.kill(proc.pid, signal.SIGTERM)
     return results
 
 
@@ -838,6 +943,18 @@ def main(argv: list[str] | None = None) -> int:
                         help="then only the first run not done, not held by another process, with at most N env "
                              "steps still to train (from its newest checkpoint); may leave none")
     args = parser.parse_args(argv)
+    STOP.signame, STOP.armed = None, False
+    previous = {sig: signal.signal(sig, on_stop_signal) for sig in STOP_SIGNALS}
+    try:
+        return _sweep_command(args)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _sweep_command(args: argparse.Namespace) -> int:
+    """``main``'s sweep, its signal handler installed: every file checked, then each sweep in order;
+    the exit status (0: every run done or held elsewhere; 1: a run failed; 128 + signal: stopped)."""
     sweeps = [only(load_sweep(p, args.profile, args.results), args.only) for p in args.params]  # all validated first
     if args.max_steps_left is not None:
         sweeps = [fitting(s, args.max_steps_left) for s in sweeps]
@@ -845,17 +962,25 @@ def main(argv: list[str] | None = None) -> int:
     check_requests(sweeps, args.replace)
     check_dependencies(sweeps)
     check_expert_choice(sweeps)
-    failures = []
+    statuses = []
     for sweep in sweeps:
-        statuses = run_sweep(sweep, jobs=args.jobs, executor=args.executor, address=args.address,
-                             replace=args.replace)
-        failures += [s for s in statuses if s.get("status") != "done"]
-    held = [f for f in failures if f.get("status") == "held"]
-    for f in failures:
-        print(f"{'HELD' if f in held else 'FAILED'} {f['run_id']}: {f.get('error', '')[:300]}", file=sys.stderr)
-    print(f"{sum(len(s.runs) for s in sweeps) - len(failures)} runs done, {len(failures) - len(held)} failed"
-          + (f", {len(held)} held by another process" if held else ""))
-    return 1 if failures else 0
+        if STOP.signame is not None:
+            break
+        statuses += run_sweep(sweep, jobs=args.jobs, executor=args.executor, address=args.address,
+                              replace=args.replace)
+    by_state = {state: [s for s in statuses if s.get("status") == state] for state in ("done", "held", "interrupted")}
+    failed = [s for s in statuses if s.get("status") not in by_state]
+    for state, rows in (("HELD", by_state["held"]), ("INTERRUPTED", by_state["interrupted"]), ("FAILED", failed)):
+        for row in rows:
+            print(f"{state} {row['run_id']}: {row.get('error', '')[:300]}", file=sys.stderr)
+    held = f", {len(by_state['held'])} held by another process (it is executing them; not a failure)"
+    print(f"{len(by_state['done'])} runs done, {len(failed)} failed" + (held if by_state["held"] else ""))
+    if STOP.signame is not None:
+        left = sum(len(s.runs) for s in sweeps) - len(statuses)
+        print(f"stopped by {STOP.signame}: {len(by_state['interrupted'])} run(s) recorded as interrupted (the same "
+              f"command resumes them from their newest checkpoint), {left} not started", file=sys.stderr)
+        return 128 + int(getattr(signal, STOP.signame))
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -493,10 +493,13 @@ def test_a_run_another_process_is_executing_is_left_alone_until_that_process_end
     try:
         assert holder.stdout.readline() == "held\n"
         before = snapshot(results)
-        assert main(experts, results=results) == 1
+        assert main(experts, results=results) == 0  # held elsewhere is not a failure: `sweep && analysis` goes on
         assert fake_papermill == [] and snapshot(results) == before
-        err = capsys.readouterr().err
-        assert f"HELD door-s0: HeldRun: another process (pid {holder.pid}) is executing it" in err
+        captured = capsys.readouterr()
+        assert f"HELD door-s0: HeldRun: another process (pid {holder.pid}) is executing it" in captured.err
+        assert f"door-s0: held by another process (pid {holder.pid}), which is executing it" in captured.err
+        assert "started, not finished" not in captured.err  # it is the holder's run in progress
+        assert "0 runs done, 0 failed, 1 held by another process" in captured.out
     finally:
         holder.kill()
         holder.wait()
@@ -729,3 +732,78 @@ def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_
     assert "pruned results/offline/done-committed/checkpoints" in out
     assert [name for name in runs if (tmp_path / "results/offline" / name / "checkpoints").is_dir()] == \
         ["done-uncommitted", "training"]
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_a_stop_signal_records_the_run_as_interrupted_starts_no_other_and_exits_non_zero(tmp_path, monkeypatch,
+                                                                                        capsys, signame):
+    """The signal arrives while a notebook executes (here papermill's stand-in signals its own
+    process, as Ctrl-C does): that run is recorded as interrupted, no further run starts, the exit
+    status is 128 + the signal; the same command then resumes it. The handler is the caller's again after."""
+    import signal
+    import time
+
+    import papermill
+
+    calls = []
+
+    def execute_notebook(input_path, output_path, parameters, **_):
+        calls.append(Path(parameters["run_dir"]).name)
+        if len(calls) == 1:
+            os.kill(os.getpid(), getattr(signal, signame))
+            time.sleep(30)  # the handler raises here; never reached to the end
+        cfg = experiments.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
+        for name in cfg.artefacts():
+            (sweep._abs(cfg.run_dir) / name).write_text(name)
+
+    monkeypatch.setattr(papermill, "execute_notebook", execute_notebook)
+    experts, results = write_params(tmp_path, "experts", seeds=[0, 1]), tmp_path / "results"
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert main(experts, results=results) == 128 + getattr(signal, signame)
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    assert calls == ["door-s0"] and not (results / "experts/door-s1").exists()
+    status = sweep.run_status(results / "experts/door-s0")
+    assert status["status"] == "interrupted" and signame in status["error"]
+    assert not (results / "experts/door-s0" / sweep.RUNNING).exists()
+    assert sweep.describe_runs(results)["state"].tolist() == ["interrupted"]
+    err = capsys.readouterr().err
+    assert f"stopped by {signame}: 1 run(s) recorded as interrupted" in err and "1 not started" in err
+    assert main(experts, results=results) == 0 and calls == ["door-s0", "door-s0", "door-s1"]
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_smoke_sweep_and_its_kernel_within_seconds(tmp_path):
+    """A real smoke sweep (two expert runs, papermill and a kernel): SIGINT once, while the first run
+    trains, stops it: exit 130, the run recorded as interrupted, no process of its kernel left, the
+    second run never started."""
+    import signal
+    import time
+
+    experts = write_params(tmp_path, "experts", seeds=[0, 1], total_steps=100_000, eval_every=50,
+                           checkpoint_every=50)
+    results, tag = tmp_path / "results", f"test-{os.getpid()}-{time.time()}"
+    proc = subprocess.Popen([sys.executable, "-m", "laser_lib.sweep", str(experts), "--profile", "smoke",
+                             "--results", str(results)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env={**os.environ, "LASER_TEST_TAG": tag})
+    run_dir = results / "experts/door-s0"
+    try:
+        deadline = time.monotonic() + 300
+        while not (run_dir / "checkpoints").is_dir():  # training has begun in the kernel
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()[-3000:]
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=120)  # a hang guard, not a timing assertion
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, out[-3000:]
+    assert sweep.run_status(run_dir)["status"] == "interrupted"
+    assert not (results / "experts/door-s1").exists()
+    left = [p.name for p in Path("/proc").glob("[0-9]*") if _environ_has(p, f"LASER_TEST_TAG={tag}")]
+    assert left == [], f"processes of the stopped sweep still running: {left}"
+
+
+def _environ_has(proc: Path, entry: str) -> bool:
+    try:
+        return entry.encode() in (proc / "environ").read_bytes().split(b"\0")
+    except OSError:
+        return False
