@@ -86,7 +86,11 @@ class SACConfig:
     def __post_init__(self) -> None:
         self.net_arch = tuple(int(h) for h in self.net_arch)
         if self.learning_rate <= 0 or self.batch_size < 1 or self.gradient_steps < 1:
-            raise ValueError("learning_rate, batch_size and gradient_steps must be positive")
+            raise ValueError("learning_rate, batch_size and gradient_steps must be positive, got "
+                             f"{self.learning_rate}, {self.batch_size}, {self.gradient_steps}")
+        if self.buffer_size < 1 or self.learning_starts < 0 or not all(h >= 1 for h in self.net_arch):
+            raise ValueError(f"buffer_size must be >= 1, learning_starts >= 0 and the hidden widths >= 1, got "
+                             f"{self.buffer_size}, {self.learning_starts}, {self.net_arch}")
 
 
 @dataclass
@@ -370,6 +374,10 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
     fresh (an existing curve in the folder is replaced).
     """
     run_dir = Path(cfg.run_dir)
+    if cfg.action_space == "laser":  # a corrupt LASER is refused before anything of the run is written
+        from laser_lib.laser import Laser
+
+        Laser.load(cfg.laser_path)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "run.json").write_text(json.dumps(asdict(cfg), indent=1, default=str))
     seed_everything(cfg.seed)

@@ -24,22 +24,49 @@ BOOTSTRAP_REPS = 2000  # stratified-bootstrap resamples for the CIs
 BOOTSTRAP_SEED = 0  # fixed random state: the same curves give the same table
 
 
+# Columns every curve row needs (agents.CURVE_COLUMNS has more): the analysis groups and orders by them.
+CURVE_KEYS = ("run_id", "task", "variant", "seed", "env_steps", "return_mean")
+
+
 def finished_run(run_dir: Path) -> bool:
-    """Whether a run folder's curve is a finished run's: a sweep run (it has request.json) counts
-    once its status.json says done; a folder the sweep did not make (a curve.csv alone) counts."""
+    """Whether a run folder's curve is a finished run's (``runrecord.finished``, as the sweep judges
+    it): its status says done and every artefact it recorded has its recorded checksum; a folder the
+    sweep did not make (a curve.csv alone) counts. A damaged record (e.g. a curve cut short after the
+    run finished) does not: the report lists it (``report.runs_not_done``)."""
     from laser_lib import runrecord as rr
 
-    if not (run_dir / rr.REQUEST).is_file():
-        return True
-    return (rr.read_json(run_dir / rr.STATUS) or {}).get("status") == "done"
+    return rr.finished(run_dir)[0]
+
+
+def read_curve(path: str | Path, keys: tuple[str, ...] = CURVE_KEYS) -> pd.DataFrame:
+    """One run's curve.csv; raises ValueError naming the file when it is not a whole curve (not CSV,
+    a key column missing, or a row without a key value or with a fractional env step: a line cut
+    short). A curve's checksum, where its run recorded one, is checked by ``finished_run``; this
+    check also covers curves without one (an expert run records its policy and data, not its curve).
+    ``keys``: the columns the caller reads, which every row must have."""
+    path = Path(path)
+    try:
+        curve = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: malformed curve ({' '.join(str(err).split())})") from None
+    missing = [c for c in keys if c not in curve]
+    if missing:
+        raise ValueError(f"{path}: malformed curve: no column(s) {missing}")
+    steps = pd.to_numeric(curve["env_steps"], errors="coerce")
+    bad = curve[list(keys)].isna().any(axis=1) | (steps % 1 != 0)
+    if bad.any():
+        lines = [int(i) + 2 for i in np.flatnonzero(bad.to_numpy())]  # header is line 1
+        raise ValueError(f"{path}: malformed curve: line(s) {lines[:5]} lack a value of {list(keys)} or "
+                         "have a fractional env_steps (a line cut short?)")
+    return curve
 
 
 def load_curves(results: str | Path, experiment: str) -> pd.DataFrame:
     """All finished runs' ``<results>/<experiment>/*/curve.csv`` in one DataFrame (empty frame if
-    none). Runs still training, interrupted or failed are left out (``sweep status`` shows them),
-    so tables and figures never mix partial curves with finished ones."""
+    none). Runs still training, interrupted, failed or damaged are left out (``sweep status`` shows
+    them), so tables and figures never mix partial curves with finished ones."""
     paths = sorted(p for p in Path(results, experiment).glob("*/curve.csv") if finished_run(p.parent))
-    frames = [pd.read_csv(p) for p in paths]
+    frames = [read_curve(p) for p in paths]
     if not frames:
         return pd.DataFrame()
     curves = pd.concat(frames, ignore_index=True)
@@ -389,7 +416,7 @@ def expert_final_returns(results: Path) -> dict[str, float]:
             reused = Path(json.loads(source.read_text())["reused"])  # relative to the repository root
             curve_path = (reused if reused.is_absolute() else REPO / reused).parent / "curve.csv"
         if curve_path.is_file():
-            curve = pd.read_csv(curve_path)
+            curve = read_curve(curve_path, keys=("env_steps", "return_mean"))
             if len(curve):
                 out[parse_run_name(run_dir.name)[0]] = float(curve["return_mean"].iloc[-1])
     return out
@@ -480,7 +507,7 @@ def latent_usage(results: str | Path) -> pd.DataFrame:
         activity, curve = run_dir / "latent_activity.csv", run_dir / "curve.csv"
         if not (activity.is_file() and curve.is_file() and finished_run(run_dir)):
             continue
-        act, cur = pd.read_csv(activity), pd.read_csv(curve)
+        act, cur = pd.read_csv(activity), read_curve(curve)
         if cur.empty:
             continue
         rows.append({"task": cur["task"].iloc[0], "beta_kl": float(act["beta_kl"].iloc[0]),
@@ -546,6 +573,8 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
 
     matplotlib.use("Agg")
     results = Path(results)
+    if not results.is_dir():  # a mistyped root would otherwise get an empty report of its own
+        raise FileNotFoundError(f"results folder not found: {results}")
     figures = results / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     experts = expert_final_returns(results)
@@ -603,4 +632,10 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    try:
+        main()
+    except (FileNotFoundError, ValueError) as err:  # a missing folder, a malformed curve: the message says it
+        print(f"error: {type(err).__name__}: {err}", file=sys.stderr)
+        sys.exit(2)

@@ -152,6 +152,11 @@ class RunConfig(NotebookConfig):
         check_task(self.task)
         if self.vec_env not in ("workers", "subproc", "dummy"):
             raise ValueError(f"unknown vec_env {self.vec_env!r}; valid: workers, subproc, dummy")
+        if self.horizon < 0:
+            raise ValueError(f"horizon must be >= 0 (0 keeps the task's default), got {self.horizon}")
+        # The ranges the training checks (TrainConfig, SACConfig: step counts, envs, batch, rates),
+        # checked here too, so that a sweep refuses a bad value before any run starts, not in its kernel.
+        self.train_config()
 
     def artefacts(self) -> list[str]:
         # The analysis reads the curve. The final policy (model_final.zip, git-ignored like the
@@ -209,6 +214,14 @@ class OfflineConfig(RunConfig):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, osc, {list(VARIANTS)}")
         if self.uses_laser:
             base_task(self.task)  # a LASER run needs a base task's expert data (raises when there is none)
+            self.laser_config()  # its ranges (latent size, epochs, widths, batch, rate), before any run starts
+
+    def laser_config(self) -> LaserConfig:
+        """The config of the LASER this run fits (a LASER variant only)."""
+        beta_kl = self.laser_beta_kl if VARIANTS[self.variant].variational else None  # None: the AE's 0
+        return LaserConfig(variant=self.variant, latent_dim=self.latent_dim, epochs=self.laser_epochs,
+                           hidden_sizes=(self.laser_hidden, self.laser_hidden), batch_size=self.laser_batch_size,
+                           learning_rate=self.laser_learning_rate, beta_kl=beta_kl, seed=self.seed, progress=False)
 
     @property
     def uses_laser(self) -> bool:
@@ -253,6 +266,16 @@ class OnlineConfig(RunConfig):
         super().__post_init__()
         if self.variant not in ("original", "online", "online_nograd"):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, online, online_nograd")
+        if self.variant != "original":
+            from laser_lib.online import OnlineConfig as OnlineLaserConfig
+
+            OnlineLaserConfig(**self.online_settings())  # its ranges, before any run starts
+
+    def online_settings(self) -> dict[str, Any]:
+        """The online LASER's settings (``online.OnlineConfig`` fields) this run trains with."""
+        return {"latent_dim": self.latent_dim, "laser_starts": self.laser_starts, "laser_every": self.laser_every,
+                "laser_steps": self.laser_steps, "decoder_grad": self.variant == "online",
+                "laser_warmup_steps": self.laser_warmup_steps, "refit_every": self.laser_refit_every}
 
     def artefacts(self) -> list[str]:
         return super().artefacts() + (["laser_final.pt"] if self.variant != "original" else [])
@@ -333,15 +356,15 @@ def fit_offline_laser(cfg: OfflineConfig) -> tuple[Laser, pd.DataFrame | None]:
         return Laser.load(cfg.laser_path), None
     data_path = expert_files(cfg.expert_dir)[1]
     if not data_path.is_file():  # expert.npz is git-ignored: a fresh clone makes it first
-        raise FileNotFoundError(f"expert data {data_path} not found; make it with "
-                                "`python -m laser_lib.sweep params/experts.yaml --profile quick` (minutes: it "
-                                "rolls out the committed experts) or point experts_root at expert runs")
+        from laser_lib.sweep import rebuild_command
+
+        command = rebuild_command(cfg.expert_dir, "params/experts.yaml")
+        raise FileNotFoundError(f"expert data {data_path} not found; make it with `{command}` (minutes: a finished "
+                                "expert only rolls its policy out again) or point experts_root at expert runs")
     data = TransitionDataset.load(data_path)
     beta_kl = cfg.laser_beta_kl if VARIANTS[cfg.variant].variational else None  # None: the AE's 0
-    laser = Laser(LaserConfig(variant=cfg.variant, latent_dim=cfg.latent_dim, epochs=cfg.laser_epochs,
-                              hidden_sizes=(cfg.laser_hidden, cfg.laser_hidden), batch_size=cfg.laser_batch_size,
-                              learning_rate=cfg.laser_learning_rate, beta_kl=beta_kl, seed=cfg.seed, progress=False),
-                  action_dim=data.action_dim, robot_state_dim=data.robot_state_dim, task=data.metadata["task"])
+    laser = Laser(cfg.laser_config(), action_dim=data.action_dim, robot_state_dim=data.robot_state_dim,
+                  task=data.metadata["task"])
     fitted = _fitted_laser(cfg, laser)
     if fitted is not None:
         return fitted
@@ -369,10 +392,7 @@ def run_online(cfg: OnlineConfig) -> dict[str, Any]:
     Path(cfg.run_dir).mkdir(parents=True, exist_ok=True)
     if cfg.variant == "original":
         return {"curve": train(cfg.train_config(action_space="original", variant="original"), resume=True)}
-    online = {"latent_dim": cfg.latent_dim, "laser_starts": cfg.laser_starts, "laser_every": cfg.laser_every,
-              "laser_steps": cfg.laser_steps, "decoder_grad": cfg.variant == "online",
-              "laser_warmup_steps": cfg.laser_warmup_steps, "refit_every": cfg.laser_refit_every}
-    tcfg = cfg.train_config(action_space="online", variant=cfg.variant, online=online)
+    tcfg = cfg.train_config(action_space="online", variant=cfg.variant, online=cfg.online_settings())
     return {"curve": train(tcfg, resume=True)}
 
 

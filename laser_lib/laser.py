@@ -551,7 +551,12 @@ class Laser(nn.Module):
         try:
             ckpt = torch.load(path, map_location="cpu", weights_only=True)
         except (RuntimeError, EOFError, pickle.UnpicklingError) as err:
-            raise ValueError(f"{path}: not a readable LASER checkpoint ({err})") from None
+            detail = " ".join(str(err).split())
+            if "WeightsUnpickler error:" in detail:  # torch's advice to load with weights_only=False is not
+                # for a file that Laser.save did not write: it would run whatever the file's pickle says
+                detail = detail.split("WeightsUnpickler error:", 1)[1].split("Check the documentation", 1)[0].strip()
+            raise ValueError(f"{path}: not a readable LASER checkpoint (corrupt, or not written by Laser.save: "
+                             f"{detail})") from None
         fmt = ckpt.get("format") if isinstance(ckpt, dict) else None
         if fmt != FORMAT and fmt not in LEGACY_FORMATS:
             raise ValueError(f"{path}: checkpoint format {fmt!r} is not {FORMAT!r}")

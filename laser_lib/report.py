@@ -282,13 +282,13 @@ def _training_compute(results: Path) -> tuple[int, float]:
     """(env steps, seconds) of training summed over every finished run's curve: its last row's env_steps and
     wall_s, which the training carries across resumes (time after a run's last checkpoint that a kill
     lost is not counted; evaluations are included, expert-data collection is not)."""
-    from laser_lib.analysis import finished_run
+    from laser_lib.analysis import finished_run, read_curve
 
     steps, seconds = 0, 0.0
     for path in _run_files(results, "curve.csv"):
         if not finished_run(path.parent):
             continue  # a run still training is counted once it finishes (the report is rebuilt then)
-        curve = pd.read_csv(path)
+        curve = read_curve(path, keys=("env_steps",))
         if len(curve):
             steps += int(curve["env_steps"].iloc[-1])
             seconds += float(curve["wall_s"].iloc[-1]) if "wall_s" in curve else 0.0
@@ -319,7 +319,7 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
     from laser_lib import runrecord as rr
     from laser_lib.sweep import load_sweep, unfinished
 
-    lines, failed = [], []
+    lines, failed, damaged = [], [], []
     legacy = 0
     for params_file in _run_files(results, "params.json"):
         run_dir = params_file.parent
@@ -328,12 +328,20 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
             failed.append((run_dir.parent.name, run_dir.name, str(status.get("error", "")).replace("|", "/")))
         elif status.get("status") == "done" and not (run_dir / rr.REQUEST).is_file():
             legacy += 1
+        elif why := rr.damaged(run_dir):
+            damaged.append((run_dir.parent.name, run_dir.name, why.replace("|", "/")))
     if legacy:
         lines += ["", f"{legacy} run(s) were recorded before run identities (`legacy` in `python -m laser_lib.sweep "
                   "status`): their curves are used as they are; the next sweep reruns them."]
     if failed:
         lines += ["", "## Runs that failed", "", "| experiment | run | error |", "|---|---|---|"]
         lines += [f"| {exp} | {run} | {error} |" for exp, run, error in failed]
+    if damaged:
+        lines += ["", "## Runs whose record is damaged", "",
+                  "They finished, but a file they recorded no longer has its recorded checksum: their curves are not "
+                  "used above, and the next sweep reruns them (`python -m laser_lib.sweep status` shows them as "
+                  "`damaged`).", "", "| experiment | run | what is wrong |", "|---|---|---|"]
+        lines += [f"| {exp} | {run} | {why} |" for exp, run, why in damaged]
     if profile is not None:
         missing, left, asked = [], 0, 0
         params_files = sorted((REPO / "params").glob("*.yaml"))

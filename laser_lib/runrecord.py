@@ -8,8 +8,13 @@ the request (canonical JSON). ``request.json`` is written when the run starts, `
 when it ends; a done status carries the identity and the checksum of each artefact that later
 runs read (the config's ``artefacts()``).
 
-A run is **done** when its status is done, its recorded identity is the one asked for now, and
-every artefact exists with its recorded checksum. A folder whose recorded request differs from
+A run is **finished** (``finished``: the one definition the sweep, the analysis, the report and
+the figures notebook use) when its status is done for the request its request.json records and
+every artefact its status recorded has its recorded checksum; an artefact git keeps out of the
+results (``NOT_IN_GIT``) may be absent, as in a fresh clone. A done status whose record no longer
+holds (an artefact changed, e.g. a curve cut short) is **damaged**: its curve is not used, and the
+next sweep reruns it. A finished run is **done** for a sweep when its recorded identity is the one
+asked for now and every artefact later runs read exists with its recorded checksum. A folder whose recorded request differs from
 the one asked for is a **conflict**: the sweep refuses it, saying what differs (or, with
 ``--replace``, moves it aside and reruns). Folders written before identities existed (a
 ``params.json`` and no ``request.json``: the committed quick results of 2026-12-12) are **legacy**:
@@ -26,6 +31,10 @@ from typing import Any
 
 REQUEST = "request.json"  # written when a run starts
 STATUS = "status.json"  # written last, when it ends
+# Artefacts git keeps out of results/ (.gitignore; tests/test_analysis.py checks this against it): a
+# fresh clone of a finished run lacks them, and the next sweep makes them again where a later run
+# reads them; their absence damages no record (every other recorded artefact must be there).
+NOT_IN_GIT = ("expert.npz", "model_final.zip")
 
 
 def run_name(*values: Any, seed: int) -> str:
@@ -74,6 +83,50 @@ def artefact_problem(run_dir: Path, recorded: dict[str, str], needed: list[str])
         if sha256(path) != recorded[name]:
             return f"{name} does not match its recorded checksum"
     return None
+
+
+def damage(run_dir: Path, recorded: dict[str, str]) -> str | None:
+    """Why the artefacts a done status recorded (name -> sha256) no longer hold: one with other
+    bytes, or missing when git keeps it (not in ``NOT_IN_GIT``); None when they hold."""
+    for name, digest in recorded.items():
+        path = run_dir / name
+        if not path.is_file():
+            if name in NOT_IN_GIT:
+                continue
+            return f"{name} is missing"
+        if sha256(path) != digest:
+            return f"{name} does not match its recorded checksum"
+    return None
+
+
+def finished(run_dir: Path) -> tuple[bool, str]:
+    """(True, "") when ``run_dir`` holds a finished run, else (False, why): its status.json says done,
+    for the request its request.json records, and every artefact it recorded holds (``damage``).
+    A folder the sweep did not make (a curve.csv alone, or a legacy record without request.json) is
+    finished unless a status.json says otherwise."""
+    request, status = read_json(run_dir / REQUEST), read_json(run_dir / STATUS)
+    if request is None and (run_dir / REQUEST).exists():
+        return False, "request.json is unreadable"
+    if status is None:
+        if request is None and not (run_dir / STATUS).exists():
+            return True, ""
+        return False, "status.json is unreadable" if (run_dir / STATUS).exists() else "not finished"
+    if status.get("status") != "done":
+        return False, f"not done ({status.get('status')})"
+    if request is not None and status.get("identity") != request.get("identity"):
+        return False, "status.json is of another request"
+    problem = damage(run_dir, status.get("artefacts", {})) if request is not None else None
+    return problem is None, problem or ""
+
+
+def damaged(run_dir: Path) -> str | None:
+    """Why a run folder whose status says done is not finished (``finished``), or None: the record
+    of a run that did finish no longer holds."""
+    status = read_json(run_dir / STATUS) or {}
+    if status.get("status") != "done":
+        return None
+    ok, why = finished(run_dir)
+    return None if ok else why
 
 
 def checksums(run_dir: Path, names: list[str]) -> tuple[dict[str, str], list[str]]:
@@ -126,7 +179,9 @@ def record_state(run_dir: Path, params: dict[str, Any], config: dict[str, Any], 
         return "todo", f"{status.get('status')} before: {status.get('error', '')[:200]}"
     if ident is not None and status.get("identity") != ident:
         return "todo", "status.json is of another request"
-    problem = artefact_problem(run_dir, status.get("artefacts", {}), artefacts)
+    ok, problem = finished(run_dir)
+    if ok:
+        problem = artefact_problem(run_dir, status.get("artefacts", {}), artefacts)
     if problem:
         return "todo", f"rebuilding: {problem}"
     return "done", ""
@@ -140,10 +195,10 @@ def done_identity(run_dir: Path, artefacts: list[str] | None = None) -> tuple[st
         return None, "no request.json (not run with run identities)" if run_dir.is_dir() else "does not exist"
     if status is None or status.get("status") != "done":
         return None, f"not done ({(status or {}).get('status', 'not finished')})"
-    if status.get("identity") != request.get("identity"):
-        return None, "status.json is of another request"
-    recorded = status.get("artefacts", {})
-    problem = artefact_problem(run_dir, recorded, list(recorded) if artefacts is None else artefacts)
+    ok, problem = finished(run_dir)
+    if ok:
+        recorded = status.get("artefacts", {})
+        problem = artefact_problem(run_dir, recorded, list(recorded) if artefacts is None else artefacts)
     if problem:
         return None, problem
     return status["identity"], ""

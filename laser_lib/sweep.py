@@ -156,7 +156,13 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"params file not found: {path}")
-    spec = yaml.safe_load(path.read_text()) or {}
+    try:
+        with open(path) as stream:  # read from the file, the parser's messages name it (not "<unicode string>")
+            spec = yaml.safe_load(stream) or {}
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path}: not valid YAML: {' '.join(str(err).split())}") from None
+    if not isinstance(spec, dict):
+        raise ValueError(f"{path}: a params file is a mapping (notebook, experiment, ...), got {type(spec).__name__}")
     unknown_top = sorted(set(spec) - {"notebook", "experiment", "sweep", "defaults", "profiles"})
     if unknown_top:
         raise ValueError(f"{path}: unknown top-level key(s) {unknown_top}")
@@ -518,10 +524,13 @@ def steps_evaluated(run_dir: Path) -> int:
 def describe_runs(results: str | Path) -> "pd.DataFrame":
     """Every run folder under ``results/<experiment>/``: state and env steps done / budget.
 
-    state: done (its artefacts match their checksums), incomplete (finished, but an artefact is
-    missing or changed: the next sweep rebuilds it), legacy (finished before run identities: the
-    next sweep reruns it), failed, running (its process is alive on this host), interrupted
-    (started, its process is gone: the next sweep resumes it from its checkpoint) or pending.
+    state: done (its artefacts match their checksums), incomplete (finished, its curve is used, but
+    an artefact later runs read is missing, as git-ignored ones are in a fresh clone: the next sweep
+    rebuilds it), damaged (finished, but a file it recorded changed: ``runrecord.finished``; its
+    curve is not used, the next sweep reruns it), legacy (finished before run identities: the next
+    sweep reruns it), failed, running (its process is alive on this host), interrupted (stopped by
+    a signal, or started and its process is gone: the next sweep resumes it from its checkpoint) or
+    pending.
     """
     import pandas as pd
 
@@ -534,8 +543,9 @@ def describe_runs(results: str | Path) -> "pd.DataFrame":
         if status is not None and status["status"] == "done":
             ident, why = rr.done_identity(run_dir, own_artefacts(run_dir))
             legacy = not (run_dir / rr.REQUEST).is_file()
-            state = "done" if ident else "legacy" if legacy else "incomplete"
-            status = status if ident or legacy else {**status, "error": why}
+            broken = None if legacy else rr.damaged(run_dir)
+            state = "done" if ident else "legacy" if legacy else "damaged" if broken else "incomplete"
+            status = status if ident or legacy else {**status, "error": broken or why}
         elif status is not None:
             state = status["status"]
         elif info:
@@ -729,6 +739,33 @@ def dependency_identity(dep: str) -> str:
     if ident is None:
         raise FileNotFoundError(f"{dep} is not done: {why}")
     return ident
+
+
+def rebuild_command(run_dir: str | Path, params_file: str | Path) -> str:
+    """The sweep command that makes ``run_dir`` (``<results>/<experiment>/<run_id>``) as its records
+    ask: the profile of ``params_file`` whose run of that name has the config its request.json
+    recorded (any other would be refused as a changed run), ``--results`` its root and ``--only``
+    its swept values and seed, so that only that run is made (a done one is skipped; a fresh clone's
+    expert only rolls its committed policy out again). A folder without a record: the quick profile."""
+    run_dir, params_file = Path(run_dir), Path(params_file)
+    root = run_dir.parents[1]
+    shown = root.relative_to(REPO) if root.is_relative_to(REPO) else root
+    spec = yaml.safe_load(_abs(params_file).read_text())
+    recorded = (rr.read_json(_abs(run_dir) / rr.REQUEST) or {}).get("config")
+    chosen = "quick"
+    for profile in spec.get("profiles", {}):
+        try:
+            runs = [r for r in load_sweep(_abs(params_file), profile, shown).runs if r.run_id == run_dir.name]
+        except (OSError, TypeError, ValueError):
+            continue
+        if runs and recorded is not None and runs[0].config == recorded:
+            chosen = profile
+            break
+    swept = [*(spec.get("sweep") or []), "seed"]
+    task, seed = rr.parse_run_name(run_dir.name)
+    values = dict(zip(swept, [*task.split("-"), seed])) if seed is not None else {}
+    only = "".join(f" --only {k}={v}" for k, v in values.items() if len(values) == len(swept))
+    return f"python -m laser_lib.sweep {params_file} --profile {chosen} --results {shown}{only}"
 
 
 def _move_aside(run: Run) -> Path:

@@ -135,8 +135,11 @@ def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(t
     copy = tmp_path / "results"
     for name in tracked:
         rel = Path(name).relative_to("results")
-        if name.endswith((".ipynb", ".gif", ".zip")) or str(rel) in TABLES:
-            continue  # not read by the aggregation; the tables are what it must rebuild
+        # not read by the aggregation; the tables are what it must rebuild. The clips are copied: the
+        # qualitative run recorded their checksums, and a recorded file that is missing damages its record
+        # (the policies are not: git keeps most out, runrecord.NOT_IN_GIT)
+        if name.endswith((".ipynb", ".zip")) or str(rel) in TABLES:
+            continue
         (copy / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(repo / name, copy / rel)
     analysis.build_study(copy, profile="study")  # as make figures builds the committed study's
@@ -433,3 +436,93 @@ def test_the_online_table_reads_the_smallest_action_std_of_the_saved_laser(tmp_p
     path = model.save(tmp_path / "laser_final.pt")
     assert report._smallest_action_std(path) == pytest.approx(0.03)
     assert np.isnan(report._smallest_action_std(tmp_path / "absent.pt"))
+
+
+def _finished_run(run_dir, task="door", variant="original", seed=0, returns=(1.0, 2.0, 3.0, 4.0), record_curve=True):
+    """A run folder as the sweep leaves a finished run: curve.csv, request.json, and a done status.json
+    with the checksum of its curve (an expert run's records none: ``record_curve=False``)."""
+    import json
+
+    from laser_lib import runrecord as rr
+
+    run_dir.mkdir(parents=True)
+    pd.DataFrame({"run_id": run_dir.name, "task": task, "action_space": "original", "variant": variant, "seed": seed,
+                  "env_steps": [100 * i for i in range(len(returns))], "return_mean": list(returns)}).to_csv(
+        run_dir / "curve.csv", index=False)
+    (run_dir / "params.json").write_text(json.dumps({"total_steps": 100 * (len(returns) - 1)}))
+    (run_dir / "request.json").write_text(json.dumps({"identity": "abc"}))
+    artefacts = {"curve.csv": rr.sha256(run_dir / "curve.csv")} if record_curve else {}
+    (run_dir / "status.json").write_text(json.dumps({"status": "done", "identity": "abc", "artefacts": artefacts}))
+
+
+def test_a_damaged_run_is_left_out_of_the_tables_and_listed_in_the_report_as_the_sweep_sees_it(tmp_path):
+    """A finished run's curve cut short afterwards (its last row removed): the analysis leaves the
+    curve out, the report and `sweep status` say which file no longer matches, the sweep reruns it."""
+    from laser_lib import runrecord as rr
+    from laser_lib import sweep
+
+    results = tmp_path / "results"
+    for seed in (0, 1):
+        _finished_run(results / "offline" / f"door-original-s{seed}", seed=seed)
+    damaged = results / "offline/door-original-s1"
+    lines = (damaged / "curve.csv").read_text().splitlines(keepends=True)
+    (damaged / "curve.csv").write_text("".join(lines[:-1]))  # `head -n 4`: a whole CSV, one row short
+    assert analysis.read_curve(damaged / "curve.csv").shape[0] == 3  # a well-formed file: only its checksum tells
+    assert not analysis.finished_run(damaged) and analysis.finished_run(results / "offline/door-original-s0")
+    assert sorted(analysis.load_curves(results, "offline")["run_id"].unique()) == ["door-original-s0"]
+    why = "curve.csv does not match its recorded checksum"
+    assert rr.damaged(damaged) == why
+    assert "| offline | door-original-s1 | curve.csv does not match its recorded checksum |" in \
+        report.runs_not_done(results)
+    table = sweep.describe_runs(results).set_index("run_id")
+    assert table.loc["door-original-s1", "state"] == "damaged" and table.loc["door-original-s1", "error"] == why
+    assert rr.record_state(damaged, {}, {}, None, ["curve.csv"]) == ("todo", f"rebuilding: {why}")
+    # a missing git-ignored artefact is not damage (a fresh clone lacks it); a missing committed one is
+    status = __import__("json").loads((results / "offline/door-original-s0/status.json").read_text())
+    status["artefacts"].update({"model_final.zip": "0" * 64, "laser.pt": "0" * 64})
+    (results / "offline/door-original-s0/status.json").write_text(__import__("json").dumps(status))
+    assert rr.damaged(results / "offline/door-original-s0") == "laser.pt is missing"
+
+
+def test_a_malformed_curve_is_an_error_naming_its_file(tmp_path):
+    """A curve without a recorded checksum (an expert's) cut mid-line (`head -c 300`): the analysis
+    stops naming the file and the line, not with pandas' NaN conversion error."""
+    run = tmp_path / "experts/door-s0"
+    _finished_run(run, record_curve=False)
+    (run / "curve.csv").write_bytes((run / "curve.csv").read_bytes()[:-12])
+    assert analysis.finished_run(run)  # its record holds: it recorded no curve checksum
+    with pytest.raises(ValueError, match=rf"{run / 'curve.csv'}: malformed curve: line\(s\) \[5\] lack a value"):
+        analysis.load_curves(tmp_path, "experts")
+    (run / "curve.csv").write_text("not,a\ncurve\n")
+    with pytest.raises(ValueError, match=rf"{run / 'curve.csv'}: malformed curve: no column\(s\)"):
+        analysis.read_curve(run / "curve.csv")
+
+
+def test_the_analysis_refuses_a_missing_results_folder_and_creates_nothing(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    missing = tmp_path / "no-such-results"
+    out = subprocess.run([sys.executable, "-m", "laser_lib.analysis", "--results", str(missing)],
+                         cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True)
+    assert out.returncode == 2 and f"error: FileNotFoundError: results folder not found: {missing}" in out.stderr
+    assert "Traceback" not in out.stderr and not missing.exists()
+
+
+def test_the_artefacts_a_finished_run_may_lack_are_the_ones_git_ignores():
+    """runrecord.NOT_IN_GIT mirrors .gitignore: a fresh clone lacks exactly those of a run's recorded
+    files, so their absence damages no record, and every other recorded file must be there."""
+    import subprocess
+    from pathlib import Path
+
+    from laser_lib import runrecord as rr
+
+    repo = Path(__file__).resolve().parents[1]
+
+    def ignored(name: str) -> bool:  # in a run folder that no .gitignore exception names
+        return subprocess.run(["git", "check-ignore", "-q", f"results/offline/door-VAE-s7/{name}"], cwd=repo).returncode == 0
+
+    assert all(ignored(name) for name in rr.NOT_IN_GIT)
+    assert not any(ignored(name) for name in ("curve.csv", "laser.pt", "laser_final.pt", "status.json",
+                                               "encoder_means.csv", "clip_door-CDVAE-s0.gif"))

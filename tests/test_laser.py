@@ -241,8 +241,20 @@ def test_load_errors(tmp_path):
     with pytest.raises(ValueError, match=r"lacks keys \['action_dim'"):
         Laser.load(tmp_path / "partial.pt")
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match=r"not a readable LASER checkpoint"):
+    with pytest.raises(ValueError, match=r"not a readable LASER checkpoint \(corrupt, or not written by Laser.save") as err:
         Laser.load(tmp_path / "junk.pt")
+    assert "weights_only" not in str(err.value)  # torch's advice to unpickle anything is not repeated
+
+
+def test_a_corrupt_laser_is_refused_before_the_run_writes_anything(tmp_path):
+    from laser_lib.agents import TrainConfig, train
+
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    cfg = TrainConfig(task="door", run_dir=str(tmp_path / "run"), action_space="laser", laser_path=str(tmp_path / "junk.pt"),
+                      total_steps=10, n_envs=1, vec_env="dummy")
+    with pytest.raises(ValueError, match="not a readable LASER checkpoint"):
+        train(cfg)
+    assert not (tmp_path / "run").exists()
 
 
 def test_non_finite_loss_raises_floating_point_error(data):

@@ -303,30 +303,32 @@ def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_cu
 
 @pytest.mark.parametrize("executor", ["local", "ray"])
 def test_a_run_that_raises_is_recorded_and_the_others_finish(tmp_path, executor, capsys):
-    """One run of two fails inside its notebook (batch size 0): its error and traceback are
-    recorded, the other run completes, the exit status is 1, and a rerun skips the finished run."""
+    """One run of two fails inside its notebook (a learning rate of 1e30: SAC's loss turns -inf, which
+    no config check can foresee; a batch size of 0 is refused before any run): its error and traceback
+    are recorded, the other run completes, the exit status is 1, and a rerun skips the finished run."""
     spec = yaml.safe_load((REPO / "params/experts.yaml").read_text())
-    spec["sweep"] = ["task", "sac_batch_size"]
+    spec["sweep"] = ["task", "sac_learning_rate"]
     spec["defaults"] = {"task": ["door"]}
-    spec["profiles"]["smoke"]["sac_batch_size"] = [0, 16]
+    spec["profiles"]["smoke"]["sac_learning_rate"] = [1e30, 5e-4]
     params = tmp_path / "faulty.yaml"
     params.write_text(yaml.safe_dump(spec))
     results = tmp_path / "results"
     argv = [str(params), "--profile", "smoke", "--results", str(results), "--executor", executor, "--jobs", "2"]
     assert sweep.main(argv) == 1
     err = capsys.readouterr().err
-    failed, done = sweep.run_status(results / "experts" / "door-0-s0"), sweep.run_status(results / "experts" / "door-16-s0")
+    bad, good = "door-1e+30-s0", "door-0.0005-s0"
+    failed, done = sweep.run_status(results / "experts" / bad), sweep.run_status(results / "experts" / good)
     # the notebook's exception (type and message), not papermill's banner, on the console and in the status
-    assert failed["status"] == "failed" and failed["error"].startswith("ValueError: ") and "batch_size" in failed["error"]
-    assert f"FAILED door-0-s0: {failed['error'][:100]}" in err
-    assert f"door-0-s0: FAILED after" in err and "PapermillExecutionError" not in err
+    assert failed["status"] == "failed" and failed["error"].startswith("FloatingPointError: non-finite SAC")
+    assert f"FAILED {bad}: {failed['error'][:100]}" in err
+    assert f"{bad}: FAILED after" in err and "PapermillExecutionError" not in err
     assert "Traceback" in failed["traceback"] or "PapermillExecutionError" in failed["traceback"]
-    assert done["status"] == "done" and (results / "experts" / "door-16-s0" / "model_final.zip").is_file()
+    assert done["status"] == "done" and (results / "experts" / good / "model_final.zip").is_file()
     table = sweep.describe_runs(results).set_index("run_id")
-    assert table["state"].to_dict() == {"door-0-s0": "failed", "door-16-s0": "done"}
-    assert table.loc["door-0-s0", "error"] == failed["error"][:200]
+    assert table["state"].to_dict() == {bad: "failed", good: "done"}
+    assert table.loc[bad, "error"] == failed["error"][:200]
     assert sweep.main(argv) == 1  # the failed run is retried (and fails again); the done one is skipped
-    assert sweep.run_status(results / "experts" / "door-16-s0")["finished"] == done["finished"]
+    assert sweep.run_status(results / "experts" / good)["finished"] == done["finished"]
 
 
 LARGE = 2_000_000  # bytes; larger tracked files need a reason in docs/large_files.md

@@ -169,11 +169,23 @@ BAD_VALUES = [  # (experiment, profile update or raw YAML edit, error type, mess
     ("offline", {"variant": ["CDVEA"]}, ValueError, r"unknown variant 'CDVEA'; valid: original, osc"),
     ("experts", {"seeds": ["0"]}, TypeError, r"seeds must be a list of ints"),
     ("experts", {"totl_steps": 200}, ValueError, r"\['totl_steps'\] are not parameters of notebooks/00_experts"),
+    # ranges the training checks, refused at planning (no kernel started, no run folder written)
+    ("experts", {"total_steps": 0}, ValueError, r"run door-s0: total_steps must be >= 1, got 0"),
+    ("experts", {"total_steps": -200}, ValueError, r"run door-s0: total_steps must be >= 1, got -200"),
+    ("experts", {"horizon": -5}, ValueError, r"run door-s0: horizon must be >= 0 \(0 keeps the task's default\), got -5"),
+    ("experts", {"n_envs": 0}, ValueError, r"run door-s0: n_envs must be >= 1, got 0"),
+    ("experts", {"sac_buffer_size": 0}, ValueError, r"buffer_size must be >= 1"),
+    ("experts", {"total_steps": 2.5e5}, TypeError, r"ExpertConfig.total_steps must be int, got float 250000.0"),
+    ("offline", {"laser_epochs": 0}, ValueError, r"run door-CDVAE-s0: epochs must be >= 1, got 0"),
+    ("online", {"laser_every": 0}, ValueError, r"run door-online-s0: laser_every must be >= 1, got 0"),
+    ("experts", lambda t: t.replace("smoke:", "smoke: [", 1), ValueError, r"bad.yaml: not valid YAML: .* in \".*bad.yaml\", line \d+"),
 ]
 
 
 @pytest.mark.parametrize("experiment, edit, error, message", BAD_VALUES,
-                         ids=["str-int", "str-bool", "str-float", "task", "variant", "seeds", "unknown-key"])
+                         ids=["str-int", "str-bool", "str-float", "task", "variant", "seeds", "unknown-key",
+                              "steps-0", "steps-negative", "horizon-negative", "n_envs-0", "buffer-0", "steps-float",
+                              "laser_epochs-0", "laser_every-0", "yaml-syntax"])
 def test_a_bad_value_in_a_params_file_fails_before_any_run_and_loses_nothing(tmp_path, fake_papermill, experiment,
                                                                             edit, error, message):
     results = tmp_path / "results"
@@ -807,3 +819,36 @@ def _environ_has(proc: Path, entry: str) -> bool:
         return entry.encode() in (proc / "environ").read_bytes().split(b"\0")
     except OSError:
         return False
+
+
+def test_the_advice_for_missing_expert_data_is_a_command_that_makes_only_that_expert(tmp_path, fake_papermill):
+    """A LASER run whose expert's episodes are missing names the sweep that makes them: the profile the
+    expert folder was made with (another would be refused as a changed run), and only that run; the
+    command works as written."""
+    from laser_lib.experiments import OfflineConfig, fit_offline_laser
+
+    results = tmp_path / "results"
+    assert main(REPO / "params/experts.yaml", results=results) == 0  # smoke: door-s0, wipe-s0
+    (results / "experts/door-s0/expert.npz").unlink()  # as in a fresh clone: git-ignored
+    cfg = OfflineConfig(task="door", variant="CDVAE", experts_root=str(results / "experts"), expert_seed=0,
+                        run_dir=str(tmp_path / "manual"))
+    with pytest.raises(FileNotFoundError, match="expert data .*door-s0/expert.npz not found; make it with `") as err:
+        fit_offline_laser(cfg)
+    command = str(err.value).split("`")[1]
+    assert command == (f"python -m laser_lib.sweep params/experts.yaml --profile smoke --results {results} "
+                       "--only task=door --only seed=0")
+    assert sweep.main(command.split()[3:]) == 0 and fake_papermill == ["door-s0", "wipe-s0", "door-s0"]
+
+
+def test_the_advice_names_the_study_profile_for_the_committed_experts():
+    """On a fresh clone of the study, the committed expert folders were made with the study profile: the
+    advised command selects that one run, which no check refuses (not a changed run)."""
+    run_dir = REPO / "results/experts/door-s0"
+    if not (run_dir / rr.REQUEST).is_file():
+        pytest.skip("no committed study experts")
+    command = sweep.rebuild_command("results/experts/door-s0", "params/experts.yaml")
+    assert command == ("python -m laser_lib.sweep params/experts.yaml --profile study --results results "
+                       "--only task=door --only seed=0")
+    selected = sweep.only(sweep.load_sweep(REPO / "params/experts.yaml", "study", "results"), ["task=door", "seed=0"])
+    assert [r.run_id for r in selected.runs] == ["door-s0"]
+    sweep.check_requests([selected])  # raises ChangedRunError for a folder of another profile
