@@ -230,6 +230,8 @@ def resolve_params(task: str, overrides: dict[str, Any]) -> dict[str, Any]:
             raise ValueError(f"radius_range must satisfy 0 < low <= high, got {params['radius_range']}")
         if params["n_circles"] < 1 or params["num_markers"] < 3 * params["n_circles"]:
             raise ValueError("wipe_circles needs n_circles >= 1 and at least 3 markers per circle")
+    if not isinstance(params["horizon"], (int, np.integer)) or isinstance(params["horizon"], bool):
+        raise TypeError(f"horizon must be an int (env steps), got {type(params['horizon']).__name__} {params['horizon']!r}")
     if params["horizon"] < 1 or params["control_freq"] <= 0:
         raise ValueError(f"horizon and control_freq must be positive, got {params['horizon']}, {params['control_freq']}")
     return params
@@ -450,6 +452,8 @@ class TaskEnv(gym.Env):
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+        if not np.isfinite(action).all():  # MuJoCo would zero the control, warn once and step on
+            raise ValueError(f"action must be finite, got {action} (NaN/inf at {np.flatnonzero(~np.isfinite(action)).tolist()})")
         step = self.sim_env.step if self._lean is None else self._lean.step
         obs_dict, reward, done, info = step(action)
         time_up = self.sim_env.timestep >= self.sim_env.horizon

@@ -194,6 +194,27 @@ def test_action_shape_is_checked():
         env.step(np.zeros(3, np.float32))
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_nan_or_inf_action_is_refused_and_mujoco_writes_no_log(tmp_path, monkeypatch, bad):
+    """MuJoCo would zero a NaN control, step on with a normal reward and observation, and drop a
+    MUJOCO_LOG.TXT into the working directory: the env refuses the action first."""
+    monkeypatch.chdir(tmp_path)
+    env = make_env("door", seed=0)
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, np.float32)
+    action[2] = bad
+    with pytest.raises(ValueError, match=r"action must be finite, .*at \[2\]"):
+        env.step(action)
+    env.step(np.zeros(env.action_space.shape, np.float32))  # the env is still usable
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+@pytest.mark.parametrize("horizon, error", [(2.5, TypeError), (True, TypeError), ("250", TypeError), (0, ValueError)])
+def test_a_horizon_that_is_not_a_positive_int_is_refused(horizon, error):
+    with pytest.raises(error, match="horizon"):
+        make_env("door", horizon=horizon)
+
+
 def test_vec_env_seeds_each_env_differently_and_reproducibly():
     def first_obs():
         # wipe: the paper's Door starts every episode in the same state (door_open.py)
