@@ -852,3 +852,25 @@ def test_the_advice_names_the_study_profile_for_the_committed_experts():
     selected = sweep.only(sweep.load_sweep(REPO / "params/experts.yaml", "study", "results"), ["task=door", "seed=0"])
     assert [r.run_id for r in selected.runs] == ["door-s0"]
     sweep.check_requests([selected])  # raises ChangedRunError for a folder of another profile
+
+
+def test_a_stop_signal_reaches_the_runs_of_a_process_pool(tmp_path, monkeypatch):
+    """--jobs 2: SIGINT to the sweep is passed on to its workers; both runs executing are recorded as
+    interrupted and the third never finishes."""
+    import signal
+    import time
+
+    import papermill
+
+    def execute_notebook(input_path, output_path, parameters, **_):
+        if parameters["seed"] == 0:
+            time.sleep(2)  # both workers have begun
+            os.kill(os.getppid(), signal.SIGINT)  # the sweep's process, as a Ctrl-C would
+        time.sleep(60)  # stopped by the sweep's SIGTERM to this worker
+
+    monkeypatch.setattr(papermill, "execute_notebook", execute_notebook)
+    experts, results = write_params(tmp_path, "experts", seeds=[0, 1, 2]), tmp_path / "results"
+    assert main(experts, results=results, extra=("--jobs", "2")) == 130
+    states = {run_id: (sweep.run_status(results / "experts" / run_id) or {}).get("status")
+              for run_id in ("door-s0", "door-s1", "door-s2")}
+    assert states["door-s0"] == states["door-s1"] == "interrupted" and states["door-s2"] in (None, "interrupted")
