@@ -36,7 +36,7 @@ reproduce: $(STAMP)
 	$(VPY) -m laser_lib.sweep $(foreach e,$(EXPERIMENTS),params/$(e).yaml) --profile $(PROFILE) --results $(RESULTS)
 	$(VPY) -m laser_lib.analysis --results $(RESULTS) --profile $(PROFILE)
 
-# Tables and figures from the results already on disk (seconds; no training): the committed
+# Tables and figures from the results already on disk (no training; minutes: README): the committed
 # study's by default; FIGURES_FROM=results/quick for a quick run's. notebooks/05_figures.ipynb
 # rebuilds them (laser_lib.analysis.build_study) and its executed copy, beside them, shows them.
 FIGURES_FROM ?= results
