@@ -169,11 +169,23 @@ BAD_VALUES = [  # (experiment, profile update or raw YAML edit, error type, mess
     ("offline", {"variant": ["CDVEA"]}, ValueError, r"unknown variant 'CDVEA'; valid: original, osc"),
     ("experts", {"seeds": ["0"]}, TypeError, r"seeds must be a list of ints"),
     ("experts", {"totl_steps": 200}, ValueError, r"\['totl_steps'\] are not parameters of notebooks/00_experts"),
+    # ranges the training checks, refused at planning (no kernel started, no run folder written)
+    ("experts", {"total_steps": 0}, ValueError, r"run door-s0: total_steps must be >= 1, got 0"),
+    ("experts", {"total_steps": -200}, ValueError, r"run door-s0: total_steps must be >= 1, got -200"),
+    ("experts", {"horizon": -5}, ValueError, r"run door-s0: horizon must be >= 0 \(0 keeps the task's default\), got -5"),
+    ("experts", {"n_envs": 0}, ValueError, r"run door-s0: n_envs must be >= 1, got 0"),
+    ("experts", {"sac_buffer_size": 0}, ValueError, r"buffer_size must be >= 1"),
+    ("experts", {"total_steps": 2.5e5}, TypeError, r"ExpertConfig.total_steps must be int, got float 250000.0"),
+    ("offline", {"laser_epochs": 0}, ValueError, r"run door-CDVAE-s0: epochs must be >= 1, got 0"),
+    ("online", {"laser_every": 0}, ValueError, r"run door-online-s0: laser_every must be >= 1, got 0"),
+    ("experts", lambda t: t.replace("smoke:", "smoke: [", 1), ValueError, r"bad.yaml: not valid YAML: .* in \".*bad.yaml\", line \d+"),
 ]
 
 
 @pytest.mark.parametrize("experiment, edit, error, message", BAD_VALUES,
-                         ids=["str-int", "str-bool", "str-float", "task", "variant", "seeds", "unknown-key"])
+                         ids=["str-int", "str-bool", "str-float", "task", "variant", "seeds", "unknown-key",
+                              "steps-0", "steps-negative", "horizon-negative", "n_envs-0", "buffer-0", "steps-float",
+                              "laser_epochs-0", "laser_every-0", "yaml-syntax"])
 def test_a_bad_value_in_a_params_file_fails_before_any_run_and_loses_nothing(tmp_path, fake_papermill, experiment,
                                                                             edit, error, message):
     results = tmp_path / "results"
@@ -496,10 +508,13 @@ def test_a_run_another_process_is_executing_is_left_alone_until_that_process_end
     try:
         assert holder.stdout.readline() == "held\n"
         before = snapshot(results)
-        assert main(experts, results=results) == 1
+        assert main(experts, results=results) == 0  # held elsewhere is not a failure: `sweep && analysis` goes on
         assert fake_papermill == [] and snapshot(results) == before
-        err = capsys.readouterr().err
-        assert f"HELD door-s0: HeldRun: another process (pid {holder.pid}) is executing it" in err
+        captured = capsys.readouterr()
+        assert f"HELD door-s0: HeldRun: another process (pid {holder.pid}) is executing it" in captured.err
+        assert f"door-s0: held by another process (pid {holder.pid}), which is executing it" in captured.err
+        assert "started, not finished" not in captured.err  # it is the holder's run in progress
+        assert "0 runs done, 0 failed, 1 held by another process" in captured.out
     finally:
         holder.kill()
         holder.wait()
@@ -754,3 +769,136 @@ def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_
             if request["task_revision"] is None:
                 del request["task_revision"]
             assert rr.identity(request) == recorded[run.run_id]["identity"], run.run_id
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_a_stop_signal_records_the_run_as_interrupted_starts_no_other_and_exits_non_zero(tmp_path, monkeypatch,
+                                                                                        capsys, signame):
+    """The signal arrives while a notebook executes (here papermill's stand-in signals its own
+    process, as Ctrl-C does): that run is recorded as interrupted, no further run starts, the exit
+    status is 128 + the signal; the same command then resumes it. The handler is the caller's again after."""
+    import signal
+    import time
+
+    import papermill
+
+    calls = []
+
+    def execute_notebook(input_path, output_path, parameters, **_):
+        calls.append(Path(parameters["run_dir"]).name)
+        if len(calls) == 1:
+            os.kill(os.getpid(), getattr(signal, signame))
+            time.sleep(30)  # the handler raises here; never reached to the end
+        cfg = experiments.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
+        for name in cfg.artefacts():
+            (sweep._abs(cfg.run_dir) / name).write_text(name)
+
+    monkeypatch.setattr(papermill, "execute_notebook", execute_notebook)
+    experts, results = write_params(tmp_path, "experts", seeds=[0, 1]), tmp_path / "results"
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert main(experts, results=results) == 128 + getattr(signal, signame)
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    assert calls == ["door-s0"] and not (results / "experts/door-s1").exists()
+    status = sweep.run_status(results / "experts/door-s0")
+    assert status["status"] == "interrupted" and signame in status["error"]
+    assert not (results / "experts/door-s0" / sweep.RUNNING).exists()
+    assert sweep.describe_runs(results)["state"].tolist() == ["interrupted"]
+    err = capsys.readouterr().err
+    assert f"stopped by {signame}: 1 run(s) recorded as interrupted" in err and "1 not started" in err
+    assert main(experts, results=results) == 0 and calls == ["door-s0", "door-s0", "door-s1"]
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_smoke_sweep_and_its_kernel_within_seconds(tmp_path):
+    """A real smoke sweep (two expert runs, papermill and a kernel): SIGINT once, while the first run
+    trains, stops it: exit 130, the run recorded as interrupted, no process of its kernel left, the
+    second run never started."""
+    import signal
+    import time
+
+    experts = write_params(tmp_path, "experts", seeds=[0, 1], total_steps=100_000, eval_every=50,
+                           checkpoint_every=50)
+    results, tag = tmp_path / "results", f"test-{os.getpid()}-{time.time()}"
+    proc = subprocess.Popen([sys.executable, "-m", "laser_lib.sweep", str(experts), "--profile", "smoke",
+                             "--results", str(results)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env={**os.environ, "LASER_TEST_TAG": tag})
+    run_dir = results / "experts/door-s0"
+    try:
+        deadline = time.monotonic() + 300
+        while not (run_dir / "checkpoints").is_dir():  # training has begun in the kernel
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()[-3000:]
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=120)  # a hang guard, not a timing assertion
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, out[-3000:]
+    assert sweep.run_status(run_dir)["status"] == "interrupted"
+    assert not (results / "experts/door-s1").exists()
+    left = [p.name for p in Path("/proc").glob("[0-9]*") if _environ_has(p, f"LASER_TEST_TAG={tag}")]
+    assert left == [], f"processes of the stopped sweep still running: {left}"
+
+
+def _environ_has(proc: Path, entry: str) -> bool:
+    try:
+        return entry.encode() in (proc / "environ").read_bytes().split(b"\0")
+    except OSError:
+        return False
+
+
+def test_the_advice_for_missing_expert_data_is_a_command_that_makes_only_that_expert(tmp_path, fake_papermill):
+    """A LASER run whose expert's episodes are missing names the sweep that makes them: the profile the
+    expert folder was made with (another would be refused as a changed run), and only that run; the
+    command works as written."""
+    from laser_lib.experiments import OfflineConfig, fit_offline_laser
+
+    results = tmp_path / "results"
+    assert main(REPO / "params/experts.yaml", results=results) == 0  # smoke: door-s0, wipe-s0
+    (results / "experts/door-s0/expert.npz").unlink()  # as in a fresh clone: git-ignored
+    cfg = OfflineConfig(task="door", variant="CDVAE", experts_root=str(results / "experts"), expert_seed=0,
+                        run_dir=str(tmp_path / "manual"))
+    with pytest.raises(FileNotFoundError, match="expert data .*door-s0/expert.npz not found; make it with `") as err:
+        fit_offline_laser(cfg)
+    command = str(err.value).split("`")[1]
+    assert command == (f"python -m laser_lib.sweep params/experts.yaml --profile smoke --results {results} "
+                       "--only task=door --only seed=0")
+    assert sweep.main(command.split()[3:]) == 0 and fake_papermill == ["door-s0", "wipe-s0", "door-s0"]
+
+
+def test_the_advice_names_the_study_profile_for_the_committed_experts():
+    """On a fresh clone of the study, the committed expert folders were made with the study profile: the
+    advised command selects that one run, which no check refuses (not a changed run)."""
+    run_dir = REPO / "results/experts/door-s0"
+    if not (run_dir / rr.REQUEST).is_file():
+        pytest.skip("no committed study experts")
+    command = sweep.rebuild_command("results/experts/door-s0", "params/experts.yaml")
+    assert command == ("python -m laser_lib.sweep params/experts.yaml --profile study --results results "
+                       "--only task=door --only seed=0")
+    selected = sweep.only(sweep.load_sweep(REPO / "params/experts.yaml", "study", "results"), ["task=door", "seed=0"])
+    assert [r.run_id for r in selected.runs] == ["door-s0"]
+    # the profile is the right one (another would be refused on its parameters); what refuses it now is
+    # the task: the committed expert ran on the first study's door, revision 2 (issue 36: now door_literal)
+    with pytest.raises(sweep.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
+        sweep.check_requests([selected])
+
+
+def test_a_stop_signal_reaches_the_runs_of_a_process_pool(tmp_path, monkeypatch):
+    """--jobs 2: SIGINT to the sweep is passed on to its workers; both runs executing are recorded as
+    interrupted and the third never finishes."""
+    import signal
+    import time
+
+    import papermill
+
+    def execute_notebook(input_path, output_path, parameters, **_):
+        if parameters["seed"] == 0:
+            time.sleep(2)  # both workers have begun
+            os.kill(os.getppid(), signal.SIGINT)  # the sweep's process, as a Ctrl-C would
+        time.sleep(60)  # stopped by the sweep's SIGTERM to this worker
+
+    monkeypatch.setattr(papermill, "execute_notebook", execute_notebook)
+    experts, results = write_params(tmp_path, "experts", seeds=[0, 1, 2]), tmp_path / "results"
+    assert main(experts, results=results, extra=("--jobs", "2")) == 130
+    states = {run_id: (sweep.run_status(results / "experts" / run_id) or {}).get("status")
+              for run_id in ("door-s0", "door-s1", "door-s2")}
+    assert states["door-s0"] == states["door-s1"] == "interrupted" and states["door-s2"] in (None, "interrupted")
