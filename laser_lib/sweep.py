@@ -647,12 +647,26 @@ def check_requests(sweeps: list[Sweep], replace: bool = False) -> None:
     for sw in sweeps:
         for run in sw.runs:
             state, why = rr.record_state(run.run_dir, run.params, run.config, None, run.artefacts)
-            if state == "conflict":
+            if state != "conflict":
+                why = _request_changes(run)
+            if state == "conflict" or why:
                 conflicts.append(f"  {sw.experiment}/{run.run_id} ({run.run_dir}): {why}")
     if conflicts and not replace:
         raise ChangedRunError("these run folders hold runs asked to do something else; nothing was run. "
                               "Use another --results root, or --replace to move them to <results>/.replaced/ "
                               "and rerun:\n" + "\n".join(conflicts))
+
+
+def _request_changes(run: Run) -> str:
+    """What a run folder's recorded request holds beside its config and dependencies (a task's
+    revision, the notebook) that differs from what ``run`` asks, known before any run; '' if nothing."""
+    recorded = rr.read_json(run.run_dir / rr.REQUEST)
+    if recorded is None:
+        return ""
+    skip = ("identity", "config", "depends")
+    changes = rr.diff({k: v for k, v in recorded.items() if k not in skip},
+                      {k: v for k, v in run.request().items() if k not in skip})
+    return "request changed: " + "; ".join(changes) if changes else ""
 
 
 def check_dependencies(sweeps: list[Sweep]) -> None:

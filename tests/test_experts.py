@@ -38,7 +38,8 @@ def _fake_expert_run(root, seed: int, returns: list[float]) -> None:
     env = make_env("door", seed=seed)
     SAC("MlpPolicy", env, policy_kwargs={"net_arch": [8]}, seed=seed, device="cpu").save(run_dir / "model_final.zip")
     (run_dir / "params.json").write_text(json.dumps({"task": "door", "seed": seed}))
-    pd.DataFrame({"task": "door", "seed": seed, "env_steps": np.arange(len(returns)) * 100,
+    pd.DataFrame({"run_id": f"door-s{seed}", "task": "door", "action_space": "original", "variant": "original",
+                  "seed": seed, "env_steps": np.arange(len(returns)) * 100,
                   "return_mean": returns, "success_rate": 0.0}).to_csv(run_dir / "curve.csv", index=False)
 
 
