@@ -178,8 +178,8 @@ STOCK_DEFAULTS: dict[str, Any] = {
 }
 DOOR_DEFAULTS: dict[str, Any] = {
     "control_freq": 25,  # Hz, as the paper's suite
-    # Joint-torque range as a fraction of the Panda actuator limits: action 1.0 on joint j commands
-    # torque_scale * PANDA_TORQUE_LIMITS[j] on top of gravity compensation. robosuite's default of
+    # Joint-torque range as a fraction of the Panda datasheet limits: action 1.0 on joint j commands
+    # torque_scale * STOCK_TORQUE_BASIS[j] on top of gravity compensation. robosuite's default of
     # +-0.1 Nm does not move the arm at all (0 mm in an episode); 0.05 (4.35 Nm on the shoulder,
     # 0.6 Nm on the wrist) lets uniform random actions move the end effector by 30-40 cm within one
     # 250-step episode, about the 27 cm from robosuite's start pose to the handle (measured).

@@ -42,8 +42,8 @@ def test_the_literal_readings_differ_from_the_calibrated_only_in_scale_gripper_a
     for literal, task in LITERAL_TASKS.items():
         a, b = task_defaults(literal), task_defaults(task)
         differ = {k for k in a if a[k] != b[k]}
-        assert differ == ({"torque_limit", "suite_gripper"} & set(a) | ({"suite_gripper"} if "osc" in task else set())
-                          if task.startswith("door") else {"horizon"}), literal
+        expected = {"torque_limit", "suite_gripper"} & set(a) if task.startswith("door") else {"horizon"}
+        assert set(a) == set(b) and differ == expected, literal  # door_osc has no torque_limit
     assert task_defaults("door")["torque_limit"] == DOOR_TORQUE_LIMIT and task_defaults("door_literal")["torque_limit"] == 1
     assert task_defaults("wipe")["horizon"] == WIPE_HORIZON == 1000 and task_defaults("wipe_literal")["horizon"] == 250
 
