@@ -27,6 +27,7 @@ returns, no batch norm); ``agents.CheckedSAC`` falls back to SB3's ``train`` oth
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -309,6 +310,35 @@ class Bf16LeanUpdate(LeanUpdate):
 # --------------------------------------------------------------------------------------------
 
 
+def stacked_gemm_is_bitwise(critic: torch.nn.Module, batch_size: int) -> bool:
+    """Whether this machine's BLAS gives, at ``critic``'s hidden-layer shapes and ``batch_size``, bitwise
+    the same numbers from ``StackedCritics``' batched calls (``baddbmm`` over the expanded input,
+    ``bmm`` for both gradients) as from the per-critic ``addmm`` / ``mm`` autograd runs: the premise of
+    ``PairedUpdate``'s equality. MKL runs each matrix of a batch through the same kernel on the CPU it
+    was measured on (tests/test_agents.py); a CPU where it does not gets ``LeanUpdate`` instead (the
+    same numbers, slower). Probed once per shape on seeded random data."""
+    linears = [m for m in critic.q_networks[0] if isinstance(m, torch.nn.Linear)][:-1]
+    return _stacked_gemm_probe(int(batch_size), len(critic.q_networks),
+                               tuple((m.in_features, m.out_features) for m in linears))
+
+
+@functools.lru_cache(maxsize=None)
+def _stacked_gemm_probe(batch: int, critics: int, layers: tuple[tuple[int, int], ...]) -> bool:
+    gen = torch.Generator().manual_seed(0)
+    for j, (n_in, n_out) in enumerate(layers):
+        x = torch.randn(batch, n_in, generator=gen)
+        h = x.expand(critics, batch, n_in) if j == 0 else torch.randn(critics, batch, n_in, generator=gen)
+        w, b = torch.randn(critics, n_out, n_in, generator=gen), torch.randn(critics, n_out, generator=gen)
+        g = torch.randn(critics, batch, n_out, generator=gen)
+        out = torch.baddbmm(b.unsqueeze(1), h, w.transpose(1, 2))
+        grad_w, grad_h = torch.bmm(g.transpose(1, 2), h), torch.bmm(g, w)
+        for c in range(critics):
+            if not (torch.equal(out[c], torch.addmm(b[c], h[c], w[c].t()))
+                    and torch.equal(grad_w[c], g[c].t().mm(h[c])) and torch.equal(grad_h[c], g[c].mm(w[c]))):
+                return False
+    return True
+
+
 class StackedCritics:
     """The ``n_critics`` Q-networks of an SB3 ``ContinuousCritic`` as one batched MLP.
 
@@ -459,7 +489,8 @@ class PairedUpdate(LeanUpdate):
     @staticmethod
     def supports(model: Any) -> bool:
         return LeanUpdate.supports(model) and StackedCritics.supports(model.critic) \
-            and StackedCritics.supports(model.critic_target) and _is_relu_mlp(model.actor.latent_pi)
+            and StackedCritics.supports(model.critic_target) and _is_relu_mlp(model.actor.latent_pi) \
+            and stacked_gemm_is_bitwise(model.critic, model.batch_size)
 
     # ------------------------------------------------------------------ the actor without autograd
 

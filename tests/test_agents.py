@@ -200,6 +200,7 @@ def test_sac_updates_equal_sb3_updates_bitwise(fused, ent_coef):
     # one after the other: construction seeds the global random streams that learn() draws from
     models = [build("MlpPolicy", gym.make("Pendulum-v1")).learn(200) for build in builds]
     assert LeanUpdate.supports(models[2])  # else CheckedSAC would have fallen back to SB3's train
+    _skip_unless_stacked_gemm_is_bitwise(models[3])
     assert PairedUpdate.supports(models[3]) and models[3].critic._stacked_layers  # the default ran PairedUpdate
     assert len({m._n_updates for m in models}) == 1 and models[0]._n_updates > 0
     sb3 = _state(models[0])
@@ -259,11 +260,21 @@ def _train_calls(model, calls: int, seed: int) -> None:
         model.train(model.gradient_steps, model.batch_size)
 
 
+def _skip_unless_stacked_gemm_is_bitwise(model) -> None:
+    """PairedUpdate runs only where its batched calls are bitwise the per-critic ones (sac.stacked_gemm_is_bitwise)."""
+    from laser_lib.sac import stacked_gemm_is_bitwise
+
+    if not stacked_gemm_is_bitwise(model.critic, model.batch_size):
+        pytest.skip("this CPU's batched gemm differs from its per-matrix gemm at these shapes: PairedUpdate "
+                    "falls back to LeanUpdate here")
+
+
 def test_paired_update_equals_lean_update_bitwise_after_hundreds_of_updates():
     """PairedUpdate (both critics as one batched network) and LeanUpdate (hence SB3's SAC.train,
     tested above) at the study's sizes: after 320 updates on one fixed buffer the weights, target
     weights, entropy coefficient and Adam moments are bitwise the same, and so are the losses."""
     models = [_study_model(paired) for paired in (False, True)]
+    _skip_unless_stacked_gemm_is_bitwise(models[1])
     for m in models:
         _train_calls(m, 40, seed=3)
     assert models[0]._n_updates == models[1]._n_updates == 320
@@ -273,6 +284,22 @@ def test_paired_update_equals_lean_update_bitwise_after_hundreds_of_updates():
     # the SB3 parameters are views of the stacks: what the optimizer moved is what the bmm reads
     (w1, _), *_ = models[1].critic._stacked_layers
     assert models[1].critic.qf1[0].weight.data_ptr() == w1[1].data_ptr()
+
+
+def test_paired_update_falls_back_where_the_batched_gemm_is_not_bitwise(monkeypatch):
+    """On a BLAS whose batched product differs from its per-matrix one (here: bmm nudged by one ulp),
+    the probe says so and CheckedSAC takes LeanUpdate, so the numbers stay LeanUpdate's."""
+    from laser_lib import sac
+
+    model = _study_model(paired=True)
+    real = torch.bmm
+    monkeypatch.setattr(torch, "bmm", lambda a, b: torch.nextafter(real(a, b), torch.tensor(float("inf"))))
+    sac._stacked_gemm_probe.cache_clear()
+    try:
+        assert not sac.stacked_gemm_is_bitwise(model.critic, model.batch_size)
+        assert sac.LeanUpdate.supports(model) and not sac.PairedUpdate.supports(model)
+    finally:
+        sac._stacked_gemm_probe.cache_clear()
 
 
 def test_paired_update_models_save_load_and_resume_as_sb3_models(tmp_path):
