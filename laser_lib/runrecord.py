@@ -74,15 +74,14 @@ def read_json(path: Path) -> dict[str, Any] | None:
 
 
 def artefact_problem(run_dir: Path, recorded: dict[str, str], needed: list[str]) -> str | None:
-    """Why the artefacts of a done run are not usable (missing, or not the recorded bytes), or None."""
+    """Why the artefacts later runs read of a run ``finished`` accepted are not usable (no recorded
+    checksum, or missing: a git-ignored one in a fresh clone), or None. ``finished`` has already
+    checked the bytes of every recorded artefact that is there, so none is hashed again."""
     for name in needed:
-        path = run_dir / name
         if name not in recorded:
             return f"{name} has no recorded checksum"
-        if not path.is_file():
+        if not (run_dir / name).is_file():
             return f"{name} is missing"
-        if sha256(path) != recorded[name]:
-            return f"{name} does not match its recorded checksum"
     return None
 
 
