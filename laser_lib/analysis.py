@@ -99,54 +99,104 @@ def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, 
     return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
 
 
-def _return_at(run: pd.DataFrame, budget: int) -> float:
-    """The return of the run's last evaluation at or before ``budget`` env steps; NaN when the run
-    stopped before ``budget`` (its return there is not known: a shorter run is not compared there)."""
+def _return_at(run: pd.DataFrame, budget: int, window: int = 1) -> float:
+    """The run's return at ``budget`` env steps: the mean of its last ``window`` evaluations at or
+    before it (``ReportRules.window``; 1: the last one); NaN when the run stopped before ``budget``
+    (its return there is not known: a shorter run is not compared there)."""
     before = run[run["env_steps"] <= budget]
     if not len(before) or run["env_steps"].max() < budget:
         return np.nan
-    return float(before["return_mean"].iloc[-1])
+    if window == 1:
+        return float(before["return_mean"].iloc[-1])
+    return float(before["return_mean"].iloc[-window:].mean())
 
 
-def _steps_to(run: pd.DataFrame, threshold: float) -> tuple[float, bool]:
-    hit = run[run["return_mean"] >= threshold]
-    if len(hit):
-        return float(hit["env_steps"].iloc[0]), True
-    return float(run["env_steps"].iloc[-1]), False  # censored: not reached within the run
+def _steps_to(run: pd.DataFrame, threshold: float, sustain: int = 1) -> tuple[float, bool]:
+    """(env steps, reached): the first evaluation from which ``sustain`` evaluations in a row are at
+    or above ``threshold`` (``ReportRules.sustain``; 1: the first at or above it); a run that never
+    does counts with its last evaluated step (censored), and so does one whose last evaluations are
+    above it but fewer than ``sustain``."""
+    if sustain == 1:
+        hit = run[run["return_mean"] >= threshold]
+        if len(hit):
+            return float(hit["env_steps"].iloc[0]), True
+        return float(run["env_steps"].iloc[-1]), False  # censored: not reached within the run
+    above = (run["return_mean"] >= threshold).to_numpy()
+    for i in range(len(above) - sustain + 1):
+        if above[i:i + sustain].all():
+            return float(run["env_steps"].iloc[i]), True
+    return float(run["env_steps"].iloc[-1]), False
+
+
+SUMMARY_COLUMNS = ["task", "variant", "statistic", "iqm", "ci_low", "ci_high", "seeds", "reached", "values"]
+# With ReportRules.named_intervals: each row says what its estimate and interval are (issue 42: never a
+# "95% CI" over 3 seeds), with the seeds' mean and range beside for the every-seed rule.
+NAMED_COLUMNS = ["task", "variant", "statistic", "estimate", "point", "interval", "low", "high", "mean", "min",
+                 "max", "seeds", "reached", "values"]
+
+
+def side_statistic(values: list[float], rules, reps: int = BOOTSTRAP_REPS) -> dict[str, float | str]:
+    """One side's statistic over its seeds by ``rules`` (``ReportRules.interval``): with
+    ``rules.ci_seeds`` seeds or more, the IQM and its 95% stratified-bootstrap CI, else the mean and
+    the seeds' range; the mean, min and max beside either way."""
+    x = np.asarray(values, dtype=float)
+    estimate, interval = rules.interval(len(x))
+    if estimate == "IQM":
+        point, low, high = iqm_ci(x, reps=reps)
+    else:
+        point, low, high = float(x.mean()), float(x.min()), float(x.max())
+    return {"estimate": estimate, "point": point, "interval": interval, "low": low, "high": high,
+            "mean": float(x.mean()), "min": float(x.min()), "max": float(x.max())}
 
 
 def summarise(curves: pd.DataFrame, budgets: Iterable[int] = (),
-              thresholds: dict[str, dict[str, float]] | None = None, reps: int = BOOTSTRAP_REPS) -> pd.DataFrame:
+              thresholds: dict[str, dict[str, float]] | None = None, reps: int = BOOTSTRAP_REPS,
+              rules=None) -> pd.DataFrame:
     """One row per (task, variant, statistic): iqm, ci_low, ci_high, seeds, reached, values.
 
     Statistics: ``zero_shot`` (return at step 0), ``return@<budget>`` (over the runs that trained to
     that budget; none: no row) and ``steps_to[<name>]`` for each threshold ``{name: {task: return}}``
     (e.g. the paper's absolute 100 on Door, or a fraction of the expert's final return); a task
     missing from a threshold's dict gets no such row.
+
+    ``rules`` (``report_rules.ReportRules``; default the first study's, ``LITERAL``) says how a run
+    reaches a threshold (``sustain``) and what its return at a budget is (``window``). With
+    ``rules.named_intervals`` the columns are ``NAMED_COLUMNS`` (each side's estimate and interval by
+    its seeds, ``side_statistic``), and ``step0[<name>]`` rows count in ``reached`` the seeds whose
+    step-0 return is at or above each threshold (a step-0 value alone is zero-shot, not reaching).
     """
+    from laser_lib.report_rules import LITERAL
+
+    rules = rules or LITERAL
     thresholds = thresholds or {}
     rows = []
     for (task, variant), group in curves.groupby(["task", "variant"], sort=True):
         runs = [r.sort_values("env_steps") for _, r in group.groupby("run_id")]
-        stats: dict[str, tuple[list[float], int | None]] = {
-            "zero_shot": ([_return_at(r[r["env_steps"] == 0], 0) for r in runs], None)}
+        zero = [_return_at(r[r["env_steps"] == 0], 0) for r in runs]
+        stats: dict[str, tuple[list[float], int | None]] = {"zero_shot": (zero, None)}
         for b in budgets:
-            stats[f"return@{int(b)}"] = ([_return_at(r, int(b)) for r in runs], None)
+            stats[f"return@{int(b)}"] = ([_return_at(r, int(b), rules.window) for r in runs], None)
         for name, per_task in thresholds.items():
             if task not in per_task:
                 continue
-            hits = [_steps_to(r, per_task[task]) for r in runs]
+            hits = [_steps_to(r, per_task[task], rules.sustain) for r in runs]
             stats[f"steps_to[{name}]"] = ([h[0] for h in hits], sum(h[1] for h in hits))
+            if rules.named_intervals:
+                stats[f"step0[{name}]"] = (zero, sum(bool(z >= per_task[task]) for z in zero if np.isfinite(z)))
         for stat, (values, reached) in stats.items():
             values = [v for v in values if np.isfinite(v)]  # runs that stopped before a budget have none there
             if not values:
+                continue
+            if rules.named_intervals:
+                rows.append({"task": task, "variant": variant, "statistic": stat,
+                             **side_statistic(values, rules, reps=reps), "seeds": len(values), "reached": reached,
+                             "values": ";".join(f"{v:.4g}" for v in values)})
                 continue
             iqm, lo, hi = iqm_ci(values, reps=reps)
             rows.append({"task": task, "variant": variant, "statistic": stat, "iqm": iqm, "ci_low": lo,
                          "ci_high": hi, "seeds": len(values), "reached": reached,
                          "values": ";".join(f"{v:.4g}" for v in values)})
-    return pd.DataFrame(rows, columns=["task", "variant", "statistic", "iqm", "ci_low", "ci_high", "seeds",
-                                       "reached", "values"])
+    return pd.DataFrame(rows, columns=NAMED_COLUMNS if rules.named_intervals else SUMMARY_COLUMNS)
 
 
 def curve_bands(curves: pd.DataFrame, reps: int = 500) -> pd.DataFrame:
@@ -585,7 +635,9 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
     thresholds = {"paper": PAPER_THRESHOLDS,
                   f"{EXPERT_FRACTION:g}x_expert": {t: EXPERT_FRACTION * experts[b] for t, b in BASE.items() if b in experts}}
     from laser_lib.report import write_report, zero_action_returns
+    from laser_lib.report_rules import rules_for
 
+    rules = rules_for(results, profile)  # the first study's (results/literal) or the second's
     zero = zero_action_returns(results)  # the yardstick line in every curve figure
     out = {}
     for experiment, fig_name in FIGURES.items():
@@ -593,7 +645,7 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         if curves.empty:
             continue
         budgets = tabulated_budgets(curves)
-        summary = summarise(curves, budgets, thresholds, reps=reps)
+        summary = summarise(curves, budgets, thresholds, reps=reps, rules=rules)
         curves.to_parquet(results / experiment / "curves.parquet", index=False)
         summary.to_csv(results / experiment / "summary.csv", index=False)
         drawn, ablations = split_ablations(curves) if experiment == "offline" else (curves, curves.iloc[:0])

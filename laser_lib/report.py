@@ -1,23 +1,28 @@
-"""results/REPORT.md, generated from the summary tables: the paper's claims against ours.
+"""The report (``<results>/REPORT.md``), generated from the summary tables: the paper's claims against ours.
 
-Each claim compares a LASER action space with a baseline on one task, with a rule fixed here
-before any quick-profile result existed (so nothing is tuned after seeing results). The tasks are the
-paper's own (``laser_lib.paper_tasks``), whose rewards are on the paper's scale, so every claim is also
-set against the paper's absolute threshold (Door 100, Wipe 300; ``judge_absolute``):
+Each claim compares a LASER action space with a baseline on one task, by rules fixed before the
+runs they judge, one object per study (``laser_lib.report_rules``: ``LITERAL`` for the first study,
+``results/literal/``; ``STUDY`` for the second, ``results/``). The tasks are the paper's own
+(``laser_lib.paper_tasks``), whose rewards are on the paper's scale, so every claim is also set against
+the threshold that does not decide it (the paper's absolute one, Door 100 and Wipe 300, or the relative
+one, half the expert's return; ``judge_beside``):
 
-- ``zero_shot`` (Exp1/Exp2 Door): the step-0 return. *reproduced*: LASER's 95% CI lies above the
-  baseline's and LASER's IQM reaches the paper's absolute threshold (100; see ``RULES_ADDED_LATER``:
-  on robosuite 1.5's stock tasks, which lack the paper's reward scale, it was the relative one);
-  *direction only*: LASER's IQM is higher; else *not reproduced*. *not measurable on this task*
-  (rule added later): zero actions already reach the threshold there (the task's yardstick).
-- ``steps`` (Exp1/Exp2 Wipe): env steps to reach the relative threshold. Seeds that never reach
-  it count with their last step (censored). *not measurable at this budget*: neither side reached
-  it in any seed, or (rule added after the first quick run, see ``RULES_ADDED_LATER``) the
-  baseline meets it at step 0 in every seed; *reproduced*: LASER's CI lies below the baseline's;
-  *direction only*: LASER's IQM is lower; else *not reproduced*.
-- ``final`` (Exp3, and LASER vs OSC, which the paper did not run): the return at the largest
-  budget both sides trained to (``claim_budget``), higher is better, CIs as above.
-- Every verdict needs ``MIN_SEEDS`` finished seeds a side (rule added later, ``RULES_ADDED_LATER``).
+- ``zero_shot`` (Exp1/Exp2 Door): the step-0 return. *reproduced*: LASER's interval lies above the
+  baseline's and LASER's estimate reaches the paper's absolute threshold; *direction only*: LASER's
+  estimate is higher; else *not reproduced*. The first study: *not measurable on this task* where zero
+  actions already reach the threshold (the task's yardstick). The second: *not measurable* where the
+  baseline meets the threshold at step 0 in every seed.
+- ``steps`` (Exp1/Exp2 Wipe): env steps to reach the deciding threshold (``ReportRules.steps_threshold``;
+  the second study: reached = kept for ``ReportRules.sustain`` evaluations). Seeds that never reach it
+  count with their last step (censored). *not measurable at this budget*: neither side reached it in any
+  seed, or the baseline meets it at step 0 in every seed; *reproduced*: LASER's interval lies below the
+  baseline's; *direction only*: LASER's estimate is lower; else *not reproduced*.
+- ``final`` (Exp3, and LASER vs OSC, which the paper did not run): the return at the largest budget
+  both sides trained to (``claim_budget``; the second study: the mean of a run's last 3 evaluations up
+  to it), higher is better, intervals as above.
+- Intervals: the first study, IQM and 95% stratified-bootstrap CI; the second, the same with 5 seeds a
+  side, else the mean and the seeds' range (every seed of one side beats every seed of the other).
+- Every verdict needs ``ReportRules.min_seeds`` finished seeds a side.
 - Exp4a: the number of active latent dims (``Laser.latent_activity``): 2 of 4 as in the paper is
   *reproduced*, 1 or 3 *direction only* (fewer than 4), 4 *not reproduced*.
 - Exp4b: the share of end-effector displacement in the table plane: *reproduced* when LASER's CI
@@ -32,6 +37,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from laser_lib.report_rules import LITERAL, ReportRules, rules_for
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -44,27 +51,12 @@ def _run_files(results: Path, name: str) -> list[Path]:
     return [path for e in experiments for path in sorted((results / e).glob(f"*/{name}"))]
 
 PLANE_SHARE_PARALLEL = 0.9  # Exp4b: "approximately parallel to the xy-plane"
-MIN_SEEDS = 2  # finished seeds a side needs for a verdict: a 95% CI over one seed is a single point
-THRESHOLD = "steps_to[0.5x_expert]"
-# Verdict rules changed after results existed; the report prints each, so none is silent.
-RULES_ADDED_LATER = [
-    "after the first quick run (2026-12-12): a steps-to-threshold claim whose baseline meets the "
-    "threshold at step 0 in every seed is *not measurable at this budget* (it read *not reproduced* "
-    "before): an untrained policy already reaches the threshold, so no speed-up can show.",
-    "when the study moved to the paper's own tasks (2026-12-13), before any run on them: the zero-shot "
-    "claims need LASER's IQM to reach the paper's absolute threshold (100), the number the claim names; "
-    "on robosuite 1.5's stock tasks, which lack the paper's reward scale, half the expert's final "
-    "return stood in for it.",
-    "when the first study runs finished (2026-12-13), before any study verdict was committed: a claim "
-    f"needs {MIN_SEEDS} finished seeds a side for a verdict, else it reads *not measured (too few seeds)*: "
-    "the first rebuild read *reproduced* for Exp3 Wipe from one run a side, whose 95% CIs are single "
-    "points. A 'final' claim compares both sides at the largest budget both trained to (it took the "
-    "experiment's longest before, which set a shorter run's end against a longer run's).",
-    "when the yardsticks of the paper's tasks were measured (2026-12-13), before any offline or transfer "
-    "run on them: a zero-shot claim on a task where zero actions already reach the paper's threshold "
-    "(`tools/task_scale.py`: Door and Door damped score 250 against 100) is *not measurable on this task*; "
-    "its reason still gives LASER's zero-shot return against the baseline's.",
-]
+MIN_SEEDS = LITERAL.min_seeds  # the first study's: finished seeds a side needs for a verdict
+THRESHOLD = LITERAL.steps_statistic  # the first study's steps statistic: steps_to[0.5x_expert]
+RULES_ADDED_LATER = LITERAL.rules_added_later()  # the first study's rules added after results existed
+# A run whose training started on a dirty tree but whose provenance.json no longer says so (a later
+# collection rewrote it): <results>/DIRTY_TRAINING lists it from git history (``dirty_runs``).
+DIRTY_TRAINING = "dirty_training.csv"
 
 
 @dataclass(frozen=True)
@@ -76,6 +68,7 @@ class Claim:
     baseline: str  # variant label of the baseline side
     kind: str  # zero_shot | steps | final
     paper: str  # what the paper reports
+    context: str = ""  # said in the claim's note, beside the verdict
 
 
 CLAIMS = [
@@ -92,16 +85,28 @@ CLAIMS = [
     Claim("Exp3 online Wipe", "online", "wipe", "online", "original", "final",
           "online LASER converges faster than the original space"),
     # OSC's joint torques are bounded by the Panda's actuator limits (80/12 Nm, robosuite's OSC_POSE), the
-    # torque spaces' by the suite's +-1 Nm, which cannot open the door (README): said beside the claim
-    Claim("LASER vs OSC, Door", "offline", "door", "CDVAE", "osc", "final",
-          "not compared in the paper; OSC's torques reach the Panda's limits (80/12 Nm), the torque spaces' +-1 Nm"),
+    # torque spaces' by the suite's +-1 Nm on the literal Door, which cannot open the door: said beside it
+    Claim("LASER vs OSC, Door", "offline", "door", "CDVAE", "osc", "final", "not compared in the paper",
+          "OSC's torques reach the Panda's limits (80/12 Nm), the torque spaces' +-1 Nm"),
     Claim("LASER vs OSC, Wipe", "offline", "wipe", "CDVAE", "osc", "final", "not compared in the paper"),
 ]
+
+# a summary row's estimate and interval by name: the first study's tables have iqm / ci_low / ci_high
+_FIRST_STUDY_COLUMNS = {"iqm": "point", "ci_low": "low", "ci_high": "high"}
+
+
+def _named(row: pd.Series) -> pd.Series:
+    """A summary row with ``point``, ``low``, ``high``, ``estimate`` and ``interval`` (a first-study row,
+    iqm / ci_low / ci_high, is an IQM and its 95% CI)."""
+    if "point" in row:
+        return row
+    row = row.rename(_FIRST_STUDY_COLUMNS)
+    return pd.concat([row, pd.Series({"estimate": "IQM", "interval": "95% CI"})])
 
 
 def _row(summary: pd.DataFrame, task: str, variant: str, statistic: str) -> pd.Series | None:
     hit = summary[(summary["task"] == task) & (summary["variant"] == variant) & (summary["statistic"] == statistic)]
-    return hit.iloc[0] if len(hit) else None
+    return _named(hit.iloc[0]) if len(hit) else None
 
 
 def _seeds(n: int) -> str:
@@ -115,18 +120,25 @@ def _num(value: float, steps: bool) -> str:
     return f"{value:.3g}"
 
 
+def _is_steps(row: pd.Series) -> bool:
+    return pd.notna(row.get("reached")) and not str(row.get("statistic", "")).startswith("step0[")
+
+
 def _fmt(row: pd.Series | None) -> str:
-    """'iqm [ci_low, ci_high] (n seeds...)'; a steps-to-threshold row (it has ``reached``) in env steps."""
+    """'point [low, high] (n seeds...)'; a steps-to-threshold row (it has ``reached``) in env steps. A
+    row other than an IQM and its 95% CI (the second study's, under 5 seeds) names its estimate."""
     if row is None:
         return "n/a"
-    n, steps = int(row["seeds"]), pd.notna(row["reached"])
+    row = _named(row)
+    n, steps = int(row["seeds"]), _is_steps(row)
     reached = ""
     if steps:
         reached = f", reached in {int(row['reached'])}/{n}"
         if int(row["reached"]) < n:
             reached += "; a seed that did not reach it counts with its run's last step"
-    values = [_num(row[k], steps) for k in ("iqm", "ci_low", "ci_high")]
-    return f"{values[0]} [{values[1]}, {values[2]}] ({_seeds(n)}{reached})"
+    values = [_num(row[k], steps) for k in ("point", "low", "high")]
+    what = "" if row["estimate"] == "IQM" else f"{row['estimate']} [{row['interval']}] of "
+    return f"{values[0]} [{values[1]}, {values[2]}] ({what}{_seeds(n)}{reached})"
 
 
 def _budgets(summary: pd.DataFrame, task: str, variant: str) -> set[int]:
@@ -145,29 +157,50 @@ def claim_budget(claim: Claim, summary: pd.DataFrame) -> int | None:
     return max(common) if common else None
 
 
-def compare(laser: pd.Series, base: pd.Series, higher_is_better: bool) -> str:
+def claim_statistic(claim: Claim, summary: pd.DataFrame, rules: ReportRules = LITERAL) -> str:
+    """The summary statistic a claim is decided on."""
+    if claim.kind == "zero_shot":
+        return "zero_shot"
+    if claim.kind == "steps":
+        return rules.steps_statistic
+    budget = claim_budget(claim, summary)
+    # no budget yet: one side has no finished run (the row then reads "runs missing")
+    return f"return@{budget}" if budget is not None else "final return"
+
+
+def compare(laser: pd.Series, base: pd.Series, higher_is_better: bool, rules: ReportRules = LITERAL) -> str:
     """Verdict from two summary rows (iqm, ci_low, ci_high) of the same statistic."""
-    return _compare(laser, base, higher_is_better)[0]
+    return _compare(laser, base, higher_is_better, rules)[0]
 
 
-def _compare(laser: pd.Series, base: pd.Series, higher_is_better: bool) -> tuple[str, str]:
-    """(verdict, reason) from two summary rows of the same statistic."""
+def _compare(laser: pd.Series, base: pd.Series, higher_is_better: bool,
+             rules: ReportRules = LITERAL) -> tuple[str, str]:
+    """(verdict, reason) from two summary rows of the same statistic. Where both sides have
+    ``rules.ci_seeds`` seeds, their estimates and 95% CIs; else (the second study under 5 seeds a side)
+    their means and the seeds' ranges: *reproduced* only when every seed of LASER beats every seed of the
+    baseline."""
+    laser, base = _named(laser), _named(base)
     side = "above" if higher_is_better else "below"
+    by_ci = min(int(laser["seeds"]), int(base["seeds"])) >= rules.ci_seeds
+    point, low, high, what, estimate = ("point", "low", "high", "CI", "IQM") if by_ci else \
+        ("mean", "min", "max", "range", "mean")
     if higher_is_better:
-        disjoint, better = laser["ci_low"] > base["ci_high"], laser["iqm"] > base["iqm"]
+        disjoint, better = laser[low] > base[high], laser[point] > base[point]
     else:
-        disjoint, better = laser["ci_high"] < base["ci_low"], laser["iqm"] < base["iqm"]
-    steps = pd.notna(laser.get("reached"))
-    ci = (f"[{_num(laser['ci_low'], steps)}, {_num(laser['ci_high'], steps)}] vs "
-          f"[{_num(base['ci_low'], steps)}, {_num(base['ci_high'], steps)}]")
+        disjoint, better = laser[high] < base[low], laser[point] < base[point]
+    steps = _is_steps(laser)
+    ci = (f"[{_num(laser[low], steps)}, {_num(laser[high], steps)}] vs "
+          f"[{_num(base[low], steps)}, {_num(base[high], steps)}]")
     if disjoint:
-        return "reproduced", f"LASER's 95% CI lies {side} the baseline's: {ci}"
+        if by_ci:
+            return "reproduced", f"LASER's 95% CI lies {side} the baseline's: {ci}"
+        return "reproduced", f"every seed of LASER beats every seed of the baseline (the seeds' ranges): {ci}"
     if better:
         return ("reproduced in direction only",
-                f"LASER's IQM is {'higher' if higher_is_better else 'lower'} but the CIs overlap "
+                f"LASER's {estimate} is {'higher' if higher_is_better else 'lower'} but the {what}s overlap "
                 f"({int(laser['seeds'])} vs {int(base['seeds'])} seeds): {ci}")
-    return ("not reproduced", f"the baseline's IQM is as good or better: {_num(base['iqm'], steps)} vs LASER "
-                              f"{_num(laser['iqm'], steps)}")
+    return ("not reproduced", f"the baseline's {estimate} is as good or better: {_num(base[point], steps)} vs LASER "
+                              f"{_num(laser[point], steps)}")
 
 
 def judge_absolute(claim: Claim, summary: pd.DataFrame) -> str:
@@ -185,9 +218,25 @@ def judge_absolute(claim: Claim, summary: pd.DataFrame) -> str:
     if claim.kind == "zero_shot":
         zero = _row(summary, claim.task, claim.laser, "zero_shot")
         if zero is not None:
-            text = (f"LASER zero-shot {zero['iqm']:.3g} {'>=' if zero['iqm'] >= threshold else '<'} "
+            text = (f"LASER zero-shot {zero['point']:.3g} {'>=' if zero['point'] >= threshold else '<'} "
                     f"{threshold:g}; " + text)
     return text
+
+
+def judge_beside(claim: Claim, summary: pd.DataFrame, rules: ReportRules = LITERAL,
+                 relative: dict[str, float] | None = None) -> tuple[str, str]:
+    """(what, text): the claim against the threshold that does not decide it. The first study: the
+    paper's absolute one (``judge_absolute``); the second: the relative one (``relative``: task ->
+    half its expert's return), the env steps to reach it of both sides."""
+    if rules.steps_threshold == "relative":
+        return "against the paper's threshold", judge_absolute(claim, summary)
+    threshold = (relative or {}).get(claim.task)
+    stat = rules.beside_statistic
+    laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
+    if threshold is None or (laser is None and base is None):
+        return "against the relative threshold", "n/a (no expert return for this task yet)"
+    return ("against the relative threshold (half the expert's return)",
+            f"steps to {threshold:.3g}: LASER {_fmt(laser)}, baseline {_fmt(base)}")
 
 
 def _returns_at_budget(claim: Claim, summary: pd.DataFrame) -> str:
@@ -199,58 +248,82 @@ def _returns_at_budget(claim: Claim, summary: pd.DataFrame) -> str:
     laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
     if budget is None or laser is None or base is None:
         return ""
-    ends = "higher" if laser["iqm"] > base["iqm"] else "lower" if laser["iqm"] < base["iqm"] else "the same"
-    return (f"; the return at {budget:,} env steps: LASER {_fmt(laser)} vs baseline {_fmt(base)}, LASER's IQM "
-            f"{ends} (descriptive; the verdict is unchanged)")
+    ends = "higher" if laser["point"] > base["point"] else "lower" if laser["point"] < base["point"] else "the same"
+    return (f"; the return at {budget:,} env steps: LASER {_fmt(laser)} vs baseline {_fmt(base)}, LASER's "
+            f"{laser['estimate']} {ends} (descriptive; the verdict is unchanged)")
+
+
+def _step0_meets(summary: pd.DataFrame, claim: Claim, base: pd.Series, rules: ReportRules) -> bool:
+    """Whether the baseline meets the deciding threshold at step 0 in every seed: the second study's
+    ``step0[...]`` row counts the seeds whose step-0 return is at or above it; the first study's tables
+    have none, and there (a run reaches a threshold at its first evaluation at or above it) a steps row
+    whose every seed reached it at step 0 says the same."""
+    stat = rules.steps_statistic if claim.kind == "steps" else "steps_to[paper]"
+    step0 = _row(summary, claim.task, claim.baseline, stat.replace("steps_to[", "step0["))
+    if step0 is not None:
+        return int(step0["reached"]) == int(step0["seeds"])
+    return base is not None and base["high"] == 0 and base["reached"] == base["seeds"]
+
+
+def _zero_shot_seeds(summary: pd.DataFrame, claim: Claim, rules: ReportRules) -> str:
+    """The second study's steps claims: how many seeds of each side are at or above the threshold at
+    step 0 (a step-0 value alone is zero-shot, reported as such, not as reaching); '' without the rows."""
+    stat = rules.steps_statistic.replace("steps_to[", "step0[")
+    laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
+    if laser is None or base is None:
+        return ""
+    return (f"; zero-shot (the step-0 return alone, not reaching): LASER {int(laser['reached'])}/{int(laser['seeds'])} "
+            f"and the baseline {int(base['reached'])}/{int(base['seeds'])} seeds at or above the threshold at step 0")
 
 
 def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None,
-          zero_return: float | None = None) -> tuple[str, str, str, str, str]:
-    """(statistic, ours for LASER, ours for the baseline, verdict, reason) of one claim; zero-shot
-    claims need LASER's IQM at or above ``paper_threshold`` (the paper's absolute one) to be reproduced,
-    and are not measurable on a task where zero actions (``zero_return``, the task's yardstick) reach it."""
-    if claim.kind == "zero_shot":
-        stat = "zero_shot"
-    elif claim.kind == "steps":
-        stat = THRESHOLD
-    else:
-        budget = claim_budget(claim, summary)
-        # no budget yet: one side has no finished run (the row then reads "runs missing")
-        stat = f"return@{budget}" if budget is not None else "final return"
+          zero_return: float | None = None, rules: ReportRules = LITERAL) -> tuple[str, str, str, str, str]:
+    """(statistic, ours for LASER, ours for the baseline, verdict, reason) of one claim by ``rules``;
+    zero-shot claims need LASER's estimate at or above ``paper_threshold`` (the paper's absolute one) to
+    be reproduced. The first study's: not measurable on a task where zero actions (``zero_return``, the
+    task's yardstick) reach it; the second's: not measurable where the baseline meets it at step 0 in
+    every seed."""
+    stat = claim_statistic(claim, summary, rules)
     laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
     if laser is None or base is None:
         return stat, _fmt(laser), _fmt(base), "not measured (runs missing)", "no runs of one side"
     ours, theirs = _fmt(laser), _fmt(base)
-    if min(laser["seeds"], base["seeds"]) < MIN_SEEDS:
+    later = " (rule added later, see above)" if rules.added_later else ""
+    if min(laser["seeds"], base["seeds"]) < rules.min_seeds:
         return (stat, ours, theirs, "not measured (too few seeds)",
                 f"{_seeds(int(laser['seeds']))} of LASER and {_seeds(int(base['seeds']))} of the baseline finished; "
-                f"a verdict needs {MIN_SEEDS} a side (rule added later, see above)")
+                f"a verdict needs {rules.min_seeds} a side{later}")
     if claim.kind == "steps":
         if (laser["reached"] or 0) == 0 and (base["reached"] or 0) == 0:
             return stat, ours, theirs, "not measurable at this budget", "neither side reached the threshold"
-        if base["ci_high"] == 0 and base["reached"] == base["seeds"]:
+        if "steps" in rules.step0_claims and _step0_meets(summary, claim, base, rules):
             return (stat, ours, theirs, "not measurable at this budget",
-                    "the baseline meets the threshold at step 0 in every seed (rule added later, see above)")
-        verdict, reason = _compare(laser, base, higher_is_better=False)
-        reason += _returns_at_budget(claim, summary)
-    else:
-        verdict, reason = _compare(laser, base, higher_is_better=True)
-        if claim.kind != "zero_shot" and zero_return is not None and max(laser["iqm"], base["iqm"]) < zero_return:
-            # context, not a rule: the verdict stands; a reader should know neither side beats doing nothing
-            reason += (f"; both IQMs are below the return of zero actions ({zero_return:.4g}): neither "
-                       "space's policy does better than doing nothing (descriptive; the verdict is unchanged)")
-        if claim.kind == "zero_shot" and paper_threshold is not None and zero_return is not None \
-                and zero_return >= paper_threshold:
-            return (stat, ours, theirs, "not measurable on this task",
-                    f"zero actions score {zero_return:.4g}, at or above the paper's threshold {paper_threshold:g}, "
-                    f"so reaching it shows nothing learnt (rule added later, see above); LASER against the "
-                    f"baseline: {verdict}: {reason}")
-        if claim.kind == "zero_shot" and verdict == "reproduced" and paper_threshold is not None \
-                and laser["iqm"] < paper_threshold:
-            # better, but below the threshold the paper's claim names
-            verdict = "reproduced in direction only"
-            reason = (f"LASER's CI lies above the baseline's, but its IQM {laser['iqm']:.3g} is below the "
-                      f"paper's threshold {paper_threshold:g}")
+                    f"the baseline meets the threshold at step 0 in every seed{later}")
+        verdict, reason = _compare(laser, base, higher_is_better=False, rules=rules)
+        reason += _returns_at_budget(claim, summary) + _zero_shot_seeds(summary, claim, rules)
+        return stat, ours, theirs, verdict, reason
+    if claim.kind == "zero_shot" and "zero_shot" in rules.step0_claims and paper_threshold is not None \
+            and _step0_meets(summary, claim, None, rules):
+        return (stat, ours, theirs, "not measurable",
+                f"the baseline meets the paper's threshold {paper_threshold:g} at step 0 in every seed, so LASER's "
+                "zero-shot return cannot beat its need for training")
+    verdict, reason = _compare(laser, base, higher_is_better=True, rules=rules)
+    if claim.kind != "zero_shot" and zero_return is not None and max(laser["point"], base["point"]) < zero_return:
+        # context, not a rule: the verdict stands; a reader should know neither side beats doing nothing
+        reason += (f"; both {laser['estimate']}s are below the return of zero actions ({zero_return:.4g}): neither "
+                   "space's policy does better than doing nothing (descriptive; the verdict is unchanged)")
+    if claim.kind == "zero_shot" and rules.zero_actions_rule and paper_threshold is not None \
+            and zero_return is not None and zero_return >= paper_threshold:
+        return (stat, ours, theirs, "not measurable on this task",
+                f"zero actions score {zero_return:.4g}, at or above the paper's threshold {paper_threshold:g}, "
+                f"so reaching it shows nothing learnt{later}; LASER against the "
+                f"baseline: {verdict}: {reason}")
+    if claim.kind == "zero_shot" and verdict == "reproduced" and paper_threshold is not None \
+            and laser["point"] < paper_threshold:
+        # better, but below the threshold the paper's claim names
+        verdict = "reproduced in direction only"
+        reason = (f"LASER's {'CI' if laser['estimate'] == 'IQM' else 'range'} lies above the baseline's, but its "
+                  f"{laser['estimate']} {laser['point']:.3g} is below the paper's threshold {paper_threshold:g}")
     return stat, ours, theirs, verdict, reason
 
 
@@ -276,6 +349,37 @@ def _provenance(results: Path) -> tuple[set[str], float, int]:
         wall += float(prov.get("wall_s", 0))
         n += 1
     return commits, wall, n
+
+
+def dirty_runs(results: Path) -> list[tuple[str, str, str]]:
+    """(experiment/run, commit, where it is recorded) of every run whose training started on a tree with
+    uncommitted code changes: those whose ``provenance.json`` says ``git_dirty``, and those listed in
+    ``<results>/dirty_training.csv`` (columns run, git_commit, recorded_in, why): runs whose
+    provenance.json a later collection rewrote, found in git history (the first study's
+    ``experts/wipe-s0``). A run in both is listed once, from its provenance."""
+    import json
+
+    out = {}
+    for path in _run_files(results, "provenance.json"):
+        prov = json.loads(path.read_text())
+        if prov.get("git_dirty"):
+            run = f"{path.parent.parent.name}/{path.parent.name}"
+            out[run] = (run, prov.get("git_commit", "")[:10], "its provenance.json")
+    listed = results / DIRTY_TRAINING
+    if listed.is_file():
+        for r in pd.read_csv(listed, dtype=str).itertuples():
+            out.setdefault(r.run, (r.run, r.git_commit[:10], f"`{DIRTY_TRAINING}`: {r.why}"))
+    return sorted(out.values())
+
+
+def dirty_lines(results: Path) -> list[str]:
+    """The report's line naming every run whose training started on a dirty tree (``dirty_runs``)."""
+    runs = dirty_runs(results)
+    if not runs:
+        return ["- runs whose training started on a tree with uncommitted code changes: none"]
+    return ["- runs whose training started on a tree with uncommitted code changes (what the changes were: "
+            "`results/measurements/dirty_runs.md`): "
+            + "; ".join(f"{run} (commit {commit}; recorded in {where})" for run, commit, where in runs)]
 
 
 def _training_compute(results: Path) -> tuple[int, float]:
@@ -310,12 +414,13 @@ def _time_left(results: Path, steps_left: int) -> str:
             "expert-data collection not included.")
 
 
-def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
+def runs_not_done(results: Path, profile: str | None = None, rules: ReportRules | None = None) -> list[str]:
     """Report lines for every run that failed (with its error), so a failure shows in the report
     and not only in its run folder; a count of legacy records; and, with ``profile``, every run that
     profile's params files ask for without a finished run yet (or, when none is left, a line that
     says so). Read from the run records alone (``status.json``), not from processes or git-ignored
-    artefacts, so the committed report rebuilds equal from the committed files."""
+    artefacts, so the committed report rebuilds equal from the committed files. Where ``rules`` are
+    not ``planned`` (the literal reading), no profile is planned: a line says why."""
     from laser_lib import runrecord as rr
     from laser_lib.sweep import load_sweep, unfinished
 
@@ -342,7 +447,16 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
                   "used above, and the next sweep reruns them (`python -m laser_lib.sweep status` shows them as "
                   "`damaged`).", "", "| experiment | run | what is wrong |", "|---|---|---|"]
         lines += [f"| {exp} | {run} | {why} |" for exp, run, why in damaged]
-    if profile is not None:
+    if rules is not None and not rules.planned:
+        n_runs, n_files = len(_run_files(results, "params.json")), len(list((REPO / "params").glob("*.yaml")))
+        lines += ["", "## Runs of the literal reading", "",
+                  f"The literal reading is complete: the {n_runs} runs that the {n_files} params files' `study` profile "
+                  "asked for then have finished, and they are not planned again. They ran "
+                  "on the suite read literally, whose tasks were then named door, wipe, door_damped and wipe_circles "
+                  "and are now `door_literal`, `wipe_literal`, ...; the params files' names now mean the calibrated "
+                  "tasks of the second study, so planning them here would ask for other runs "
+                  "(`results/literal/README.md`)."]
+    elif profile is not None:
         missing, left, asked = [], 0, 0
         params_files = sorted((REPO / "params").glob("*.yaml"))
         for params_file in params_files:
@@ -584,23 +698,103 @@ def expert_lines(results: Path) -> list[str]:
     return lines
 
 
+def _ours(claim: Claim, stat: str, summary: pd.DataFrame, rules: ReportRules, relative: dict[str, float]) -> str:
+    """The verdict table's short 'ours' cell: LASER's and the baseline's estimates, e.g.
+    'zero-shot return 196 vs 162 (CDVAE vs original)' (the claim's note has their intervals);
+    ``relative``: task -> the relative threshold."""
+    from laser_lib.analysis import PAPER_THRESHOLDS
+
+    laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
+    if laser is None or base is None:
+        return "n/a"
+    steps = _is_steps(laser)
+    pair = f"{_num(laser['point'], steps)} vs {_num(base['point'], steps)}"
+    if claim.kind == "zero_shot":
+        what = "zero-shot return"
+    elif claim.kind == "steps":
+        threshold = relative.get(claim.task) if rules.steps_threshold == "relative" else PAPER_THRESHOLDS.get(claim.task)
+        what = "env steps to " + ("?" if threshold is None else f"{threshold:.3g}") + ":"
+    else:
+        what = "return"
+    return f"{what} {pair} ({claim.laser} vs {claim.baseline})"
+
+
+def verdict_lines(results: Path, rules: ReportRules, expert_returns: dict[str, float],
+                  zero_returns: dict[str, float]) -> list[str]:
+    """The claims: a table of one line each (claim, paper, ours, budget, verdict) and, under it, a
+    numbered note per claim with the statistic, both sides' intervals, the verdict's reason, the
+    threshold that does not decide it and what else the claim needs said."""
+    from laser_lib.analysis import BASE, EXPERT_FRACTION, PAPER_THRESHOLDS
+
+    relative = {t: EXPERT_FRACTION * expert_returns[b] for t, b in BASE.items() if b in expert_returns}
+    table = ["| claim | paper | ours: LASER vs baseline | budget (env steps) | verdict |", "|---|---|---|---|---|"]
+    notes = []
+    for n, claim in enumerate(CLAIMS, 1):
+        path = results / claim.experiment / "summary.csv"
+        if not path.is_file():
+            table.append(f"| {claim.name} | {claim.paper} | n/a | n/a | not measured ({n}) |")
+            notes.append(f"{n}. **{claim.name}**: no {claim.experiment} runs.")
+            continue
+        summary = pd.read_csv(path)
+        budget = claim_budget(claim, summary)
+        stat, ours, theirs, verdict, reason = judge(claim, summary, PAPER_THRESHOLDS.get(claim.task),
+                                                    zero_returns.get(claim.task), rules=rules)
+        table.append(f"| {claim.name} | {claim.paper} | {_ours(claim, stat, summary, rules, relative)} | "
+                     f"{'n/a' if budget is None else f'{budget:,}'} | {verdict} ({n}) |")
+        what, beside = judge_beside(claim, summary, rules, relative)
+        notes.append(f"{n}. **{claim.name}** (`{stat}`): LASER ({claim.laser}) {ours}; baseline ({claim.baseline}) "
+                     f"{theirs}. Why *{verdict}*: {reason}. {what[0].upper() + what[1:]}: {beside}."
+                     + (f" {claim.context}." if claim.context else ""))
+    return ["", *table, "", "Notes, by the number after each verdict:", "", *notes]
+
+
 def write_report(results: str | Path, expert_returns: dict[str, float], profile: str | None = None) -> Path:
-    """Write results/REPORT.md from the summary tables and Exp4's tables; return its path. With
-    ``profile``, the report lists that profile's runs that are not finished yet."""
+    """Write ``<results>/REPORT.md`` from the summary tables and Exp4's tables by the rules of its study
+    (``report_rules.rules_for``: the literal reading's under ``results/literal``, else the second
+    study's); return its path. With ``profile``, the report lists that profile's runs that are not
+    finished yet (not for the literal reading, which is not planned again)."""
     from laser_lib.analysis import EXPERT_FRACTION, PAPER_THRESHOLDS, iqm_ci
 
     results = Path(results)
+    rules = rules_for(results, profile)
     claimed = {claim.task for claim in CLAIMS}  # the thresholds of the tasks the claims are on
     thresholds = {task: value for task, value in PAPER_THRESHOLDS.items() if task in claimed}
     zero_returns = zero_action_returns(results)
     commits, wall, n_runs = _provenance(results)
     trained_steps, trained_s = _training_compute(results)
-    lines = ["# LASER reproduction: report", "",
-             "Generated by `python -m laser_lib.analysis` from the tables under `results/`; do not edit by hand.", "",
+    literal = rules.name == "literal"
+    root = "results/literal/" if literal else "results/"
+    if literal:
+        title = ["# LASER reproduction: report of the first study (the suite read literally)", "",
+                 f"Generated by `python -m laser_lib.analysis --results results/literal --profile literal` (`make figures "
+                 f"FIGURES_FROM=results/literal`) from the tables under `{root}`; do not edit by hand. The tasks "
+                 "named door, wipe, door_damped and wipe_circles here are the literal reading's, now "
+                 "`door_literal`, `wipe_literal`, ... (`results/literal/README.md`)."]
+        statistics = ("- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state). "
+                      "With 3 seeds a side, as here, the IQM trims no seed (it is the mean) and the CI is the seeds' "
+                      "[min, max]; the second study names them so (`report_rules.STUDY`, issue 42).")
+        rules_line = ["- verdict rules are fixed in `laser_lib/report.py` (`report_rules.LITERAL`), written before any "
+                      "result existed, except:", *[f"  - rule added {rule}" for rule in rules.rules_added_later()]]
+    else:
+        title = ["# LASER reproduction: report", "",
+                 f"Generated by `python -m laser_lib.analysis` from the tables under `{root}`; do not edit by hand."]
+        statistics = (f"- statistics: a side with {rules.ci_seeds} seeds or more, the IQM over seeds and its 95% "
+                      "stratified-bootstrap CI (rliable, fixed random state), and a verdict needs the CIs apart; a "
+                      f"side with fewer, the mean and the seeds' range (not a CI), and a verdict is at most *direction "
+                      "only* unless every seed of one side beats every seed of the other. A run's return at a budget: "
+                      f"the mean of its last {rules.window} evaluations up to it. A run reaches a threshold at the first "
+                      f"evaluation from which {rules.sustain} in a row are at or above it; a step-0 value alone is "
+                      "zero-shot.")
+        rules_line = ["- verdict rules are fixed in `laser_lib/report_rules.py` (`STUDY`) and `laser_lib/report.py`, "
+                      "before the second study's first run: the paper's thresholds decide, the relative one is "
+                      "reported beside; a claim whose baseline meets the threshold at step 0 in every seed is "
+                      f"*not measurable*; a verdict needs {rules.min_seeds} finished seeds a side."]
+    lines = [*title, "",
              f"- runs: {n_runs}, code commit(s): {', '.join(sorted(commits)) or 'n/a'}"
              + (" (+dirty: the run started from a tree with uncommitted code changes; its provenance.json names "
-                "them since 2026-12-18, `measurements/dirty_runs.md` says what they were before)"
+                "them since 2026-12-18, `results/measurements/dirty_runs.md` says what they were before)"
                 if any(c.endswith("+dirty") for c in commits) else ""),
+             *dirty_lines(results),
              f"- compute: {trained_steps / 1e6:.2f}M env steps of training in {trained_s / 3600:.2f} h (summed over runs, "
              f"across resumes); run wall time of each run's last sitting, collection included: {wall / 3600:.2f} h",
              "- tasks: the paper's own Door and Wipe (`laser_lib.paper_tasks`), rewards on the paper's scale;",
@@ -608,28 +802,13 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
              *yardstick_lines(results, thresholds, {t: EXPERT_FRACTION * r for t, r in expert_returns.items()}),
              f"- relative threshold: {EXPERT_FRACTION:g} x the expert's final return per base task: "
              + ", ".join(f"{t} {EXPERT_FRACTION * r:.3g}" for t, r in sorted(expert_returns.items())),
-             "- statistics: IQM over seeds with a 95% stratified-bootstrap CI (rliable, fixed random state).",
+             statistics,
              *evaluation_swing_lines(results),
              "- chosen by us, not given in the paper: network sizes, learning rates, SAC settings, LASER epochs,",
              "  the online schedule, the latent box, and how the suite's tasks were carried over to robosuite 1.5",
              "  (`laser_lib/paper_tasks.py`); see `params/` and `laser_lib/`.",
-             "- verdict rules are fixed in `laser_lib/report.py`, written before any result existed, except:",
-             *[f"  - rule added {rule}" for rule in RULES_ADDED_LATER], "",
-             "| claim | paper | statistic | LASER (ours) | baseline (ours) | budget (env steps) | verdict | reason "
-             "| against the paper's threshold |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for claim in CLAIMS:
-        path = results / claim.experiment / "summary.csv"
-        if not path.is_file():
-            lines.append(f"| {claim.name} | {claim.paper} | | | | | not measured | no {claim.experiment} runs | |")
-            continue
-        summary = pd.read_csv(path)
-        budget = claim_budget(claim, summary)
-        stat, ours, theirs, verdict, reason = judge(claim, summary, PAPER_THRESHOLDS.get(claim.task),
-                                                    zero_returns.get(claim.task))
-        lines.append(f"| {claim.name} | {claim.paper} | {stat} | {ours} ({claim.laser}) | {theirs} "
-                     f"({claim.baseline}) | {'n/a' if budget is None else f'{budget:,}'} | {verdict} | {reason} "
-                     f"| {judge_absolute(claim, summary)} |")
+             *rules_line,
+             *verdict_lines(results, rules, expert_returns, zero_returns)]
     lines += ablation_lines(results)
     lines += online_health_lines(results)
     lines += expert_lines(results)
@@ -654,7 +833,7 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
                              f"{stats['original'][2]:.3f}] (paper: approximately parallel to the table) -> "
                              f"{plane_verdict(stats['LASER'], stats['original'])}")
     lines += latent_usage_lines(results)
-    lines += runs_not_done(results, profile)
+    lines += runs_not_done(results, profile, rules)
     lines += ["", "## Figures", ""] + [f"- `figures/{p.name}`" for p in sorted((results / "figures").glob("*.png"))]
     out = results / "REPORT.md"
     out.write_text("\n".join(lines) + "\n")

@@ -6,9 +6,10 @@ defaults:
   task: [door, wipe]
   experts_root: "{results}/experts"
   # expert_seed (default 0): the expert run whose episodes LASER is fitted on, the one
-  # `python -m laser_lib.experts` chose (results/experts/choice.md): Door seed 0 (fresh return 313.6
-  # against 157.1 and 162.3); Wipe not chosen yet. Another choice is set as an override here
-  # ({match: {task: wipe}, expert_seed: N}); the sweep refuses a LASER run on another seed.
+  # `python -m laser_lib.experts` chose: in the first study (results/literal/experts/choice.md), Door
+  # seed 0 (fresh return 313.6 against 157.1 and 162.3); Wipe not chosen yet. Another choice is set
+  # as an override here ({match: {task: wipe}, expert_seed: N}); the sweep refuses a LASER run on
+  # another seed.
 profiles:
   smoke:
     seeds: [0]

@@ -121,20 +121,21 @@ TABLES = ["offline/summary.csv", "transfer/summary.csv", "online/summary.csv", "
 
 
 def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(tmp_path):
-    """What `make figures` does on a fresh clone: from the committed run files alone (no notebook,
-    no model), build_study regenerates tables and report equal to the committed ones."""
+    """What `make figures FIGURES_FROM=results/literal` does on a fresh clone: from the committed run
+    files of the first study alone (no notebook, no model), build_study regenerates tables and report
+    equal to the committed ones, by the literal reading's rules (profile `literal`)."""
     import shutil
     import subprocess
     from pathlib import Path
 
     repo = Path(__file__).resolve().parents[1]
-    tracked = subprocess.run(["git", "ls-files", "results"], cwd=repo, capture_output=True, text=True,
+    tracked = subprocess.run(["git", "ls-files", "results/literal"], cwd=repo, capture_output=True, text=True,
                              check=True).stdout.split()
-    if "results/REPORT.md" not in tracked:
-        pytest.skip("no committed study results")
-    copy = tmp_path / "results"
+    if "results/literal/REPORT.md" not in tracked:
+        pytest.skip("no committed first study")
+    copy = tmp_path / "literal"
     for name in tracked:
-        rel = Path(name).relative_to("results")
+        rel = Path(name).relative_to("results/literal")
         # not read by the aggregation; the tables are what it must rebuild. The clips are copied: the
         # qualitative run recorded their checksums, and a recorded file that is missing damages its record
         # (the policies are not: git keeps most out, runrecord.NOT_IN_GIT)
@@ -142,19 +143,61 @@ def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(t
             continue
         (copy / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(repo / name, copy / rel)
-    analysis.build_study(copy, profile="study")  # as make figures builds the committed study's
+    analysis.build_study(copy, profile="literal")  # as make figures FIGURES_FROM=results/literal builds it
     for table in TABLES:
-        committed, rebuilt = repo / "results" / table, copy / table
-        # a study in progress has some experiments' tables only; the rebuild makes exactly those
-        assert rebuilt.is_file() == (f"results/{table}" in tracked), f"{table}: rebuilt or committed only"
-        if not rebuilt.is_file():
-            continue
+        committed, rebuilt = repo / "results/literal" / table, copy / table
+        assert rebuilt.is_file() and f"results/literal/{table}" in tracked, f"{table}: rebuilt or committed only"
         if table.endswith(".csv"):
             pd.testing.assert_frame_equal(pd.read_csv(rebuilt), pd.read_csv(committed), check_exact=True)
         elif table.endswith(".parquet"):
             pd.testing.assert_frame_equal(pd.read_parquet(rebuilt), pd.read_parquet(committed), check_exact=True)
         else:
             assert rebuilt.read_text() == committed.read_text(), f"{table} differs"
+
+
+def test_the_first_study_lives_under_results_literal_alone():
+    """Issue 42: the first study is kept whole as the literal reading (results/literal/, with a README
+    that records the move); none of its files is left where the second study writes (results/)."""
+    import subprocess
+    from pathlib import Path
+
+    import yaml
+
+    repo = Path(__file__).resolve().parents[1]
+    experiments = {yaml.safe_load(p.read_text())["experiment"] for p in (repo / "params").glob("*.yaml")}
+    tracked = subprocess.run(["git", "ls-files", "results"], cwd=repo, capture_output=True, text=True,
+                             check=True).stdout.split()
+    if "results/literal/REPORT.md" not in tracked:
+        pytest.skip("no committed first study")
+    # a file at results/ that is byte for byte its results/literal/ namesake is a first-study file left
+    # behind (the second study's runs have the same paths, but other records and curves)
+    left = [name for name in tracked if Path(name).parts[1] in experiments | {"figures", "REPORT.md", "05_figures.ipynb"}
+            and (repo / "results/literal" / Path(name).relative_to("results")).is_file()
+            and (repo / name).read_bytes() == (repo / "results/literal" / Path(name).relative_to("results")).read_bytes()]
+    assert left == [], f"first-study files left at results/: {left[:5]}"
+    assert len([n for n in tracked if n.startswith("results/literal/") and n.endswith("/status.json")]) == 85
+    readme = (repo / "results/literal/README.md").read_text()
+    assert "door_literal" in readme and "results/offline/" in readme  # the renaming and the old location
+
+
+def test_the_literal_report_is_not_planned_and_names_every_dirty_training():
+    """The literal reading's report does not plan the params files (their task names now mean the
+    calibrated tasks) and lists every run trained on a dirty tree, experts/wipe-s0 included, whose
+    provenance.json a re-collection rewrote (results/literal/dirty_training.csv, from git history)."""
+    from pathlib import Path
+
+    from laser_lib.report_rules import LITERAL
+
+    literal = Path(__file__).resolve().parents[1] / "results/literal"
+    if not (literal / "REPORT.md").is_file():
+        pytest.skip("no committed first study")
+    dirty = {run: commit for run, commit, _ in report.dirty_runs(literal)}
+    assert dirty == {"experts/wipe-s0": "16178b1fb1", "offline/door-CDVAE-s1": "ae95504555",
+                     "transfer/door_damped-original-s0": "d0e6854500"}
+    lines = report.runs_not_done(literal, "literal", LITERAL)
+    assert lines[1] == "## Runs of the literal reading" and "not planned again" in lines[3]
+    text = (literal / "REPORT.md").read_text()
+    assert "experts/wipe-s0 (commit 16178b1fb1" in text and "not planned again" in text
 
 
 def _curve(path, task, variant, seed, returns):
@@ -230,8 +273,8 @@ def test_the_readme_shows_the_committed_reports_tables(monkeypatch):
     from readme_results import blocks
 
     readme = (repo / "README.md").read_text()
-    for block, text in blocks((repo / "results/REPORT.md").read_text()).items():
-        assert text in readme, f"README's {block} table differs from results/REPORT.md's: run tools/readme_results.py"
+    for block, text in blocks((repo / "results/literal/REPORT.md").read_text()).items():
+        assert text in readme, f"README's {block} table differs from results/literal/REPORT.md's: run tools/readme_results.py"
 
 
 def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_path, monkeypatch):

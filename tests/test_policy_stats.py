@@ -189,7 +189,9 @@ def test_the_knobs_keep_the_recorded_runs_identity_at_their_defaults():
     now: the knobs at their defaults stay out of it; set, they enter it."""
     from laser_lib.experiments import OfflineConfig
 
-    requests = [json.loads(p.read_text()) for p in sorted(REPO.glob("results/*/*/request.json"))]
+    # the first study's (results/literal/) and, once it has runs, the second's (results/)
+    requests = [json.loads(p.read_text()) for pattern in ("results/*/*/request.json", "results/literal/*/*/request.json")
+                for p in sorted(REPO.glob(pattern))]
     offline = [r["config"] for r in requests if r["notebook"] in ("notebooks/01_offline.ipynb",
                                                                     "notebooks/02_transfer.ipynb")]
     assert offline, "no committed offline request"

@@ -758,7 +758,9 @@ def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_
     assert "laser_refit_rows" not in legacy and new.pop("laser_refit_rows") == "buffer"
     assert legacy == new  # nothing else differs
     runs = sweep.load_sweep(REPO / "params/online.yaml", "study", "results").runs
-    recorded = {run.run_id: rr.read_json(run.run_dir / rr.REQUEST) for run in runs}
+    # the first study's runs, kept whole under results/literal/, recorded their requests at results/
+    literal = REPO / "results/literal"
+    recorded = {run.run_id: rr.read_json(literal / run.run_dir.relative_to("results") / rr.REQUEST) for run in runs}
     assert any(recorded.values()), "no committed run of the online study found"
     for run in runs:
         if recorded[run.run_id] is not None:  # the committed study runs: same config, same identity
@@ -876,9 +878,14 @@ def test_the_advice_names_the_study_profile_for_the_committed_experts():
                        "--only task=door --only seed=0")
     selected = sweep.only(sweep.load_sweep(REPO / "params/experts.yaml", "study", "results"), ["task=door", "seed=0"])
     assert [r.run_id for r in selected.runs] == ["door-s0"]
-    # the profile is the right one (another would be refused on its parameters); what refuses it now is
-    # the task: the committed expert ran on the first study's door, revision 2 (issue 36: now door_literal)
-    with pytest.raises(sweep.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
+    # the profile is the right one (another would be refused on its parameters); an expert made on an
+    # earlier revision of the task is refused for that alone (the first study's door was revision 2,
+    # issue 36: now door_literal; those experts are under results/literal/, not planned again)
+    recorded = rr.read_json(run_dir / rr.REQUEST).get("task_revision")
+    if recorded != selected.runs[0].request().get("task_revision"):
+        with pytest.raises(sweep.ChangedRunError, match=rf"request changed: task_revision: {recorded} -> "):
+            sweep.check_requests([selected])
+    else:
         sweep.check_requests([selected])
 
 

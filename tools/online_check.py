@@ -9,8 +9,8 @@ the box's edge, and both runs' evaluation returns. Writes ``results/measurements
 curves so far, the budget marked).
 
     .venv/bin/python tools/online_check.py --budget 200000 \\
-        --pair results/online/wipe-online-s0:results/experts/wipe-s0 \\
-        --pair results/online/door-online-s0:results/experts/door-s0
+        --pair results/literal/online/wipe-online-s0:results/literal/experts/wipe-s0 \\
+        --pair results/literal/online/door-online-s0:results/literal/experts/door-s0
 """
 
 from __future__ import annotations

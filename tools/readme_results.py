@@ -1,9 +1,10 @@
-"""Copy results/REPORT.md's tables (and Exp4's lines) into the README's results section, each
+"""Copy the committed report's tables (and Exp4's lines) into the README's results section, each
 between its markers (``<!-- claims: from results/REPORT.md -->`` ... ``<!-- /claims -->``, and the
 same for each block of ``BLOCKS``), so the README shows the committed report's numbers and none of
-its own (tests/test_analysis.py checks they agree).
+its own (tests/test_analysis.py checks they agree). The committed report is ``REPORT``: the first
+study's (``results/literal/REPORT.md``) until the second study has one of its own.
 
-    .venv/bin/python tools/readme_results.py   # after rebuilding results/REPORT.md
+    .venv/bin/python tools/readme_results.py   # after rebuilding results/literal/REPORT.md
 """
 
 from __future__ import annotations
@@ -12,8 +13,10 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# block -> (how its first line starts, how each further line starts): a table, or Exp4's list
-BLOCKS = {"claims": ("| claim |", "|"), "experts": ("| task | seed | env steps |", "|"),
+REPORT = ROOT / "results/literal/REPORT.md"  # the report the README's blocks copy
+# block -> (how its first line starts, how each further line starts): a table, or Exp4's list; None:
+# every line up to the next section ("## "), e.g. the claims' table and the numbered notes under it
+BLOCKS = {"claims": ("| claim |", None), "experts": ("| task | seed | env steps |", "|"),
           "online_health": ("| run | env steps | final return | rec loss", "|"),
           "exp4": ("- Exp4", "- Exp4"), "beta_kl": ("| task | beta_kl |", "|")}
 
@@ -22,15 +25,17 @@ def markers(block: str) -> tuple[str, str]:
     return f"<!-- {block}: from results/REPORT.md -->", f"<!-- /{block} -->"
 
 
-def report_block(report: str, first: str, further: str = "|") -> str:
+def report_block(report: str, first: str, further: str | None = "|") -> str:
     """The report's lines from the first that starts with ``first`` on while they start with
-    ``further`` (a markdown table: its header, then rows starting with "|"); '' when none does."""
+    ``further`` (a markdown table: its header, then rows starting with "|"), or with ``further``
+    None up to the next section heading, less trailing blank lines; '' when none does."""
     lines = report.splitlines()
     start = next((i for i, line in enumerate(lines) if line.startswith(first)), None)
     if start is None:
         return ""
-    end = next((i for i in range(start + 1, len(lines)) if not lines[i].startswith(further)), len(lines))
-    return "\n".join(lines[start:end])
+    ended = (lambda line: line.startswith("## ")) if further is None else (lambda line: not line.startswith(further))
+    end = next((i for i in range(start + 1, len(lines)) if ended(lines[i])), len(lines))
+    return "\n".join(lines[start:end]).rstrip("\n")
 
 
 def blocks(report: str) -> dict[str, str]:
@@ -45,7 +50,7 @@ def blocks(report: str) -> dict[str, str]:
 
 def main() -> None:
     readme = (ROOT / "README.md").read_text()
-    for block, text in blocks((ROOT / "results/REPORT.md").read_text()).items():
+    for block, text in blocks(REPORT.read_text()).items():
         start, end = markers(block)
         if start not in readme or end not in readme:
             raise SystemExit(f"README.md lacks the markers {start} ... {end}")

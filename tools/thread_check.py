@@ -9,9 +9,9 @@ sampling) and the offline LASER fit. This script runs both in a child process pe
 
     .venv/bin/python tools/thread_check.py            # ~3 min on 2 cores
 
-1. ``agents.collect``: 32 episodes of Door's expert (``results/experts/door-s0``), seed 0, 16 envs;
-   also against the first episode of each env in the committed ``expert.npz`` (1,000 episodes,
-   collected at 2 threads), when present.
+1. ``agents.collect``: 32 episodes of Door's expert (``results/literal/experts/door-s0``, the first
+   study's), seed 0, 16 envs; also against the first episode of each env in the committed
+   ``expert.npz`` (1,000 episodes, collected at 2 threads), when present.
 2. ``Laser.fit``: CDVAE, 3 epochs on those 8,000 rows, seed 0; every weight compared.
 """
 
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPERT = ROOT / "results/experts/door-s0"
+EXPERT = ROOT / "results/literal/experts/door-s0"  # the first study's Door expert
 EPISODES, N_ENVS, EPOCHS = 32, 16, 3
 
 
