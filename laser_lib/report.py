@@ -376,8 +376,8 @@ def dirty_lines(results: Path) -> list[str]:
     """The report's line naming every run whose training started on a dirty tree (``dirty_runs``)."""
     runs = dirty_runs(results)
     if not runs:
-        return ["- runs whose training started on a tree with uncommitted code changes: none"]
-    return ["- runs whose training started on a tree with uncommitted code changes (what the changes were: "
+        return ["- runs trained on a tree with uncommitted code changes: none"]
+    return ["- runs trained on a tree with uncommitted code changes (what the changes were: "
             "`results/measurements/dirty_runs.md`): "
             + "; ".join(f"{run} (commit {commit}; recorded in {where})" for run, commit, where in runs)]
 
