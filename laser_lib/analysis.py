@@ -199,11 +199,17 @@ def summarise(curves: pd.DataFrame, budgets: Iterable[int] = (),
     return pd.DataFrame(rows, columns=NAMED_COLUMNS if rules.named_intervals else SUMMARY_COLUMNS)
 
 
-def curve_bands(curves: pd.DataFrame, reps: int = 500) -> pd.DataFrame:
-    """Per task x variant x env_steps: IQM over seeds and its 95% CI (the curve figures' data)."""
+def curve_bands(curves: pd.DataFrame, reps: int = 500, rules=None) -> pd.DataFrame:
+    """Per task x variant x env_steps: IQM over seeds and its 95% CI (the curve figures' data); by
+    ``rules`` with ``named_intervals`` (the second study's), under ``rules.ci_seeds`` seeds the mean
+    and the seeds' range instead (in the same columns: the figure's caption names them)."""
     rows = []
     for (task, variant, steps), g in curves.groupby(["task", "variant", "env_steps"], sort=True):
-        iqm, lo, hi = iqm_ci(g["return_mean"], reps=reps)
+        if rules is not None and rules.named_intervals:
+            side = side_statistic(list(g["return_mean"]), rules, reps=reps)
+            iqm, lo, hi = side["point"], side["low"], side["high"]
+        else:
+            iqm, lo, hi = iqm_ci(g["return_mean"], reps=reps)
         rows.append({"task": task, "variant": variant, "env_steps": steps, "iqm": iqm, "ci_low": lo,
                      "ci_high": hi, "seeds": len(g)})
     return pd.DataFrame(rows)
@@ -221,12 +227,17 @@ def evaluation_caption(curves: pd.DataFrame) -> str:
     return f"each point the mean return of {what} deterministic evaluation episode{'' if n == {1} else 's'}"
 
 
-def curves_caption(curves: pd.DataFrame, what: str, zero_actions: bool = False) -> str:
-    """The caption under a curve figure: what it shows, how many seeds, what the line and band are,
-    and with ``zero_actions`` the dashed line of ``plot_curves``."""
+def curves_caption(curves: pd.DataFrame, what: str, zero_actions: bool = False, rules=None) -> str:
+    """The caption under a curve figure: what it shows, how many seeds, what the line and band are
+    (by ``rules``: ``curve_bands``), and with ``zero_actions`` the dashed line of ``plot_curves``."""
     seeds = curves.groupby(["task", "variant"])["seed"].nunique()
     if seeds.max() == 1:
         body = "one run per action space (no band: a single seed)"
+    elif rules is not None and rules.named_intervals:
+        n_seeds = f"{seeds.min()}" if seeds.min() == seeds.max() else f"{seeds.min()}-{seeds.max()}"
+        body = (f"{n_seeds} seeds per action space (n in the legend); with {rules.ci_seeds} seeds or more, line: "
+                "interquartile mean over seeds, band: its 95% stratified-bootstrap CI; with fewer, line: the "
+                "seeds' mean, band: their range (lowest to highest seed); a variant with one seed has no band")
     else:
         n_seeds = f"{seeds.min()}" if seeds.min() == seeds.max() else f"{seeds.min()}-{seeds.max()}"
         body = (f"{n_seeds} seeds per action space (n in the legend); line: interquartile "
@@ -260,20 +271,22 @@ def _steps_k(x: float, _pos=None) -> str:
 
 def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500,
                 caption: str | None = None, zero_actions: dict[str, float] | None = None,
-                own_panel: Iterable[str] = ()):
+                own_panel: Iterable[str] = (), rules=None):
     """Return curves, one panel per task: IQM over seeds with its 95% CI band per variant (a single
     run's line is that run's return), with ``caption`` (default ``curves_caption``) under the panels
     and, per task in ``zero_actions``, a dashed line at the return of holding still (the yardstick of
     ``tools/task_scale.py``: on Door it is 250, above the paper's threshold of 100). Variants in
     ``own_panel`` get a panel of their own beside their task's (a row per task then): OSC, whose
     Door returns are ~10x the torque spaces', would flatten every other curve. A variant keeps its
-    colour in every panel."""
+    colour in every panel. ``rules``: the line and band by ``curve_bands`` (the second study's: under 5
+    seeds the mean and the seeds' range)."""
     import matplotlib
 
     matplotlib.use("Agg") if path is not None else None
     import matplotlib.pyplot as plt
 
-    bands = curve_bands(curves, reps=reps)
+    bands = curve_bands(curves, reps=reps, rules=rules)
+    over_seeds = "return (IQM over seeds)" if rules is None or not rules.named_intervals else "return over seeds"
     tasks = sorted(bands["task"].unique())
     own = [v for v in own_panel if v in set(bands["variant"])]
     colour = {v: f"C{i}" for i, v in enumerate(sorted(bands["variant"].unique()))}
@@ -297,13 +310,14 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
         if zero_actions and task in zero_actions:
             ax.axhline(zero_actions[task], color="grey", linestyle="--", linewidth=1, label="zero actions")
         single = panel["seeds"].max() == 1
-        ax.set(title=name, xlabel="env steps", ylabel="return (one run)" if single else "return (IQM over seeds)")
+        ax.set(title=name, xlabel="env steps", ylabel="return (one run)" if single else over_seeds)
         ax.xaxis.set_major_formatter(plt.FuncFormatter(_steps_k))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title)
     if caption is None:
-        caption = curves_caption(curves, title or "return curves", zero_actions=bool(set(zero_actions or {}) & set(tasks)))
+        caption = curves_caption(curves, title or "return curves", zero_actions=bool(set(zero_actions or {}) & set(tasks)),
+                                 rules=rules)
         if own:
             caption = caption[:-1] + (f"; {', '.join(own)} in a panel of its own beside each task's, on its own "
                                       "y scale, which would flatten the other curves.")
@@ -314,18 +328,21 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
     return fig
 
 
-def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[str, float], reps: int = 500):
+def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[str, float], reps: int = 500,
+                   rules=None):
     """Exp1's ablation figure from ``split_ablations``' second frame: a row per task, its curves
     (IQM over seeds, light 95% CI bands: nine variants overlap) beside each variant's IQM [95% CI]
     at its last step, the budget, whose labels name the curves in their colours (no legend over
-    the data)."""
+    the data). ``rules``: line, band and bars by ``curve_bands`` (the second study's: under 5 seeds the
+    mean and the seeds' range)."""
     import matplotlib
 
     matplotlib.use("Agg") if path is not None else None
     import matplotlib.pyplot as plt
     from laser_lib.report import ABLATIONS
 
-    bands = curve_bands(curves, reps=reps)
+    bands = curve_bands(curves, reps=reps, rules=rules)
+    named = rules is not None and rules.named_intervals
     tasks = sorted(bands["task"].unique())
     order = [v for v in [*ABLATIONS, "original"] if v in set(bands["variant"])]
     colour = {v: f"C{i}" for i, v in enumerate(order)}
@@ -347,13 +364,14 @@ def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[s
         if task in zero_actions:
             ax_curves.axhline(zero_actions[task], color="grey", linestyle="--", linewidth=1)
             ax_end.axvline(zero_actions[task], color="grey", linestyle="--", linewidth=1)
-        ax_curves.set(title=task, xlabel="env steps", ylabel="return (IQM over seeds)")
+        ax_curves.set(title=task, xlabel="env steps", ylabel="return over seeds" if named else "return (IQM over seeds)")
         ax_curves.xaxis.set_major_formatter(plt.FuncFormatter(_steps_k))
         budget = int(last["env_steps"].max())
         ax_end.set_yticks(range(len(names)), [f"{v} (n={int(last.loc[v, 'seeds'])})" for v in names], fontsize=8)
         for label, variant in zip(ax_end.get_yticklabels(), names):
             label.set_color(colour[variant])
-        ax_end.set(title=f"{task}: at {budget / 1e3:g}k env steps", xlabel="return: IQM [95% CI]",
+        ax_end.set(title=f"{task}: at {budget / 1e3:g}k env steps",
+                   xlabel="return: mean [range], IQM [95% CI] from 5 seeds" if named else "return: IQM [95% CI]",
                    ylim=(len(names) - 0.5, -0.5))
         for ax in (ax_curves, ax_end):
             ax.grid(alpha=0.3)
@@ -361,9 +379,10 @@ def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[s
     caption = curves_caption(curves, "offline: LASER and its ablations (C: state-conditioned decoder, D: dynamics loss, "
                              "VAE: KL term; paper Sec. V-A) beside the original space, each task to the budget every "
                              "LASER variant trained to (fig2_offline has LASER's and the original space's whole curves)",
-                             zero_actions=bool(set(zero_actions) & set(tasks)))
+                             zero_actions=bool(set(zero_actions) & set(tasks)), rules=rules)
     caption = (caption.replace("(n in the legend)", "(n beside each name, right)")[:-1]
-               + "; right: each variant's IQM and 95% CI at that budget, named in its curve's colour.")
+               + ("; right: each variant's line and band at that budget" if named else
+                  "; right: each variant's IQM and 95% CI at that budget") + ", named in its curve's colour.")
     place_caption(fig, caption, top=0.95 if len(tasks) > 1 else 0.97)
     if path is not None:
         fig.savefig(path, dpi=120)
@@ -635,7 +654,7 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
     thresholds = {"paper": PAPER_THRESHOLDS,
                   f"{EXPERT_FRACTION:g}x_expert": {t: EXPERT_FRACTION * experts[b] for t, b in BASE.items() if b in experts}}
     from laser_lib.report import write_report, zero_action_returns
-    from laser_lib.report_rules import rules_for
+    from laser_lib.report_rules import LITERAL, rules_for
 
     rules = rules_for(results, profile)  # the first study's (results/literal) or the second's
     zero = zero_action_returns(results)  # the yardstick line in every curve figure
@@ -650,9 +669,10 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         summary.to_csv(results / experiment / "summary.csv", index=False)
         drawn, ablations = split_ablations(curves) if experiment == "offline" else (curves, curves.iloc[:0])
         plt_close(plot_curves(drawn, title=f"{experiment}: SAC return by action space", path=figures / fig_name,
-                              zero_actions=zero, own_panel=OWN_PANEL))
+                              zero_actions=zero, own_panel=OWN_PANEL, rules=None if rules is LITERAL else rules))
         if not ablations.empty:
-            plt_close(plot_ablations(ablations, figures / ABLATION_FIGURE, zero, reps))
+            plt_close(plot_ablations(ablations, figures / ABLATION_FIGURE, zero, reps,
+                                     rules=None if rules is LITERAL else rules))
         out[experiment] = summary
     expert_curves = load_curves(results, "experts")
     if not expert_curves.empty:  # the experts' own curves (issue 19: with their returns on the paper's scale)

@@ -497,7 +497,7 @@ def latent_usage_lines(results: Path) -> list[str]:
 ABLATIONS = ["CDVAE", "CDAE", "CVAE", "CAE", "DVAE", "DAE", "VAE", "AE"]  # LASER and its ablations (paper Sec. V-A)
 
 
-def ablation_lines(results: Path) -> list[str]:
+def ablation_lines(results: Path, rules: ReportRules = LITERAL) -> list[str]:
     """Exp1's ablations (paper Fig. 2; its text states no claim on them): per task, each LASER variant's
     zero-shot return and its return at the largest budget every variant with runs trained to, beside
     the original space and OSC at that budget. No verdict: the paper names no threshold or order."""
@@ -519,7 +519,9 @@ def ablation_lines(results: Path) -> list[str]:
         if not lines:
             lines = ["", "## Exp1: LASER's ablations (paper Fig. 2)", "",
                      "The paper plots the ablations (C: state-conditioned decoder, D: dynamics loss, VAE: KL term) "
-                     "without a claim in its text, so there is no verdict here: IQM [95% CI] over seeds.", ""]
+                     "without a claim in its text, so there is no verdict here: "
+                     + ("IQM [95% CI] over seeds." if not rules.named_intervals else
+                        f"IQM [95% CI] over {rules.ci_seeds} seeds or more, else the mean [range] of the seeds."), ""]
         lines += [f"{task}: return at {budget:,} env steps, the largest budget every LASER variant with runs trained to.", "",
                   "| variant | zero-shot return | return at the budget |", "|---|---|---|"]
         lines += [f"| {v} | {_fmt(zero)} | {_fmt(at)} |" for v, zero, at in rows if zero is not None or at is not None]
@@ -622,7 +624,7 @@ def evaluation_swing(curves: pd.DataFrame) -> pd.DataFrame:
     return per_run.groupby("task")["swing"].agg(swing="median", runs="size").reset_index()
 
 
-def evaluation_swing_lines(results: Path) -> list[str]:
+def evaluation_swing_lines(results: Path, rules: ReportRules = LITERAL) -> list[str]:
     """The report's line on how far a run's return moves from one evaluation to the next, over the
     finished runs of every experiment (none when there are none)."""
     from laser_lib.analysis import load_curves
@@ -635,8 +637,9 @@ def evaluation_swing_lines(results: Path) -> list[str]:
     return ["- evaluation swing (descriptive; no verdict uses it): a run's mean change of return between consecutive "
             "evaluations, median over the finished runs: "
             + ", ".join(f"{r.task} {r.swing:.3g} ({r.runs} runs)" for r in swing.itertuples())
-            + ". A 'final' claim compares one evaluation per seed: a difference below this is within a run's own "
-            "swing."]
+            + (". A 'final' claim compares one evaluation per seed: a difference below this is within a run's own "
+               "swing." if rules.window == 1 else f". A 'final' claim compares the mean of a seed's last {rules.window} "
+               "evaluations, whose swing is smaller than this.")]
 
 
 def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[str, float]) -> list[str]:
@@ -742,6 +745,8 @@ def verdict_lines(results: Path, rules: ReportRules, expert_returns: dict[str, f
         table.append(f"| {claim.name} | {claim.paper} | {_ours(claim, stat, summary, rules, relative)} | "
                      f"{'n/a' if budget is None else f'{budget:,}'} | {verdict} ({n}) |")
         what, beside = judge_beside(claim, summary, rules, relative)
+        if rules.steps_threshold == "paper" and claim.kind != "steps":  # the deciding threshold's steps too
+            beside = f"{beside}. Against the paper's threshold: {judge_absolute(claim, summary)}"
         notes.append(f"{n}. **{claim.name}** (`{stat}`): LASER ({claim.laser}) {ours}; baseline ({claim.baseline}) "
                      f"{theirs}. Why *{verdict}*: {reason}. {what[0].upper() + what[1:]}: {beside}."
                      + (f" {claim.context}." if claim.context else ""))
@@ -803,13 +808,13 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
              f"- relative threshold: {EXPERT_FRACTION:g} x the expert's final return per base task: "
              + ", ".join(f"{t} {EXPERT_FRACTION * r:.3g}" for t, r in sorted(expert_returns.items())),
              statistics,
-             *evaluation_swing_lines(results),
+             *evaluation_swing_lines(results, rules),
              "- chosen by us, not given in the paper: network sizes, learning rates, SAC settings, LASER epochs,",
              "  the online schedule, the latent box, and how the suite's tasks were carried over to robosuite 1.5",
              "  (`laser_lib/paper_tasks.py`); see `params/` and `laser_lib/`.",
              *rules_line,
              *verdict_lines(results, rules, expert_returns, zero_returns)]
-    lines += ablation_lines(results)
+    lines += ablation_lines(results, rules)
     lines += online_health_lines(results)
     lines += expert_lines(results)
     lines += ["", "## Exp4: the latent space on Wipe", ""]

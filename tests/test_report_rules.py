@@ -154,3 +154,29 @@ def test_a_verdict_needs_three_seeds_a_side_in_the_second_study():
     verdict = report.judge(claim, _final([20, 21], [1, 2, 3]), None, rules=STUDY)[3]
     assert verdict == "not measured (too few seeds)"
     assert np.isfinite(_final([20, 21], [1, 2, 3])["point"]).all()
+
+
+def test_a_second_study_report_names_its_intervals_and_thresholds(tmp_path):
+    """build_study on a small root by the second study's rules: the verdict table a line a claim, notes
+    under it, no '95% CI' over 3 seeds, the paper's threshold deciding and the relative one beside."""
+    results = tmp_path / "results"
+    for seed in range(3):
+        for exp, variant, name, returns in (
+                ("experts", "original", f"wipe-s{seed}", [24.0, 100.0 + seed, 310.0, 320.0, 330.0, 330.0]),
+                ("offline", "CDVAE", f"wipe-CDVAE-s{seed}", [24.0, 305.0, 310.0, 320.0, 330.0, 330.0])):
+            run = results / exp / name
+            run.mkdir(parents=True)
+            pd.DataFrame({"run_id": name, "task": "wipe", "action_space": variant, "variant": variant, "seed": seed,
+                          "env_steps": [0, 100, 200, 300, 400, 500], "return_mean": returns, "success_rate": 0.0,
+                          "episodes": 1}).to_csv(run / "curve.csv", index=False)
+    analysis.build_study(results, reps=100)
+    text = (results / "REPORT.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| Exp1 Wipe |"))
+    assert row.endswith("| 500 | reproduced (2) |") and "env steps to 300: 0.1k vs 0.2k" in row
+    note = next(line for line in text.splitlines() if line.startswith("2. **Exp1 Wipe**"))
+    assert "(`steps_to[paper]`)" in note and "mean [range] of 3 seeds" in note and "95% CI" not in note
+    assert "every seed of LASER beats every seed of the baseline" in note
+    assert "Against the relative threshold (half the expert's return): steps to 165" in note
+    assert "3/3 seeds at or above the threshold at step 0" not in note and "LASER 0/3 and the baseline 0/3" in note
+    summary = pd.read_csv(results / "offline/summary.csv")
+    assert {"estimate", "interval", "point"} <= set(summary.columns) and "iqm" not in summary.columns
