@@ -760,7 +760,8 @@ def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_
     runs = sweep.load_sweep(REPO / "params/online.yaml", "study", "results").runs
     # the first study's runs, kept whole under results/literal/, recorded their requests at results/
     literal = REPO / "results/literal"
-    recorded = {run.run_id: rr.read_json(literal / run.run_dir.relative_to("results") / rr.REQUEST) for run in runs}
+    recorded = {run.run_id: rr.read_json(literal / run.run_dir.relative_to(REPO / "results") / rr.REQUEST)
+                for run in runs}
     assert any(recorded.values()), "no committed run of the online study found"
     for run in runs:
         if recorded[run.run_id] is not None:  # the committed study runs: same config, same identity
