@@ -339,7 +339,7 @@ def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[s
 
     matplotlib.use("Agg") if path is not None else None
     import matplotlib.pyplot as plt
-    from laser_lib.report import ABLATIONS
+    from laser_lib.verdicts import ABLATIONS
 
     bands = curve_bands(curves, reps=reps, rules=rules)
     named = rules is not None and rules.named_intervals
@@ -531,7 +531,7 @@ def split_ablations(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     the second LASER's variants and the original space up to the last step every LASER variant of
     the task reached (``env_steps``, the ablations' budget). A task without ablations is in the first
     alone; the second is empty when no task has any."""
-    from laser_lib.report import ABLATIONS
+    from laser_lib.verdicts import ABLATIONS
 
     claims, ablations = [], []
     for _, g in curves.groupby("task"):

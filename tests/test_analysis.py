@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from laser_lib import analysis, report
+from laser_lib import analysis, report, report_tables
 
 
 def synthetic_curves() -> pd.DataFrame:
@@ -298,7 +298,7 @@ def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_
     quick = tmp_path / "quick"
     assert "`results/measurements/task_scale.csv`" in report.yardstick_lines(quick, {}, {})[0]
     assert report.zero_action_returns(quick)["door"] == 250.0  # tools/task_scale.py's measurement
-    monkeypatch.setattr(report, "REPO", tmp_path / "no-repo")
+    monkeypatch.setattr(report_tables, "REPO", tmp_path / "no-repo")  # where task_scale_path looks
     assert report.yardstick_lines(quick, {}, {}) == []  # no measurements anywhere: no line
 
 
