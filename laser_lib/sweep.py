@@ -186,14 +186,21 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
     seeds = params.pop("seeds", [0])
     if not isinstance(seeds, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in seeds):
         raise TypeError(f"{path}: profile {profile}: seeds must be a list of ints, got {seeds!r}")
+    for i, entry in enumerate(overrides):
+        if not set(entry.get("seeds", seeds)) <= set(seeds):
+            raise ValueError(f"{path}: profile {profile}: overrides[{i}]: seeds {entry['seeds']} are not all among "
+                             f"the profile's seeds {seeds} (an override narrows them)")
     sweep = Sweep(experiment=spec["experiment"], notebook=notebook, profile=profile)
     root = Path(results) / spec["experiment"]
     for values in itertools.product(*(params[k] for k in swept), seeds):
         point = dict(zip(swept, values[:-1]))
         run_params = {**params, **point, "seed": int(values[-1])}
-        for entry in overrides:  # per-run settings of the profile (later entries win)
-            if all(point[k] == v for k, v in entry["match"].items()):
-                run_params.update({k: v for k, v in entry.items() if k != "match"})
+        matching = [entry for entry in overrides if all(point[k] == v for k, v in entry["match"].items())]
+        point_seeds = next((e["seeds"] for e in reversed(matching) if "seeds" in e), seeds)
+        if int(values[-1]) not in point_seeds:  # an override's seeds: the runs it matches get only these
+            continue
+        for entry in matching:  # per-run settings of the profile (later entries win)
+            run_params.update({k: v for k, v in entry.items() if k not in ("match", "seeds")})
         run_id = rr.run_name(*values[:-1], seed=values[-1])
         run_dir = root / run_id
         run_params["run_dir"] = str(run_dir)
@@ -209,7 +216,8 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
 
 def _check_overrides(overrides: Any, swept: list[str], valid: set[str], where: str) -> list[dict[str, Any]]:
     """Validate a profile's ``overrides``: a list of mappings, each with ``match`` (swept keys only)
-    and notebook parameters to set (not swept keys, not ``seeds``)."""
+    and notebook parameters to set (not swept keys), and/or ``seeds``: the seeds of the runs it
+    matches (a subset of the profile's, e.g. 3 seeds for an ablation, 5 for the claim's variant)."""
     if not isinstance(overrides, list):
         raise ValueError(f"{where}: overrides must be a list of mappings, got {overrides!r}")
     for i, entry in enumerate(overrides):
@@ -218,11 +226,14 @@ def _check_overrides(overrides: Any, swept: list[str], valid: set[str], where: s
         bad_match = sorted(set(entry["match"]) - set(swept))
         if bad_match:
             raise ValueError(f"{where}: overrides[{i}]: match key(s) {bad_match} are not swept; swept: {swept}")
-        sets = set(entry) - {"match"}
+        sets = set(entry) - {"match", "seeds"}
         bad = sorted((sets - valid) | (sets & (set(swept) | RESERVED)))
-        if bad or not sets:
+        if bad or not (sets or "seeds" in entry):
             raise ValueError(f"{where}: overrides[{i}] sets {bad or 'nothing'}; it may set notebook parameters "
-                             f"that are not swept: {sorted(valid - set(swept))}")
+                             f"that are not swept: {sorted(valid - set(swept))}, or seeds")
+        seeds = entry.get("seeds", [0])
+        if not isinstance(seeds, list) or not seeds or not all(isinstance(x, int) and not isinstance(x, bool) for x in seeds):
+            raise TypeError(f"{where}: overrides[{i}]: seeds must be a non-empty list of ints, got {seeds!r}")
     return overrides
 
 

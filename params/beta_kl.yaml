@@ -49,18 +49,16 @@ profiles:
         eval_every: 5000
         eval_episodes: 1
   study:
-    # One seed per task and weight (issue 19), at the ablations' 100k env steps (Fig. 2's budget
-    # here): 6 runs, 600k env steps, ~50 min at ~200 env steps/s. The weight 0.01 run repeats
-    # offline's CDVAE s0 configuration at this budget, so the three weights compare at one budget.
+    # The second study (issue 42), fixed before any of its runs (2026-12-19): the KL weights 0.01
+    # (the paper's), 0.1 and 1, one seed per task and weight, 150k env steps (ours: the paper has no
+    # such runs; no claim, descriptive). Issue 41's LASER-space settings, as params/offline.yaml.
+    # Evaluation: door 1 episode every 10k (2.5%), wipe 1 episode every 10k (11%).
+    # Cost: 6 runs, 900k env steps.
     seeds: [0]
-    total_steps: 100000
+    total_steps: 150000
     eval_every: 10000
-    eval_episodes: 20
+    eval_episodes: 1
     checkpoint_every: 25000
-    overrides:
-      # Door's evaluation episodes are all the same (params/offline.yaml): one suffices.
-      - match: {task: door}
-        eval_episodes: 1
   paper:
     seeds: [0, 1, 2]
     total_steps: 600000  # Wipe's LASER reaches 300 at 600k in the paper

@@ -38,31 +38,33 @@ profiles:
         expert_episodes: 25
         eval_episodes: 1
   study:
-    # The study (issue 19): original-space SAC on the paper's tasks until its curve has flattened,
-    # 3 seeds, at the budgets where the paper decides the claims of the original space (Door
-    # reaches 100 at 500k: 600k; Wipe 300 at 1.5M, beyond the campaign: 700k). These runs are also
-    # Exp1's original-space runs (same settings and seeds as offline's 'original'). Flattened =
-    # the last three evaluations (20 episodes each; one on Door, below) within 10% of their mean;
-    # the expert is the seed with the best fresh 20-episode evaluation (offline's expert_seed,
-    # `python -m laser_lib.experts`). Cost at the measured
-    # ~213 env steps/s of the project's path: door 3 x 600k = 2.3 h, wipe 3 x 700k = 2.7 h, plus
-    # 1,000 episodes (250k env steps, no updates) per seed.
-    seeds: [0, 1, 2]
+    # The second study (issue 42), on the calibrated tasks (issue 36: Door at 10 Nm per unit action,
+    # Wipe's horizon 1000). These runs are the experts and Exp1's / Exp3's original-space baselines
+    # (offline's 'original', joined by the analysis). Fixed before any of them ran (2026-12-19):
+    # - 5 seeds: Exp1's claims get IQM and 95% bootstrap CIs over 5 seeds a side (issue 42's rules).
+    # - Budgets where the paper decides the original space's side: Door reaches 100 at 500k (paper
+    #   Sec. V-B) -> 600k; Wipe reaches 300 at 1.5M (paper Fig. 2) -> 1.5M, the paper's plotted range.
+    # - Evaluation: Door's start and deterministic policy are the same every episode (no init noise:
+    #   tests/test_paper_tasks.py), so 1 episode (250 steps) every 10k (2.5% of training), fine enough for
+    #   "3 consecutive evaluations" reaching; Wipe's markers are random, 3 episodes (3,000 steps) every
+    #   25k (12%: experiments.EVAL_SHARE_LIMIT 15%).
+    # - Expert data: 250k transitions a task, the paper's 1,000 episodes x 250 steps: Door 1,000
+    #   episodes, Wipe 250 episodes of 1000 steps.
+    # - The expert is the seed with the best fresh 20-episode evaluation (`python -m laser_lib.experts`).
+    # Cost at the measured two-lane rate (results/benchmarks/study2_lanes/lanes.md): door 5 x 600k =
+    # 3M, wipe 5 x 1.5M = 7.5M env steps; collection 1.25M env steps a task without updates.
+    seeds: [0, 1, 2, 3, 4]
     total_steps: 600000
-    eval_every: 25000
-    eval_episodes: 20
+    eval_every: 10000
+    eval_episodes: 1
     checkpoint_every: 25000
     expert_episodes: 1000
     overrides:
-      # Door's start and the deterministic policy are the same in every evaluation episode (no init
-      # noise: door_open.py overwrites it; the door stands still): one episode measures what 20 would
-      # (tests/test_paper_tasks.py; on the earlier door, door-s0's 25 evaluations of 20 had return sd
-      # < 1e-12: results/legacy-door-lever). On the study's Door runs 20 episodes every 10k steps
-      # cost as many env steps as half the training.
-      - match: {task: door}
-        eval_episodes: 1
       - match: {task: wipe}
-        total_steps: 700000
+        total_steps: 1500000
+        eval_every: 25000
+        eval_episodes: 3
+        expert_episodes: 250
   paper:
     seeds: [0]
     total_steps: 2000000  # "trained to convergence": more than the longest plotted range (Wipe, 1.5M)

@@ -47,39 +47,56 @@ profiles:
         eval_every: 5000
         eval_episodes: 1
   study:
-    # The study (issue 19), each claim at the budget where the paper decides it: Exp1 Door, LASER
-    # > 100 zero-shot against the original space's 500k (CDVAE and OSC 200k); Exp1 Wipe, 300 at
-    # 600k with LASER (CDVAE 700k, OSC 300k); the ablations of Fig. 2, 100k on both tasks. The
-    # original-space side is the experts' study runs (params/experts.yaml: same SAC, same seeds,
-    # 600k / 700k), which the analysis joins as variant 'original' instead of training them twice.
-    # Cost at ~200 env steps/s (measured with the bitwise LeanUpdate path): door 2 x 3 x 200k +
-    # 7 x 3 x 100k = 3.3M (4.6 h), wipe 3 x (700k + 300k) + 2.1M = 5.1M (7.1 h). Plus one LASER
-    # fit per LASER run, 24 a task: 8.5 min each for CDVAE on Door's 250k rows (50 epochs, beside
-    # another training; door-CDVAE-s0), ~3.4 h a task; a resumed run reuses its fit.
-    seeds: [0, 1, 2]
+    # The second study (issue 42), on the calibrated tasks (issue 36), fixed before any of its runs
+    # (2026-12-19). The original-space side is the experts' runs (params/experts.yaml: same SAC and
+    # seeds, Door 600k, Wipe 1.5M), joined by the analysis as variant 'original'.
+    # - Exp1 Door (LASER > 100 zero-shot; the original space needs 500k to reach 100): CDVAE 5 seeds
+    #   x 300k (zero-shot, then 3 consecutive evaluations at or above 100, well inside 300k if the
+    #   paper's effect shows; 5 seeds: IQM and 95% CIs); OSC 3 x 300k (not a paper claim: the
+    #   Cartesian space at the same budget).
+    # - Exp1 Wipe (300 at 600k with LASER vs 1.5M): CDVAE 5 x 800k (600k plus room to keep 300 for 3
+    #   evaluations), OSC 3 x 500k.
+    # - The ablations of Fig. 2 (no claim in the text): CDAE, CVAE, CAE, DVAE, DAE, VAE, AE, 3 seeds
+    #   x 100k on both tasks, as the first study.
+    # - Evaluation: Door 1 episode every 10k; Wipe 1 episode every 10k at 100k (11%) and 3 episodes
+    #   every 25k on the long runs (12%; experiments.EVAL_SHARE_LIMIT 15%).
+    # - The LASER space's settings (latent box, warm-up: latent_box_sds, sac_warmup) are issue 41's
+    #   choice on the base tasks (its rule is in params/laser_space.yaml, written before its runs);
+    #   they are set here for every LASER variant before any run of this profile. The original and
+    #   OSC spaces have no such knob.
+    # - expert_seed: the seed `python -m laser_lib.experts` chooses for each task, set here when the
+    #   experts finish (the sweep refuses a LASER run on a seed the choice does not name).
+    # Cost: door 5 x 300k + 3 x 300k + 21 x 100k = 4.5M, wipe 5 x 800k + 3 x 500k + 21 x 100k = 7.6M
+    # env steps, plus a LASER fit per LASER run (~8 min on 250k rows beside another training).
+    seeds: [0, 1, 2, 3, 4]
     variant: [CDVAE, osc, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]
     total_steps: 100000
     eval_every: 10000
-    eval_episodes: 20
+    eval_episodes: 1
     checkpoint_every: 25000
     overrides:
-      # Door's start and the deterministic policy are the same in every evaluation episode (no init
-      # noise: door_open.py overwrites it; the door stands still): one episode measures what 20 would
-      # (tests/test_paper_tasks.py; on the earlier door, door-s0's 25 evaluations of 20 had return sd
-      # < 1e-12: results/legacy-door-lever). On the study's Door runs 20 episodes every 10k steps
-      # cost as many env steps as half the training.
-      - match: {task: door}
-        eval_episodes: 1
-      - match: {variant: CDVAE}
-        total_steps: 200000
+      # 3 seeds for OSC and the ablations (seeds of an override: the runs it matches get these)
       - match: {variant: osc}
-        total_steps: 200000
-      - match: {task: wipe, variant: CDVAE}
-        total_steps: 700000
-        eval_every: 25000
-      - match: {task: wipe, variant: osc}
+        seeds: [0, 1, 2]
+      - {match: {variant: CDAE}, seeds: [0, 1, 2]}
+      - {match: {variant: CVAE}, seeds: [0, 1, 2]}
+      - {match: {variant: CAE}, seeds: [0, 1, 2]}
+      - {match: {variant: DVAE}, seeds: [0, 1, 2]}
+      - {match: {variant: DAE}, seeds: [0, 1, 2]}
+      - {match: {variant: VAE}, seeds: [0, 1, 2]}
+      - {match: {variant: AE}, seeds: [0, 1, 2]}
+      - match: {task: door, variant: CDVAE}
         total_steps: 300000
+      - match: {task: door, variant: osc}
+        total_steps: 300000
+      - match: {task: wipe, variant: CDVAE}
+        total_steps: 800000
         eval_every: 25000
+        eval_episodes: 3
+      - match: {task: wipe, variant: osc}
+        total_steps: 500000
+        eval_every: 25000
+        eval_episodes: 3
   paper:
     seeds: [0, 1, 2, 3, 4]
     variant: [original, osc, CDVAE, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]

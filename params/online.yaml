@@ -40,28 +40,42 @@ profiles:
         eval_every: 5000
         eval_episodes: 1
   study:
-    # The study (issue 19): Exp3, online LASER against the original space (the experts' study
-    # runs, joined by the analysis) at 600k on Door and 700k on Wipe. Cost at ~170 env steps/s
-    # (LASER updates add ~20%): door 1.8M (2.9 h), wipe 2.1M (3.4 h).
+    # The second study (issue 42), Exp3, fixed before any of its runs (2026-12-19): online LASER
+    # against the original space (the experts' runs, joined by the analysis) at the experts' budgets,
+    # Door 600k and Wipe 1.5M, 3 seeds (mean and range; "direction only" unless every seed of one side
+    # beats every seed of the other). The online LASER refits its normalisers on the whole replay
+    # buffer (issue 38's fix; its validation: the profile 'validation' below, before these runs).
+    # Evaluation: Door 1 episode every 10k (2.5%); Wipe 3 episodes every 25k (12%).
+    # Cost: door 1.8M, wipe 4.5M env steps (the LASER updates add ~20% to a run's wall time).
     seeds: [0, 1, 2]
-    total_steps: 600000
+    total_steps: 1500000
     eval_every: 25000
-    eval_episodes: 20
+    eval_episodes: 3
     checkpoint_every: 25000
-    # The rule these runs were made with (before laser_refit_rows existed; it keeps their identity):
-    # normalisers refitted on the newest 50k replay rows. Wipe diverged in 2 of 3 seeds under it
-    # (issue 38, results/measurements/online_refit.md); later runs refit on the whole buffer.
-    laser_refit_rows: newest
+    laser_refit_rows: buffer
     overrides:
-      # Door's start and the deterministic policy are the same in every evaluation episode (no init
-      # noise: door_open.py overwrites it; the door stands still): one episode measures what 20 would
-      # (tests/test_paper_tasks.py; on the earlier door, door-s0's 25 evaluations of 20 had return sd
-      # < 1e-12: results/legacy-door-lever). On the study's Door runs 20 episodes every 10k steps
-      # cost as many env steps as half the training.
       - match: {task: door}
+        total_steps: 600000
+        eval_every: 10000
         eval_episodes: 1
-      - match: {task: wipe}
-        total_steps: 700000
+  validation:
+    # Issue 38's check of the fix (normalisers refitted on the whole replay buffer), on the calibrated
+    # tasks, before any Exp3 run of the second study: wipe to 300k (the first study's divergences came
+    # at 150k and 325k; the fix acts from the first refit, at 10k) and door to 200k, 3 seeds each
+    # (the issue asks 2 on door; a third costs 200k env steps). Passing = no run diverged by the
+    # report's rule (final reconstruction loss over 10x the run's lowest) and every evaluation's
+    # reconstruction loss under 10 after the warm-up. Descriptive: these runs decide no claim and are
+    # not the study's Exp3 runs. Evaluation: door 1 episode every 10k (2.5%); wipe 1 episode every 10k
+    # (10%), fine-grained for the loss columns. Results root: results/validation (Makefile).
+    seeds: [0, 1, 2]
+    total_steps: 300000
+    eval_every: 10000
+    eval_episodes: 1
+    checkpoint_every: 25000
+    laser_refit_rows: buffer
+    overrides:
+      - match: {task: door}
+        total_steps: 200000
   paper:
     seeds: [0, 1, 2, 3, 4]
     variant: [online, online_nograd]

@@ -20,7 +20,9 @@ profiles:
     clip_runs: ["{results}/offline/door-CDVAE-s0", "{results}/offline/wipe-CDVAE-s0",
                 "{results}/transfer/door_damped-CDVAE-s0", "{results}/transfer/wipe_circles-CDVAE-s0"]
   study:
-    # Exp4 on the study's Wipe LASER (offline wipe-CDVAE-s0, fitted on the Wipe expert's data).
+    # Exp4 on the study's Wipe LASER (offline wipe-CDVAE-s0, fitted on the Wipe expert's data). The
+    # second study (issue 42): expert_dir names the Wipe expert `python -m laser_lib.experts` chooses,
+    # set here when the experts finish (the default is seed 0's).
     seeds: [0]
     n_traversals: 200  # paper Fig. 7
     clip_runs: ["{results}/offline/door-CDVAE-s0", "{results}/offline/wipe-CDVAE-s0",

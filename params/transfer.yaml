@@ -39,28 +39,31 @@ profiles:
         eval_every: 5000
         eval_episodes: 1
   study:
-    # The study (issue 19): Exp2 Door damped, 100 zero-shot with LASER against > 200k in the
-    # original space (original 300k, CDVAE 100k); Exp2 Wipe circles, 300 at 600k against 1.4M
-    # (both 700k). Cost at ~200 env steps/s: door 1.2M (1.7 h), wipe 4.2M (5.8 h).
+    # The second study (issue 42), fixed before any of its runs (2026-12-19). The LASERs are the
+    # offline study's (laser_from), fitted on the base task's expert, with issue 41's LASER-space
+    # settings, set here as in params/offline.yaml before any run of this profile.
+    # - Exp2 Door damped (100 zero-shot with LASER vs > 200k in the original space): original 3 x
+    #   300k, CDVAE 3 x 150k (zero-shot, and 3 consecutive evaluations at or above 100).
+    # - Exp2 Wipe circles (300 at 600k with LASER vs 1.4M): original 3 x 1.5M, CDVAE 3 x 800k.
+    # - 3 seeds: the mean and the seeds' range, at most "direction only" unless every seed of one
+    #   side beats every seed of the other (issue 42's rules).
+    # - Evaluation: door_damped 1 episode every 10k (2.5%); wipe_circles 3 episodes every 25k (12%).
+    # Cost: door_damped 0.9M + 0.45M, wipe_circles 4.5M + 2.4M env steps.
     seeds: [0, 1, 2]
-    total_steps: 700000
+    total_steps: 1500000
     eval_every: 25000
-    eval_episodes: 20
+    eval_episodes: 3
     checkpoint_every: 25000
     overrides:
-      # Door's start and the deterministic policy are the same in every evaluation episode (no init
-      # noise: door_open.py overwrites it; the door stands still): one episode measures what 20 would
-      # (tests/test_paper_tasks.py; on the earlier door, door-s0's 25 evaluations of 20 had return sd
-      # < 1e-12: results/legacy-door-lever). On the study's Door runs 20 episodes every 10k steps
-      # cost as many env steps as half the training.
       - match: {task: door_damped}
+        eval_every: 10000
         eval_episodes: 1
       - match: {task: door_damped, variant: original}
         total_steps: 300000
-        eval_every: 10000
       - match: {task: door_damped, variant: CDVAE}
-        total_steps: 100000
-        eval_every: 10000
+        total_steps: 150000
+      - match: {task: wipe_circles, variant: CDVAE}
+        total_steps: 800000
   paper:
     seeds: [0, 1, 2, 3, 4]
     total_steps: 1500000

@@ -126,4 +126,4 @@ def test_a_task_with_seeds_still_training_gets_no_expert_yet(tmp_path, monkeypat
 
 def test_pending_seeds_are_the_profiles_seeds_without_a_finished_run(tmp_path):
     pending = experts.pending_seeds(tmp_path, "study")  # nothing run under tmp_path
-    assert pending == {"door": [0, 1, 2], "wipe": [0, 1, 2]}  # params/experts.yaml's study seeds
+    assert pending == {"door": [0, 1, 2, 3, 4], "wipe": [0, 1, 2, 3, 4]}  # params/experts.yaml's study seeds (the second study)

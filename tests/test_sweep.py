@@ -260,8 +260,20 @@ def test_profile_overrides_set_parameters_per_matching_run(tmp_path):
     assert runs["door-CDVAE-s0"]["total_steps"] == 200 and runs["door-CDVAE-s0"]["eval_every"] == 100
 
 
+def test_an_override_narrows_the_seeds_of_the_runs_it_matches(tmp_path):
+    """The second study's offline profile: 5 seeds for the claim's CDVAE, 3 for OSC (params/offline.yaml)."""
+    path = write_params(tmp_path, "offline", variant=["osc", "CDVAE"], seeds=[0, 1, 2],
+                        overrides=[{"match": {"variant": "osc"}, "seeds": [0, 2]},
+                                   {"match": {"variant": "osc"}, "total_steps": 400}])
+    runs = {r.run_id: r.params for r in sweep.load_sweep(path, "smoke", tmp_path / "results").runs}
+    assert sorted(runs) == ["door-CDVAE-s0", "door-CDVAE-s1", "door-CDVAE-s2", "door-osc-s0", "door-osc-s2"]
+    assert runs["door-osc-s2"]["total_steps"] == 400 and "seeds" not in runs["door-osc-s2"]
+
+
 @pytest.mark.parametrize("overrides, message", [
     ({"variant": "original"}, "must be a list"),
+    ([{"match": {"variant": "original"}, "seeds": [0, 7]}], r"seeds \[0, 7\] are not all among"),
+    ([{"match": {"variant": "original"}, "seeds": []}], "seeds must be a non-empty list"),
     ([{"total_steps": 5}], "needs a non-empty 'match'"),
     ([{"match": {"seed": 0}, "total_steps": 5}], r"match key\(s\) \['seed'\] are not swept"),
     ([{"match": {"variant": "original"}, "totl_steps": 5}], r"sets \['totl_steps'\]"),

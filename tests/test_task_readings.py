@@ -112,12 +112,13 @@ def test_the_calibration_rule_picks_the_smallest_scale_that_opens_the_door():
     assert opens[DOOR_TORQUE_LIMIT] and not any(v for k, v in opens.items() if k < DOOR_TORQUE_LIMIT)
 
 
+@pytest.mark.parametrize("profile", ["paper", "study"])
 @pytest.mark.parametrize("params_file", sorted((REPO / "params").glob("*.yaml")), ids=lambda p: p.stem)
-def test_evaluation_stays_under_its_share_of_training_in_the_paper_profile(params_file):
+def test_evaluation_stays_under_its_share_of_training_in_the_paper_and_study_profiles(params_file, profile):
     from laser_lib.experiments import EVAL_SHARE_LIMIT, eval_share
     from laser_lib.sweep import load_sweep
 
-    for run in load_sweep(params_file, "paper", REPO / "results" / "paper").runs:
+    for run in load_sweep(params_file, profile, REPO / "results" / profile).runs:
         p = run.config
         if "eval_every" in p:
             share = eval_share(p["task"], p["total_steps"], p["eval_every"], p["eval_episodes"], p.get("horizon", 0))
