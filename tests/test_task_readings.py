@@ -120,6 +120,7 @@ def test_evaluation_stays_under_its_share_of_training_in_the_paper_and_study_pro
 
     for run in load_sweep(params_file, profile, REPO / "results" / profile).runs:
         p = run.config
-        if "eval_every" in p:
+        # a run that ends at its warm-up (params/laser_fits.yaml: a LASER fit) trains nothing to share with
+        if "eval_every" in p and p["total_steps"] > p.get("sac_learning_starts", 2000):
             share = eval_share(p["task"], p["total_steps"], p["eval_every"], p["eval_episodes"], p.get("horizon", 0))
             assert share <= EVAL_SHARE_LIMIT, f"{run.run_id}: evaluation is {share:.0%} of training"
