@@ -543,29 +543,35 @@ def test_a_recorded_pid_that_another_process_took_over_reads_as_not_alive():
 
 
 def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
-    """tools/campaign.sh splits `make reproduce PROFILE=study` by --only: together its lanes run
-    every study run of every params file (the Makefile's experiments), except the experts of
-    seeds 1 and 2 (Door's and Wipe's): finished and committed, not chosen, so no run reads their
-    (git-ignored) episodes, which a new machine would otherwise collect again for nothing. Both
-    lanes end with the same sweeps (run.lock shares their runs out), so a run may be named twice,
-    and nothing else."""
+    """tools/campaign.sh splits `make reproduce PROFILE=study` by --only: its lanes' sweeps and its
+    WAITING list (the LASER runs that wait for issue 41's choice) together name every study run of
+    every params file (the Makefile's experiments and issue 41's selection), and a waiting run is in
+    no lane (it must not start before its settings are chosen). Both lanes run the same sweeps
+    (run.lock shares their runs out)."""
     import re
 
     script = (REPO / "tools/campaign.sh").read_text()
     calls = re.findall(r"^\s*sweep (params/\S+\.yaml)((?: --only \S+)*)\s*(?:#.*)?$", script, flags=re.M)
     assert calls, "no sweep lines found in tools/campaign.sh"
     assert len(calls) == len(re.findall(r"^\s*sweep ", script, flags=re.M)), "a sweep line the test cannot read"
-    covered: dict[str, list[str]] = {}
-    for params, only in calls:
-        sw = sweep.only(sweep.load_sweep(REPO / params, "study", "results"), only.split()[1::2])
-        covered.setdefault(sw.experiment, []).extend(run.run_id for run in sw.runs)
+    waiting_block = re.search(r"^WAITING=\((.*?)^\)", script, flags=re.M | re.S).group(1)
+    waiting = re.findall(r'^\s*"(params/\S+\.yaml)((?: --only \S+)*)"', waiting_block, flags=re.M)
+    assert waiting, "no WAITING entries found in tools/campaign.sh"
+
+    def runs_of(entries):
+        named: dict[str, set[str]] = {}
+        for params, only in entries:
+            sw = sweep.only(sweep.load_sweep(REPO / params, "study", "results"), only.split()[1::2])
+            named.setdefault(sw.experiment, set()).update(run.run_id for run in sw.runs)
+        return named
+
+    lanes, held = runs_of(calls), runs_of(waiting)
     makefile = (REPO / "Makefile").read_text()
     experiments = re.search(r"^EXPERIMENTS := (.+)$", makefile, flags=re.M).group(1).split()
-    for experiment in experiments:
-        runs = [run.run_id for run in sweep.load_sweep(REPO / f"params/{experiment}.yaml", "study", "results").runs]
-        if experiment == "experts":
-            runs = [r for r in runs if r not in ("door-s1", "door-s2", "wipe-s1", "wipe-s2")]
-        assert sorted(set(covered.get(experiment, []))) == sorted(runs), experiment
+    for experiment in [*experiments, "laser_fits", "laser_space"]:
+        runs = {run.run_id for run in sweep.load_sweep(REPO / f"params/{experiment}.yaml", "study", "results").runs}
+        assert lanes.get(experiment, set()) | held.get(experiment, set()) == runs, experiment
+        assert not lanes.get(experiment, set()) & held.get(experiment, set()), f"{experiment}: waiting runs in a lane"
 
 
 def test_a_campaign_lane_passes_over_the_rest_again_while_a_pass_finishes_a_run(tmp_path):
@@ -573,29 +579,31 @@ def test_a_campaign_lane_passes_over_the_rest_again_while_a_pass_finishes_a_run(
     (a sweep it skipped may read that run); after an idle pass the lane waits and passes again while
     the other lane is executing a run, and ends otherwise (two idle lanes must not wait on each other
     for ever). The sweeps are faked: a stand-in python logs each call, and finishes a run at the
-    first sweep of Wipe's CDVAE only."""
+    first sweep of issue 41's selection (laser_space) only."""
     (tmp_path / "tools").mkdir()
     (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
     fake = tmp_path / ".venv/bin/python"
     fake.parent.mkdir(parents=True)
     fake.write_text('''#!/bin/bash
 echo "$*" >> calls.log
-if [[ "$*" == *"offline.yaml --profile study --results results --only task=wipe --only variant=CDVAE" ]] \\
-   && [ ! -e results/offline/wipe-CDVAE-s0 ]; then
-  mkdir -p results/offline/wipe-CDVAE-s0 && echo '{"status": "done"}' > results/offline/wipe-CDVAE-s0/status.json
+if [[ "$*" == *"laser_space.yaml --profile study --results results" ]] \\
+   && [ ! -e results/laser_space/door-CDVAE-0.0-uniform-s0 ]; then
+  mkdir -p results/laser_space/door-CDVAE-0.0-uniform-s0 &&
+    echo '{"status": "done"}' > results/laser_space/door-CDVAE-0.0-uniform-s0/status.json
 fi
 ''')
     fake.chmod(0o755)
     subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
                    capture_output=True, timeout=60)
     calls = (tmp_path / "calls.log").read_text().splitlines()
-    assert sum("qualitative.yaml" in c for c in calls) == 2, calls  # the pass that finished a run, then an idle one
-    assert calls[0].startswith("-m laser_lib.sweep params/online.yaml")
+    last = "params/online.yaml --profile study --results results --only task=wipe"  # the rest's last sweep
+    assert sum(last in c for c in calls) == 2, calls  # the pass that finished a run, then an idle one
+    assert calls[0].startswith("-m laser_lib.sweep params/experts.yaml --profile study --results results --only task=door")
 
     # the other lane alive and executing a run (`sweep status` shows one running, once): after an
     # idle pass the lane waits (SETTLE_WAIT_S) and passes again; then, nothing running, it ends
     (tmp_path / "calls.log").unlink()
-    (tmp_path / "results/offline/wipe-CDVAE-s0").rename(tmp_path / "results/offline/wipe-CDVAE-s0.before")
+    (tmp_path / "results/laser_space/door-CDVAE-0.0-uniform-s0").rename(tmp_path / "results/laser_space/before")
     fake.write_text(fake.read_text() + '''
 if [[ "$1 $2 $3" == "-m laser_lib.sweep status" ]] && [ ! -e shown ]; then
   touch shown && echo "   offline wipe-CDVAE-s1 running 25000 700000"
@@ -611,7 +619,7 @@ fi
     finally:
         other.kill()
     calls = (tmp_path / "calls.log").read_text().splitlines()
-    assert sum("qualitative.yaml" in c for c in calls) == 3, calls  # run finished; idle, wait; idle, nothing running
+    assert sum(last in c for c in calls) == 3, calls  # run finished; idle, wait; idle, nothing running
     assert sum(c.startswith("-m laser_lib.sweep status") for c in calls) == 2
 
 
@@ -636,9 +644,8 @@ def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that
         (tmp_path / "calls.log").unlink(missing_ok=True)
         subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
                        capture_output=True, timeout=60)
-        calls = (tmp_path / "calls.log").read_text().splitlines()
-        first = next(i for i, c in enumerate(calls) if "offline.yaml" in c)  # lane b's own sweeps come before
-        return calls[first:]
+        # the sweeps (the fake logs every python call: the expert choice's too)
+        return [c for c in (tmp_path / "calls.log").read_text().splitlines() if c.startswith("-m laser_lib.sweep")]
 
     script = (tmp_path / "tools/campaign.sh").read_text()
     rate, fit_s = (int(re.search(rf"^{k}=(\d+)", script, flags=re.M).group(1)) for k in ("RATE", "FIT_S"))

@@ -1,6 +1,6 @@
 #!/bin/bash
-# The study campaign (issue 19) as it runs on a 2-core machine: the sweeps of `make reproduce
-# PROFILE=study`, split by `--only` into two lanes that run side by side (two sweeps do 1.59x the
+# The study campaign (issue 19; the second study: issue 42) as it runs on a 2-core machine: the
+# sweeps of `make reproduce PROFILE=study`, split by `--only` into two lanes that run side by side (two sweeps do 1.59x the
 # work of one: results/measurements/concurrency.md). `--only` keeps each run's identity, so a run
 # is the same run whichever command trains it (tests/test_sweep.py). Each session restarts it:
 # finished runs are skipped, interrupted ones resume from their last checkpoint.
@@ -20,15 +20,15 @@
 #   tools/campaign.sh prune      # delete the SAC checkpoints of done runs whose files are committed
 #                                # (0.6-1.2 GB a run; `start` prunes first: ~90 runs would fill the disk)
 #
-# The order is issue 19's: Door's claims first. Each lane has Door's runs of its own, then both
-# run the same rest, Wipe's: a run one lane is executing, the other leaves alone (laser_lib.sweep:
-# run.lock) and moves on, so whichever lane is free takes the next run. Wipe's LASER runs wait
-# for Wipe's expert choice: lane B runs `python -m laser_lib.experts` once Wipe's experts
-# finish (unless the committed choice is complete), and a sweep refuses a LASER run while its
-# task's choice is pending (or names another seed than its params file), so a lane that reaches
-# them too early skips that sweep with that message and nothing of it is run; the lane passes
-# over the rest again while passes finish runs or the other lane runs (`settle`), so it picks that
-# sweep up once the runs it reads are done.
+# The order is the second study's (issue 42): the experts, Door's then Wipe's, with what reads no
+# LASER beside them (OSC, the damped door's original space, the online runs after issue 38's
+# validation runs); then issue 41's selection of the LASER space's settings (laser_fits, laser_space),
+# once both tasks' experts are chosen. Both lanes run the same list, `rest`: a run one lane is
+# executing, the other leaves alone (laser_lib.sweep: run.lock) and moves on. A sweep refuses a LASER
+# run while its task's expert choice is pending (or names another seed than its params file), so a
+# lane that reaches one too early skips that sweep with that message; the lane passes over the rest
+# again while passes finish runs or the other lane runs (`settle`). The LASER runs of the claims
+# (WAITING below) join the lanes once issue 41's choice is written into their params files.
 #
 # A session's hard end kills the lanes, and a new machine has only what git holds: a run cut off
 # there starts again from 0 on it (its checkpoints are git-ignored). So with a session end (`start
@@ -56,41 +56,29 @@ until_s() {  # the session's end (epoch s) from campaign-logs/until while it lie
   until=$(cat "$LOGS/until" 2>/dev/null) && [ "$until" -gt "$(date +%s)" ] 2>/dev/null && echo "$until"
 }
 
-sweep() {  # one params file's study sweep; with FITTING set, its first run that finishes before until_s
-  # (one run a call: the cap is recomputed from the time left before each, so runs that each fit
-  # alone are not run back to back past the end)
+run_sweep() {  # profile $1, results root $2: params file $3's sweep (--only ... after it); with
+  # FITTING set, its first run that finishes before until_s (one run a call: the cap is recomputed
+  # from the time left before each, so runs that each fit alone are not run back to back past the end)
   local cap=() until left
   if [ -n "${FITTING:-}" ] && until=$(until_s); then
     left=$(( until - $(date +%s) - FIT_S ))  # s of training before the end
     cap=(--max-steps-left $(( left > 0 ? left * RATE : 0 )))
   fi
-  .venv/bin/python -m laser_lib.sweep "$1" --profile study --results results "${@:2}" "${cap[@]}"
+  .venv/bin/python -m laser_lib.sweep "$3" --profile "$1" --results "$2" "${@:4}" "${cap[@]}"
 }
 
-lane_a() {  # Door's offline runs and beta_kl Door, then the rest
-  # Door's chosen expert first: done here; on a new machine its git-ignored episodes (expert.npz,
-  # which Door's LASER runs read) are collected again from the committed policy (480 s on
-  # 2026-12-17, beside Wipe's). Seeds 1 and 2 are finished and not chosen: no run reads their
-  # episodes (tests/test_sweep.py).
-  sweep params/experts.yaml --only task=door --only seed=0
-  sweep params/offline.yaml --only task=door
-  sweep params/beta_kl.yaml --only task=door
-  settle b
+sweep() { run_sweep study results "$@"; }  # one params file's study sweep
+
+validate() {  # issue 38's validation runs of the online LASER's fix on task $1 (params/online.yaml,
+  # profile validation, root results/validation: not the study's runs; descriptive)
+  run_sweep validation results/validation params/online.yaml --only task="$1"
 }
 
-lane_b() {  # Door's online runs, Wipe's experts and their choice, Door's transfer, then the rest
-  sweep params/online.yaml --only task=door
-  # Wipe's chosen expert (results/experts/choice.csv: seed 0), as lane A's Door: on a new machine
-  # its episodes are collected again (250k env steps: 351 s on 2026-12-17, beside Door's); seeds 1
-  # and 2 are finished, not chosen, and no run reads their episodes, so theirs are not
-  sweep params/experts.yaml --only task=wipe --only seed=0
-  # The choice is committed once made: it is made again only while a task's is missing or pending.
-  # Made again on a new machine it is taken while lane A's Door expert is still collecting (Door
-  # pending: 2026-12-18), and the fresh returns differ in the last digits across CPUs.
-  choice_complete || .venv/bin/python -m laser_lib.experts --results results
-  sweep params/transfer.yaml --only task=door_damped
-  settle a
-}
+# The second study (issue 42) in the order its issue gives: the experts first (Door's, then Wipe's),
+# and beside them what reads no LASER; Door's claims before Wipe's. Both lanes run the same list
+# (run.lock shares its runs out: a run one lane is executing, the other leaves alone).
+lane_a() { settle b; }
+lane_b() { settle a; }
 
 choice_complete() {  # does results/experts/choice.csv name every task's expert, none pending?
   .venv/bin/python -c "import sys; from laser_lib.experts import read_choice, task_choice
@@ -99,16 +87,39 @@ chosen = [task_choice(root, task) for task in ([] if table is None else set(tabl
 sys.exit(0 if chosen and all(seed is not None and not pending for seed, pending in chosen) else 1)"
 }
 
-rest() {  # Wipe's runs, claims before ablations, then Exp4 (its clips need both transfer tasks' CDVAE)
-  sweep params/offline.yaml --only task=wipe --only variant=CDVAE
+# Not in the lanes yet, each for the reason given: the LASER runs wait for issue 41's choice of the
+# LASER space's settings (params/laser_space.yaml's rule, on its runs below), which is written into
+# their params files before any of them starts (tests/test_sweep.py reads this list).
+WAITING=(
+  "params/offline.yaml --only variant=CDVAE"  # issue 41's choice
+  "params/offline.yaml --only variant=CDAE"  # issue 41's choice
+  "params/offline.yaml --only variant=CVAE"  # issue 41's choice
+  "params/offline.yaml --only variant=CAE"  # issue 41's choice
+  "params/offline.yaml --only variant=DVAE"  # issue 41's choice
+  "params/offline.yaml --only variant=DAE"  # issue 41's choice
+  "params/offline.yaml --only variant=VAE"  # issue 41's choice
+  "params/offline.yaml --only variant=AE"  # issue 41's choice
+  "params/transfer.yaml --only variant=CDVAE"  # issue 41's choice
+  "params/beta_kl.yaml"  # issue 41's choice
+  "params/qualitative.yaml"  # reads offline/wipe-CDVAE-s0
+)
+
+rest() {  # the study's runs that can run now, in order
+  sweep params/experts.yaml --only task=door
+  validate door
+  sweep params/offline.yaml --only task=door --only variant=osc
+  sweep params/transfer.yaml --only task=door_damped --only variant=original
+  sweep params/online.yaml --only task=door
+  sweep params/experts.yaml --only task=wipe
+  # the experts' choice, once every seed of a task has finished (a sweep refuses a LASER run while
+  # its task's choice is pending, or names another seed than its params file)
+  choice_complete || .venv/bin/python -m laser_lib.experts --results results
+  sweep params/laser_fits.yaml
+  sweep params/laser_space.yaml
+  validate wipe
   sweep params/offline.yaml --only task=wipe --only variant=osc
-  sweep params/online.yaml --only task=wipe
   sweep params/transfer.yaml --only task=wipe_circles --only variant=original
-  sweep params/transfer.yaml --only task=wipe_circles --only variant=CDVAE  # reads offline/wipe-CDVAE-s*
-  sweep params/beta_kl.yaml --only task=wipe
-  sweep params/offline.yaml --only task=wipe  # the ablations
-  sweep params/transfer.yaml --only task=door_damped  # lane A: what lane B has not finished of it
-  sweep params/qualitative.yaml
+  sweep params/online.yaml --only task=wipe
 }
 
 lane_running() {  # is lane $1 of this checkout running? (its pid, as `start` wrote it, still that lane)
@@ -117,8 +128,9 @@ lane_running() {  # is lane $1 of this checkout running? (its pid, as `start` wr
     { tr '\0' ' ' < "/proc/$pid/cmdline"; } 2>/dev/null | grep -q "lane_$1.sh lane_$1"
 }
 
-done_run_dirs() {  # the run folders whose status.json says done, one a line
-  grep -ls '"done"' results/*/*/status.json 2>/dev/null | sed 's|/status.json$||'
+done_run_dirs() {  # the run folders whose status.json says done, one a line (the study's and the
+  # validation runs'; the first study's, results/literal/, is complete and committed)
+  grep -ls '"done"' results/*/*/status.json results/validation/*/*/status.json 2>/dev/null | sed 's|/status.json$||'
 }
 
 done_runs() { done_run_dirs | wc -l; }
