@@ -12,9 +12,9 @@
 #
 # The rule: for each candidate, the mean over its 2 seeds of the area under the evaluation curve
 # from 0 to 100k env steps (trapezoids over the evaluations, divided by 100k: a mean return), divided
-# by the task's expert return (the chosen expert's final evaluation), summed over the two tasks; the
-# highest sum wins. Ties (equal to 3 significant digits) go to the first study's setting (0, uniform),
-# then to the wider box. The table of every candidate (return at 0, lowest, at 100k, area) and the
+# by the task's expert return (the chosen expert's fresh 20-episode return, results/experts/choice.csv),
+# summed over the two tasks; the highest sum wins. Ties (equal to 3 significant digits) go to the
+# first study's setting (0, uniform), then to the wider box, then to the uniform warm-up. The table of every candidate (return at 0, lowest, at 100k, area) and the
 # choice: `python -m laser_lib.laser_space` (results/laser_space/choice.md).
 #
 # Evaluation: door 1 episode every 10k (2.5%); wipe 1 episode every 10k (11%): the area averages 11

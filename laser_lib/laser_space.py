@@ -1,0 +1,164 @@
+"""Issue 41's choice of the LASER space's settings, by the rule ``params/laser_space.yaml`` states.
+
+The candidates are the latent box SAC acts in (``latent_box_sds``: 0 = the fitted quantile box, else
+the encoder means' mean +- that many stds) and the warm-up (``sac_warmup``: uniform in the box, or
+LASER's prior), each run with 2 seeds x 100k env steps on each base task (``results/laser_space/``).
+The rule, fixed before the runs:
+
+- a run's **area** is the mean return under its evaluation curve over [0, budget] (trapezoids over
+  its evaluations, divided by the budget);
+- a candidate's **score** on a task is the mean of its seeds' areas divided by the task's expert
+  return (the chosen expert's fresh 20-episode return, ``<results>/experts/choice.csv``), and its
+  total is the sum over the two tasks;
+- the highest total wins; totals equal to 3 significant digits go to the first study's setting
+  (0, uniform), then to the wider box (0, then 2, then 1.5), then to the uniform warm-up.
+
+``python -m laser_lib.laser_space --results results`` writes ``<results>/laser_space/choice.csv``
+(one row per candidate and task) and ``choice.md`` and prints them. The choice is made only when
+every candidate has every seed finished on both tasks; until then the table says what is pending.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from laser_lib import runrecord as rr
+from laser_lib.experts import read_choice
+
+BUDGET = 100_000  # env steps a candidate trains (params/laser_space.yaml, profile study)
+TASKS = ("door", "wipe")  # the base tasks (never the transfer tasks)
+SEEDS = (0, 1)
+FIRST_STUDY = (0.0, "uniform")  # the first study's setting: ties go to it
+KEYS = ["latent_box_sds", "sac_warmup"]
+
+
+def curve_area(steps: np.ndarray, returns: np.ndarray, budget: int = BUDGET) -> float:
+    """Mean return under the evaluation curve over [0, budget]: trapezoids over the evaluations at
+    ``steps`` (env steps, increasing, the first at 0) up to ``budget``, divided by ``budget``.
+    A curve that ends before ``budget`` or does not start at 0 is refused (it would not be comparable)."""
+    steps, returns = np.asarray(steps, float), np.asarray(returns, float)
+    if steps.shape != returns.shape or steps.ndim != 1 or len(steps) < 2:
+        raise ValueError(f"steps and returns must be two 1-d arrays of one length >= 2, got {steps.shape}, {returns.shape}")
+    if not np.all(np.isfinite(returns)):
+        raise ValueError("returns hold NaN or inf")
+    if steps[0] != 0 or steps[-1] < budget or np.any(np.diff(steps) <= 0):
+        raise ValueError(f"a curve must start at 0, increase, and reach the budget {budget}: steps {steps.tolist()}")
+    keep = steps <= budget
+    s, r = steps[keep], returns[keep]
+    if s[-1] < budget:  # the evaluation after the budget: interpolate the return at the budget
+        i = np.searchsorted(steps, budget)
+        r_b = np.interp(budget, steps[i - 1:i + 1], returns[i - 1:i + 1])
+        s, r = np.append(s, budget), np.append(r, r_b)
+    return float(np.sum((s[1:] - s[:-1]) * (r[1:] + r[:-1]) / 2) / budget)
+
+
+def run_rows(results: str | Path) -> pd.DataFrame:
+    """One row per finished run of ``<results>/laser_space``: task, latent_box_sds, sac_warmup,
+    seed, return at 0, lowest, at the budget (its last evaluation at or before it), area."""
+    rows = []
+    for run_dir in sorted((Path(results) / "laser_space").glob("*-s*")):
+        ok, _ = rr.finished(run_dir)
+        params = rr.read_json(run_dir / "params.json")
+        if not ok or params is None or not (run_dir / "curve.csv").is_file():
+            continue
+        curve = pd.read_csv(run_dir / "curve.csv")
+        at = curve[curve.env_steps <= BUDGET]
+        rows.append({"task": params["task"], "latent_box_sds": float(params["latent_box_sds"]),
+                     "sac_warmup": params["sac_warmup"], "seed": int(params["seed"]),
+                     "return_0": float(curve.return_mean.iloc[0]), "return_lowest": float(curve.return_mean.min()),
+                     "return_at_budget": float(at.return_mean.iloc[-1]),
+                     "area": curve_area(curve.env_steps.to_numpy(), curve.return_mean.to_numpy())})
+    return pd.DataFrame(rows, columns=["task", *KEYS, "seed", "return_0", "return_lowest", "return_at_budget", "area"])
+
+
+def expert_returns(results: str | Path) -> dict[str, float]:
+    """{task: the chosen expert's fresh return} from ``<results>/experts/choice.csv``; a task without
+    a chosen expert is missing."""
+    table = read_choice(Path(results) / "experts")
+    if table is None:
+        return {}
+    chosen = table[table["expert"].astype(bool)]
+    return {row.task: float(row.fresh_return_mean) for row in chosen.itertuples()}
+
+
+def candidates(runs: pd.DataFrame, experts: dict[str, float]) -> pd.DataFrame:
+    """Per candidate and task: seeds finished, mean return at 0 / lowest / at the budget / area over
+    seeds, and the score (mean area / expert return); NaN score where seeds or the expert are missing."""
+    rows = []
+    for box in (0.0, 2.0, 1.5):
+        for warmup in ("uniform", "prior"):
+            for task in TASKS:
+                g = runs[(runs.task == task) & (runs.latent_box_sds == box) & (runs.sac_warmup == warmup)]
+                done = sorted(int(s) for s in g.seed)
+                row = {"latent_box_sds": box, "sac_warmup": warmup, "task": task, "seeds": ", ".join(map(str, done)),
+                       **{c: float(g[c].mean()) if len(g) else np.nan
+                          for c in ("return_0", "return_lowest", "return_at_budget", "area")}}
+                expert = experts.get(task, np.nan)
+                if np.isfinite(expert) and expert <= 0:
+                    raise ValueError(f"{task}'s expert return is {expert}: a score divided by it would flip its sign")
+                complete = set(done) >= set(SEEDS)
+                row["expert_return"] = expert
+                row["score"] = row["area"] / expert if complete else np.nan
+                rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def choose(table: pd.DataFrame) -> tuple[tuple[float, str] | None, pd.DataFrame]:
+    """(the chosen (latent_box_sds, sac_warmup), or None while any candidate's score is missing;
+    the candidates' totals, best first by the rule, ties as the module docstring says)."""
+    totals = table.groupby(KEYS, sort=False)["score"].agg(lambda s: s.sum(min_count=len(TASKS)) if s.notna().all()
+                                                            else np.nan).reset_index(name="total")
+    box_rank = {0.0: 0, 2.0: 1, 1.5: 2}
+    totals["total_3sig"] = [float(f"{t:.3g}") if np.isfinite(t) else np.nan for t in totals.total]
+    totals["_key"] = [(-t3, (b, w) != FIRST_STUDY, box_rank[b], w != "uniform")
+                      for t3, b, w in zip(totals.total_3sig, totals.latent_box_sds, totals.sac_warmup)]
+    if totals.total.isna().any():
+        return None, totals.drop(columns="_key")
+    totals = totals.iloc[sorted(range(len(totals)), key=lambda i: totals["_key"].iloc[i])].drop(columns="_key")
+    best = totals.iloc[0]
+    return (float(best.latent_box_sds), str(best.sac_warmup)), totals.reset_index(drop=True)
+
+
+def write_choice(results: str | Path) -> tuple[tuple[float, str] | None, Path]:
+    """Build the table, choose, and write ``<results>/laser_space/choice.{csv,md}``."""
+    out = Path(results) / "laser_space"
+    out.mkdir(parents=True, exist_ok=True)
+    table = candidates(run_rows(results), expert_returns(results))
+    choice, totals = choose(table)
+    table.to_csv(out / "choice.csv", index=False)
+    lines = ["# Issue 41: the LASER space's settings (`python -m laser_lib.laser_space`)", "",
+             "The rule (params/laser_space.yaml, fixed before the runs): the highest sum over door and wipe of "
+             f"the mean over seeds {list(SEEDS)} of the area under the evaluation curve (0-{BUDGET // 1000}k env "
+             "steps, as a mean return) divided by the task's expert return. This tuning is the LASER space's "
+             "alone: the original and OSC spaces have no such knob.", "",
+             "| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at 100k | area | expert | score |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in table.itertuples():
+        lines.append(f"| {r.latent_box_sds:g} | {r.sac_warmup} | {r.task} | {r.seeds or '-'} | {r.return_0:.4g} | "
+                     f"{r.return_lowest:.4g} | {r.return_at_budget:.4g} | {r.area:.4g} | {r.expert_return:.4g} | "
+                     f"{r.score:.4g} |")
+    lines += ["", "Totals (best first):", "", "| latent_box_sds | sac_warmup | total |", "|---|---|---|"]
+    lines += [f"| {r.latent_box_sds:g} | {r.sac_warmup} | {r.total:.4g} |" for r in totals.itertuples()]
+    lines += ["", f"**Choice: latent_box_sds {choice[0]:g}, sac_warmup {choice[1]}**" if choice else
+              "**No choice yet**: some candidate lacks a finished seed or a task's expert is not chosen."]
+    (out / "choice.md").write_text("\n".join(lines) + "\n")
+    (out / "choice.json").write_text(json.dumps({"latent_box_sds": choice[0], "sac_warmup": choice[1]}
+                                                if choice else {"pending": True}))
+    return choice, out / "choice.md"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", default="results")
+    args = parser.parse_args(argv)
+    _, path = write_choice(args.results)
+    print(path.read_text())
+
+
+if __name__ == "__main__":
+    main()

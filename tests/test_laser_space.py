@@ -1,0 +1,80 @@
+"""Issue 41's selection rule (laser_lib.laser_space) on small synthetic curves: the area, the score,
+the choice, its ties, and no choice while a candidate is missing a seed."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from laser_lib import laser_space as ls
+
+
+def test_the_area_is_the_mean_return_under_the_curve_over_the_budget():
+    assert ls.curve_area([0, 50_000, 100_000], [0.0, 100.0, 100.0]) == pytest.approx(75.0)
+    # an evaluation past the budget: the return at the budget is interpolated (16 envs overshoot a step)
+    assert ls.curve_area([0, 100_016], [0.0, 100.016], budget=100_000) == pytest.approx(50.0)
+    for steps, returns in [([10, 100_000], [1, 1]), ([0, 50_000], [1, 1]), ([0, 100_000], [1, np.nan])]:
+        with pytest.raises(ValueError):
+            ls.curve_area(steps, returns)
+
+
+def _runs(scores: dict) -> pd.DataFrame:
+    """Run rows whose area is the given value per (box, warmup, task), both seeds alike."""
+    rows = []
+    for (box, warmup, task), area in scores.items():
+        for seed in ls.SEEDS:
+            rows.append({"task": task, "latent_box_sds": box, "sac_warmup": warmup, "seed": seed,
+                         "return_0": 1.0, "return_lowest": 0.5, "return_at_budget": 1.0, "area": area})
+    return pd.DataFrame(rows)
+
+
+ALL = [(b, w) for b in (0.0, 2.0, 1.5) for w in ("uniform", "prior")]
+
+
+def test_the_highest_sum_of_expert_normalised_areas_wins():
+    areas = {(b, w, t): 100.0 for b, w in ALL for t in ls.TASKS}
+    areas[(1.5, "prior", "door")] = 500.0  # door's expert is 4x wipe's: +400/400 = +1 on door ...
+    areas[(2.0, "uniform", "wipe")] = 190.0  # ... beats +90/100 = +0.9 on wipe
+    choice, totals = ls.choose(ls.candidates(_runs(areas), {"door": 400.0, "wipe": 100.0}))
+    assert choice == (1.5, "prior")
+    assert totals.iloc[0].total == pytest.approx(500 / 400 + 100 / 100)
+    assert totals.iloc[1][["latent_box_sds", "sac_warmup"]].tolist() == [2.0, "uniform"]
+
+
+def test_ties_go_to_the_first_studys_setting_then_the_wider_box():
+    areas = {(b, w, t): 100.0 for b, w in ALL for t in ls.TASKS}
+    assert ls.choose(ls.candidates(_runs(areas), {"door": 100.0, "wipe": 100.0}))[0] == (0.0, "uniform")
+    areas[(0.0, "uniform", "door")] = 99.0  # the first study's setting loses; 2 ties 1.5, the wider wins
+    assert ls.choose(ls.candidates(_runs(areas), {"door": 100.0, "wipe": 100.0}))[0] == (0.0, "prior")
+    areas[(0.0, "prior", "door")] = 99.0
+    assert ls.choose(ls.candidates(_runs(areas), {"door": 100.0, "wipe": 100.0}))[0] == (2.0, "uniform")
+
+
+def test_no_choice_while_a_seed_or_an_expert_is_missing():
+    areas = {(b, w, t): 100.0 for b, w in ALL for t in ls.TASKS}
+    runs = _runs(areas)
+    choice, _ = ls.choose(ls.candidates(runs.iloc[1:], {"door": 100.0, "wipe": 100.0}))
+    assert choice is None
+    assert ls.choose(ls.candidates(runs, {"door": 100.0}))[0] is None
+    with pytest.raises(ValueError, match="flip its sign"):
+        ls.candidates(runs, {"door": -1.0, "wipe": 100.0})
+
+
+def test_write_choice_reads_finished_run_folders_and_the_expert_choice(tmp_path):
+    (tmp_path / "experts").mkdir()
+    pd.DataFrame({"task": ["door", "wipe"], "seed": [0, 0], "expert": [True, True],
+                  "fresh_return_mean": [200.0, 100.0], "seeds_pending": ["", ""]}).to_csv(
+        tmp_path / "experts/choice.csv", index=False)
+    for (box, warmup), task, seed in [(c, t, s) for c in ALL for t in ls.TASKS for s in ls.SEEDS]:
+        run = tmp_path / "laser_space" / f"{task}-CDVAE-{box}-{warmup}-s{seed}"
+        run.mkdir(parents=True)
+        (run / "params.json").write_text(json.dumps({"task": task, "latent_box_sds": box, "sac_warmup": warmup,
+                                                     "seed": seed}))
+        ret = 150.0 if (box, warmup) == (2.0, "prior") else 100.0
+        pd.DataFrame({"env_steps": [0, 50_000, 100_000], "return_mean": [ret] * 3}).to_csv(run / "curve.csv",
+                                                                                             index=False)
+    choice, md = ls.write_choice(tmp_path)
+    assert choice == (2.0, "prior") and "**Choice: latent_box_sds 2, sac_warmup prior**" in md.read_text()
+    (tmp_path / "laser_space/door-CDVAE-2.0-prior-s1/status.json").write_text('{"status": "failed"}')
+    assert ls.write_choice(tmp_path)[0] is None  # a seed not finished: no choice
