@@ -136,10 +136,11 @@ def runs_not_done(results: Path, profile: str | None = None, rules: ReportRules 
                   "`damaged`).", "", "| experiment | run | what is wrong |", "|---|---|---|"]
         lines += [f"| {exp} | {run} | {why} |" for exp, run, why in damaged]
     if rules is not None and not rules.planned:
-        n_runs, n_files = len(_run_files(results, "params.json")), len(list((REPO / "params").glob("*.yaml")))
+        runs = _run_files(results, "params.json")
+        n_experiments = len({path.parent.parent.name for path in runs})
         lines += ["", "## Runs of the literal reading", "",
-                  f"The literal reading is complete: the {n_runs} runs that the {n_files} params files' `study` profile "
-                  "asked for then have finished, and they are not planned again. They ran "
+                  f"The literal reading is complete: the {len(runs)} runs of its {n_experiments} experiments, all that the "
+                  "params files' `study` profile then asked for, have finished, and they are not planned again. They ran "
                   "on the suite read literally, whose tasks were then named door, wipe, door_damped and wipe_circles "
                   "and are now `door_literal`, `wipe_literal`, ...; the params files' names now mean the calibrated "
                   "tasks of the second study, so planning them here would ask for other runs "

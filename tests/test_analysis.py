@@ -270,10 +270,12 @@ def test_the_readme_shows_the_committed_reports_tables(monkeypatch):
 
     repo = Path(__file__).resolve().parents[1]
     monkeypatch.setattr(sys, "path", [str(repo / "tools"), *sys.path])
-    from readme_results import blocks
+    from readme_results import OPTIONAL, blocks, markers
 
     readme = (repo / "README.md").read_text()
     for block, text in blocks((repo / "results/literal/REPORT.md").read_text()).items():
+        if block in OPTIONAL and markers(block)[0] not in readme:
+            continue  # a block the README leaves out
         assert text in readme, f"README's {block} table differs from results/literal/REPORT.md's: run tools/readme_results.py"
 
 

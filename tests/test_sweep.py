@@ -770,27 +770,23 @@ def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_
 
 def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_keep_theirs():
     """laser_refit_rows came after the first study's online runs (issue 38): at "newest", the rule
-    those runs used, it stays out of the config a run's identity hashes, so the study profile (which
-    names it) asks for the identities they recorded; the new default enters the identity."""
+    those runs used, it stays out of the config a run's identity hashes, so each of their recorded
+    configs, asked again with it, is the config and identity they recorded; the new default enters the
+    identity. (The first study's runs are under results/literal/, not planned again: the study profile
+    is the second study's now.)"""
+    import json
+
     legacy = experiments.OnlineConfig(task="wipe", laser_refit_rows="newest").request_config()
     new = experiments.OnlineConfig(task="wipe").request_config()
     assert "laser_refit_rows" not in legacy and new.pop("laser_refit_rows") == "buffer"
     assert legacy == new  # nothing else differs
-    runs = sweep.load_sweep(REPO / "params/online.yaml", "study", "results").runs
-    # the first study's runs, kept whole under results/literal/, recorded their requests at results/
-    literal = REPO / "results/literal"
-    recorded = {run.run_id: rr.read_json(literal / run.run_dir.relative_to(REPO / "results") / rr.REQUEST)
-                for run in runs}
-    assert any(recorded.values()), "no committed run of the online study found"
-    for run in runs:
-        if recorded[run.run_id] is not None:  # the committed study runs: same config, same identity
-            assert run.config == recorded[run.run_id]["config"], run.run_id
-            # and the same identity once the task's revision is the one they ran on (issue 36 revised
-            # door and wipe after them: the calibrated tasks; the first study's are now *_literal)
-            request = {**run.request(), "task_revision": recorded[run.run_id].get("task_revision")}
-            if request["task_revision"] is None:
-                del request["task_revision"]
-            assert rr.identity(request) == recorded[run.run_id]["identity"], run.run_id
+    recorded = [json.loads(p.read_text()) for p in sorted((REPO / "results/literal/online").glob("*/request.json"))]
+    assert recorded, "no committed run of the first study's online experiment found"
+    for request in recorded:
+        config = experiments.OnlineConfig(**request["config"], laser_refit_rows="newest").request_config()
+        assert config == request["config"], request["config"]["run_dir"]
+        asked = {**{k: v for k, v in request.items() if k != "identity"}, "config": config}
+        assert rr.identity(asked) == request["identity"], request["config"]["run_dir"]
 
 
 @pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])

@@ -15,10 +15,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "results/literal/REPORT.md"  # the report the README's blocks copy
 # block -> (how its first line starts, how each further line starts): a table, or Exp4's list; None:
-# every line up to the next section ("## "), e.g. the claims' table and the numbered notes under it
-BLOCKS = {"claims": ("| claim |", None), "experts": ("| task | seed | env steps |", "|"),
+# every line up to the next section ("## "), e.g. the numbered notes under the claims' table
+BLOCKS = {"claims": ("| claim |", "|"), "claim_notes": ("Notes, by the number", None),
+          "experts": ("| task | seed | env steps |", "|"),
           "online_health": ("| run | env steps | final return | rec loss", "|"),
           "exp4": ("- Exp4", "- Exp4"), "beta_kl": ("| task | beta_kl |", "|")}
+
+
+# blocks the README may leave out (no markers: not copied): the claims' notes are long for a front page
+OPTIONAL = {"claim_notes"}
 
 
 def markers(block: str) -> tuple[str, str]:
@@ -53,6 +58,8 @@ def main() -> None:
     for block, text in blocks(REPORT.read_text()).items():
         start, end = markers(block)
         if start not in readme or end not in readme:
+            if block in OPTIONAL:
+                continue
             raise SystemExit(f"README.md lacks the markers {start} ... {end}")
         readme = re.sub(re.escape(start) + r".*?" + re.escape(end), lambda _: text, readme, count=1, flags=re.S)
         print(f"README.md: {block} updated ({max(text.count(chr(10)) - 1, 0)} lines)")
