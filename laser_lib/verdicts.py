@@ -290,12 +290,12 @@ def judge(claim: Claim, summary: pd.DataFrame, paper_threshold: float | None,
         verdict, reason = _compare(laser, base, higher_is_better=False, rules=rules)
         reason += _returns_at_budget(claim, summary) + _zero_shot_seeds(summary, claim, rules)
         return stat, ours, theirs, verdict, reason
+    verdict, reason = _compare(laser, base, higher_is_better=True, rules=rules)
     if claim.kind == "zero_shot" and "zero_shot" in rules.step0_claims and paper_threshold is not None \
             and _step0_meets(summary, claim, None, rules):
         return (stat, ours, theirs, "not measurable",
-                f"the baseline meets the paper's threshold {paper_threshold:g} at step 0 in every seed, so LASER's "
-                "zero-shot return cannot beat its need for training")
-    verdict, reason = _compare(laser, base, higher_is_better=True, rules=rules)
+                f"the baseline meets the paper's threshold {paper_threshold:g} at step 0 in every seed, so it needs "
+                f"no training to reach it; LASER against the baseline: {verdict}: {reason}")
     if claim.kind != "zero_shot" and zero_return is not None and max(laser["point"], base["point"]) < zero_return:
         # context, not a rule: the verdict stands; a reader should know neither side beats doing nothing
         reason += (f"; both {laser['estimate']}s are below the return of zero actions ({zero_return:.4g}): neither "
