@@ -1,11 +1,12 @@
 """Check that a rebuilt report states every number of an earlier one (issue 40: only the layout changes).
 
-    .venv/bin/python tools/report_numbers.py OLD.md NEW.md [--rename "OLD HEADING=NEW HEADING" ...]
+    .venv/bin/python tools/report_numbers.py OLD.md NEW.md [--rename "OLD HEADING=NEW HEADING"]
 
-Each number and each 'value [low, high]' of each table row of OLD (keyed by its section heading and first cell) must find the same numbers, at
-least as often, in NEW's row of that key, together with the numbered note that row's verdict points
-to ("... (3) |" -> "3. **<claim>** ..."); each other line of OLD, in NEW's same section. Prints what
-is missing and exits 1, else prints the count of numbers checked and exits 0.
+Each number and each 'value [low, high]' of each table row of OLD (keyed by its section heading, its
+table's place in the section and its first cell) must be found, at least as often, in NEW's row of
+that key together with the numbered note that row's verdict points to ("... (3) |" -> "3. **<claim>**
+..."); the numbers of OLD's other lines, in NEW's same section. Prints what is missing and exits 1,
+else prints the count of numbers checked and exits 0.
 """
 
 from __future__ import annotations
@@ -27,21 +28,26 @@ def numbers(text: str) -> Counter:
     return Counter(n.rstrip(",") for n in NUMBER.findall(text)) + Counter(INTERVAL.findall(text))
 
 
-def units(report: str) -> tuple[dict[tuple[str, str], str], dict[str, str]]:
-    """(table rows by (section, first cell) with their notes appended, other text by section)."""
-    rows, other, section = {}, {}, ""
+def units(report: str) -> tuple[dict[tuple, str], dict[str, str]]:
+    """(table rows keyed by (section, k-th table of the section, first cell, k-th such row), with the
+    note their verdict points to appended; the other text by section)."""
+    rows, other, section, table, previous = {}, {}, "", -1, ""
     lines = report.splitlines()
     notes = {m.group(1): line for line in lines if (m := re.match(r"^(\d+)\. \*\*", line))}
     for line in lines:
         if line.startswith("## "):
-            section = line
-            continue
-        if line.startswith("|") and not set(line) <= set("|-: "):
-            first = line.split("|")[1].strip()
-            ref = re.search(r"\((\d+)\) \|\s*$", line)
-            rows[(section, first)] = line + ("\n" + notes[ref.group(1)] if ref else "")
+            section, table = line, -1
+        elif line.startswith("|"):
+            if not previous.startswith("|"):
+                table += 1
+            if not set(line) <= set("|-: "):
+                first = line.split("|")[1].strip()
+                ref = re.search(r"\((\d+)\) \|\s*$", line)
+                key = (section, table, first, sum(k[:3] == (section, table, first) for k in rows))
+                rows[key] = line + ("\n" + notes[ref.group(1)] if ref else "")
         elif not re.match(r"^\d+\. \*\*", line):
             other[section] = other.get(section, "") + line + "\n"
+        previous = line
     return rows, other
 
 
@@ -57,7 +63,7 @@ def missing(old: str, new: str, rename: dict[str, str] | None = None) -> tuple[l
         checked += sum(want.values())
         lost = want - numbers(new_rows.get(key, ""))
         if lost:
-            problems.append(f"{key[0] or '(top)'} | {key[1]}: {dict(lost)}")
+            problems.append(f"{key[0] or '(top)'}, table {key[1] + 1}, row {key[2]} ({key[3] + 1}): {dict(lost)}")
     for section, text in old_other.items():
         want = numbers(text)
         checked += sum(want.values())
