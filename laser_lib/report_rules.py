@@ -11,8 +11,9 @@ statistics into a verdict by them. Two instances, each fixed before the first ru
   thresholds decide, reaching a threshold means keeping it, a run's return at a budget is the mean
   of its last evaluations, and what a side's statistic is depends on its number of seeds.
 
-``rules_for(results, profile)`` picks one: ``LITERAL`` for the profile ``literal`` (``make figures
-FIGURES_FROM=results/literal``) or a root named ``literal``, else ``STUDY``.
+``rules_for(results, profile)`` picks one: ``LITERAL`` for a root named ``literal`` (``make figures
+FIGURES_FROM=results/literal``, whose profile is then ``literal``) or the profile ``literal``, else
+``STUDY``.
 """
 
 from __future__ import annotations
@@ -109,7 +110,6 @@ STUDY = ReportRules(name="study", steps_threshold="paper", sustain=3, window=3, 
 
 
 def rules_for(results: str | Path, profile: str | None = None) -> ReportRules:
-    """``LITERAL`` for the profile ``literal`` or, without a profile, a root named ``literal``; else ``STUDY``."""
-    if profile is not None:
-        return LITERAL if profile == "literal" else STUDY
-    return LITERAL if Path(results).name == "literal" else STUDY
+    """``LITERAL`` for a root named ``literal`` (whatever the profile: its runs were judged so) or the
+    profile ``literal``; else ``STUDY``."""
+    return LITERAL if Path(results).name == "literal" or profile == "literal" else STUDY

@@ -29,6 +29,7 @@ def test_the_rules_are_picked_by_profile_then_root():
     assert rules_for("results/literal", "literal") is LITERAL and rules_for("anywhere", "literal") is LITERAL
     assert rules_for("results", "study") is STUDY and rules_for("results/quick", "quick") is STUDY
     assert rules_for("/tmp/x/literal") is LITERAL and rules_for("/tmp/x/results") is STUDY
+    assert rules_for("results/literal", "study") is LITERAL  # the literal root is never judged otherwise
     assert (STUDY.steps_statistic, LITERAL.steps_statistic) == ("steps_to[paper]", report.THRESHOLD)
 
 
