@@ -50,6 +50,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from laser_lib import fastwipe
+from laser_lib.sensors import sensor_slice
+
 
 def _index(indexes: Any) -> slice | np.ndarray:
     """A slice when ``indexes`` are contiguous (a view: same values, no fancy-indexing copy)."""
@@ -95,13 +98,6 @@ class _PositionCommand:
         mass_matrix = _mass_matrix(self.model, data, self.block, self.full)
         desired_torque = np.multiply(np.array(self.goal - joint_pos), self.kp) + np.multiply(-joint_vel, self.kd)
         return np.dot(mass_matrix, desired_torque) + data.qfrc_bias[self.qvel_index]
-
-
-def sensor_slice(model: Any, name: str) -> slice:
-    """Where robosuite's ``robot.get_sensor_measurement(name)`` reads in ``data.sensordata``."""
-    i = model.sensor_name2id(name)
-    start = int(np.sum(model.sensor_dim[:i]))
-    return slice(start, start + int(model.sensor_dim[i]))
 
 
 def _mass_matrix(model: Any, data: Any, block: tuple, full: np.ndarray | None = None) -> np.ndarray:
@@ -177,8 +173,6 @@ class LeanStep:
                                    sensor_slice(env.sim.model, names["torque_ee"]))
         # Wipe's reward, episode end and the observables the flat observation reads, from cached
         # ids (laser_lib.fastwipe); sampled at robosuite's sampling substeps, so only with the clock.
-        from laser_lib import fastwipe  # here, not at the top: fastwipe imports sensor_slice from this module
-
         self.terms = fastwipe.WipeTerms(env) if self.lean_observables and fastwipe.supports(env) else None
 
     def _kind(self, controller: Any) -> str | None:

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from laser_lib.fastsim import sensor_slice
+from laser_lib.sensors import sensor_slice
 
 # Every observable robosuite's Wipe enables with a Panda and its wiping gripper (robot prefix
 # removed), in robosuite's order; the last four make up "object-state".

@@ -35,7 +35,7 @@ from robosuite.models.objects import MujocoXMLObject
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.observables import Observable, sensor
 
-from laser_lib.fastsim import sensor_slice
+from laser_lib.sensors import sensor_slice
 from laser_lib.tasks import place_markers_on_circles
 
 # door_open.py / surface_wipe.py ``_check_q_limits``: a joint closer than this to a limit ends the episode.
