@@ -40,12 +40,12 @@ import numpy as np
 import pandas as pd
 from stable_baselines3 import SAC
 
-from laser_lib.envs import TASKS, make_env, make_vec_env, robot_state
+from laser_lib.envs import TASKS, make_env, robot_state
 from laser_lib.policy_stats import EVAL_ACTION_COLUMNS
 from laser_lib.runrecord import sha256
 from laser_lib.sac import LeanUpdate, PairedUpdate
 from laser_lib.seeding import seed_everything
-from laser_lib.vecenv import OverlappedUpdates
+from laser_lib.vecenv import OverlappedUpdates, make_vec_env
 
 CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps", "return_mean",
                  "return_std", "success_rate", "episodes", "wall_s",
@@ -135,7 +135,7 @@ class TrainConfig:
     checkpoint_every: int = 25_000  # env steps between checkpoints
     keep_checkpoints: int = 2  # newest checkpoints kept on disk
     run_id: str = ""  # id on the curve; defaults to the run folder's name
-    vec_env: str = "workers"  # envs.VEC_ENVS: "workers" (a process per core), "subproc" (per env), "dummy"
+    vec_env: str = "workers"  # vecenv.VEC_ENVS: "workers" (a process per core), "subproc" (per env), "dummy"
     env_overrides: dict[str, Any] = field(default_factory=dict)  # make_env overrides (e.g. horizon)
     sac: SACConfig = field(default_factory=SACConfig)
     online: dict[str, Any] = field(default_factory=dict)  # online.OnlineConfig fields (action_space="online")

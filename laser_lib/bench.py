@@ -57,7 +57,8 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from laser_lib.envs import TASKS, make_env, make_vec_env
+from laser_lib.envs import TASKS, make_env
+from laser_lib.vecenv import make_vec_env
 
 PATHS = {  # name -> make_vec_env keywords
     "stock": {"vec_env": "subproc", "lean": False, "hard_reset": True},

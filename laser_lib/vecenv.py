@@ -1,4 +1,6 @@
-"""A VecEnv with one worker process per core, each stepping its share of the envs in turn.
+"""Vectorised task envs: ``make_vec_env`` (n copies of a task, optionally in a learned latent
+space) and ``WorkerVecEnv``, its default: one worker process per core, each stepping its share of
+the envs in turn.
 
 stable-baselines3's ``SubprocVecEnv`` runs one process per env: 16 robosuite processes on a 2-core
 machine, each round trip a pipe message per env, and the OS switching between 16 busy processes
@@ -19,11 +21,14 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper, VecEnv, VecEnvIndices
+
+from laser_lib.envs import make_env, resolve_params
 
 
 def _worker(remote, parent_remote, fns_wrapper: CloudpickleWrapper) -> None:
@@ -221,3 +226,67 @@ class OverlappedUpdates:
 
 def _no_train(*args: Any, **kwargs: Any) -> None:
     return None
+
+
+def _build_env(task: str, seed: int | None, overrides: dict[str, Any], laser_path: str | None,
+               lean: bool = True) -> gym.Env:
+    env = make_env(task, seed, lean=lean, **overrides)
+    if laser_path is None:
+        return env
+    from laser_lib.wrappers import wrap_with_laser
+
+    return wrap_with_laser(env, laser_path)
+
+
+def _env_thunk(task: str, seed: int | None, overrides: dict[str, Any],
+               laser_path: str | None = None, lean: bool = True) -> Callable[[], gym.Env]:
+    # Robosuite objects do not pickle: each worker builds its env from this picklable thunk.
+    return partial(_build_env, task, seed, overrides, laser_path, lean)
+
+
+VEC_ENVS = ("workers", "subproc", "dummy")
+
+
+def make_vec_env(task: str, n_envs: int = 16, seed: int | None = 0, vec_env: str = "workers",
+                 start_method: str | None = "fork", laser_path: str | None = None, lean: bool = True,
+                 n_workers: int | None = None, **overrides: Any):
+    """``n_envs`` copies of ``task`` in a stable-baselines3 VecEnv (the paper ran 16 in parallel).
+
+    Env ``i`` is seeded with ``seed + i``. ``vec_env`` is one of
+
+    - ``"workers"`` (default): ``laser_lib.vecenv.WorkerVecEnv``, one process per core (or
+      ``n_workers``), each stepping its block of envs in turn;
+    - ``"subproc"``: stable-baselines3's ``SubprocVecEnv``, one process per env;
+    - ``"dummy"``: all envs in this process (fast start; smoke runs and tests).
+
+    ``start_method`` is the subprocess start method: "fork" by default (16 Door processes start
+    in ~23 s instead of ~40 s with SB3's forkserver default, measured on 2 cores, since forked
+    workers need not re-import torch and robosuite; each still builds its envs from thunks);
+    ``None`` = stable-baselines3's default. ``lean=False`` steps with robosuite's own ``env.step``
+    instead of ``laser_lib.fastsim.LeanStep`` (same results, slower). With ``laser_path`` (a LASER
+    checkpoint) every env is wrapped in ``LatentActionWrapper`` inside its worker. Overrides and
+    the checkpoint are validated here, before any worker starts.
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    resolve_params(task, overrides)
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
+    if laser_path is not None:
+        from laser_lib.laser import Laser
+        from laser_lib.wrappers import check_laser_fits_task
+
+        check_laser_fits_task(Laser.load(laser_path), task)
+    thunks = [_env_thunk(task, None if seed is None else seed + i, overrides, laser_path, lean)
+              for i in range(n_envs)]
+    if vec_env == "workers":
+        venv = WorkerVecEnv(thunks, n_workers=n_workers, start_method=start_method or "fork")
+    elif vec_env == "subproc":
+        venv = SubprocVecEnv(thunks, start_method=start_method)
+    else:
+        venv = DummyVecEnv(thunks)
+    if seed is not None:
+        venv.seed(seed)
+    return venv

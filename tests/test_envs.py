@@ -9,7 +9,6 @@ from gymnasium.utils.env_checker import check_env
 from laser_lib.envs import (
     PAPER_TASKS,
     make_env,
-    make_vec_env,
     robot_state,
     robot_state_dim,
     robot_state_keys,
@@ -17,6 +16,7 @@ from laser_lib.envs import (
 )
 from laser_lib.seeding import seed_everything
 from laser_lib.tasks import circle_assignment
+from laser_lib.vecenv import make_vec_env
 
 
 # The paper's tasks, and the two stock base tasks (their transfer and OSC twins share their code).

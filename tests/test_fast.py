@@ -9,8 +9,9 @@ import torch
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from laser_lib.agents import CheckedSAC
-from laser_lib.envs import PAPER_TASKS, make_env, make_vec_env
+from laser_lib.envs import PAPER_TASKS, make_env
 from laser_lib.sensors import sensor_slice
+from laser_lib.vecenv import make_vec_env
 
 torch.set_num_threads(1)
 

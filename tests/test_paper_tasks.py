@@ -7,8 +7,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from laser_lib.envs import make_env, make_vec_env
+from laser_lib.envs import make_env
 from laser_lib.paper_tasks import Q_LIMIT_TOLERANCE
+from laser_lib.vecenv import make_vec_env
 
 
 def _forward(sim_env) -> None:

@@ -7,8 +7,9 @@ import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
 
-from laser_lib.envs import make_env, make_vec_env, robot_state, robot_state_dim
+from laser_lib.envs import make_env, robot_state, robot_state_dim
 from laser_lib.laser import Laser, LaserConfig
+from laser_lib.vecenv import make_vec_env
 from laser_lib.wrappers import LatentActionWrapper
 
 torch.set_num_threads(1)
