@@ -12,91 +12,20 @@
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 import pandas as pd
 
+from laser_lib.captions import place_caption
+from laser_lib.curves import load_curves, read_curve
+from laser_lib.experts import expert_summary
+from laser_lib.runrecord import finished_run
+from laser_lib.stats import BOOTSTRAP_REPS, iqm_ci
+from laser_lib.thresholds import EXPERT_FRACTION, PAPER_THRESHOLDS
+
 REPO = Path(__file__).resolve().parents[1]
-BOOTSTRAP_REPS = 2000  # stratified-bootstrap resamples for the CIs
-BOOTSTRAP_SEED = 0  # fixed random state: the same curves give the same table
-
-
-# Columns every curve row needs (agents.CURVE_COLUMNS has more): the analysis groups and orders by them.
-CURVE_KEYS = ("run_id", "task", "variant", "seed", "env_steps", "return_mean")
-
-
-def finished_run(run_dir: Path) -> bool:
-    """Whether a run folder's curve is a finished run's (``runrecord.finished``, as the sweep judges
-    it): its status says done and every artefact it recorded has its recorded checksum; a folder the
-    sweep did not make (a curve.csv alone) counts. A damaged record (e.g. a curve cut short after the
-    run finished) does not: the report lists it (``report.runs_not_done``)."""
-    from laser_lib import runrecord as rr
-
-    return rr.finished(run_dir)[0]
-
-
-def read_curve(path: str | Path, keys: tuple[str, ...] = CURVE_KEYS) -> pd.DataFrame:
-    """One run's curve.csv; raises ValueError naming the file when it is not a whole curve (not CSV,
-    a key column missing, or a row without a key value or with a fractional env step: a line cut
-    short). A curve's checksum, where its run recorded one, is checked by ``finished_run``; this
-    check also covers curves without one (an expert run records its policy and data, not its curve).
-    ``keys``: the columns the caller reads, which every row must have."""
-    path = Path(path)
-    try:
-        curve = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-        raise ValueError(f"{path}: malformed curve ({' '.join(str(err).split())})") from None
-    missing = [c for c in keys if c not in curve]
-    if missing:
-        raise ValueError(f"{path}: malformed curve: no column(s) {missing}")
-    steps = pd.to_numeric(curve["env_steps"], errors="coerce")
-    bad = curve[list(keys)].isna().any(axis=1) | (steps % 1 != 0)
-    if bad.any():
-        lines = [int(i) + 2 for i in np.flatnonzero(bad.to_numpy())]  # header is line 1
-        raise ValueError(f"{path}: malformed curve: line(s) {lines[:5]} lack a value of {list(keys)} or "
-                         "have a fractional env_steps (a line cut short?)")
-    return curve
-
-
-def load_curves(results: str | Path, experiment: str) -> pd.DataFrame:
-    """All finished runs' ``<results>/<experiment>/*/curve.csv`` in one DataFrame (empty frame if
-    none). Runs still training, interrupted, failed or damaged are left out (``sweep status`` shows
-    them), so tables and figures never mix partial curves with finished ones."""
-    paths = sorted(p for p in Path(results, experiment).glob("*/curve.csv") if finished_run(p.parent))
-    frames = [read_curve(p) for p in paths]
-    if not frames:
-        return pd.DataFrame()
-    curves = pd.concat(frames, ignore_index=True)
-    curves.insert(0, "experiment", experiment)
-    return curves
-
-
-def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, float, float]:
-    """IQM of per-seed values and its 95% bootstrap CI: (iqm, low, high). NaN when empty."""
-    from rliable import library as rly
-    from rliable import metrics
-
-    x = np.asarray(list(values), dtype=float)
-    x = x[np.isfinite(x)]
-    if len(x) == 0:
-        return (np.nan, np.nan, np.nan)
-    if len(x) == 1:
-        return (float(x[0]), float(x[0]), float(x[0]))
-    # rliable 1.2's StratifiedBootstrap draws its resampling indices from NumPy's *global* RNG
-    # (np.random.choice), ignoring random_state; so seed the global RNG here and restore it after.
-    saved = np.random.get_state()
-    np.random.seed(BOOTSTRAP_SEED)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", FutureWarning)  # arch's random_state deprecation
-            point, ci = rly.get_interval_estimates({"x": x[:, None]}, lambda s: np.array([metrics.aggregate_iqm(s)]),
-                                                   reps=reps, random_state=np.random.RandomState(BOOTSTRAP_SEED))
-    finally:
-        np.random.set_state(saved)
-    return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
 
 
 def _return_at(run: pd.DataFrame, budget: int) -> float:
@@ -183,24 +112,6 @@ def curves_caption(curves: pd.DataFrame, what: str, zero_actions: bool = False) 
                 "mean over seeds, band: its 95% stratified-bootstrap CI; a variant with one seed has no band")
     dashed = "; dashed: the return of zero actions (tools/task_scale.py)" if zero_actions else ""
     return f"{what}: {evaluation_caption(curves)}; {body}{dashed}."
-
-
-def place_caption(fig, caption: str, top: float = 1.0, fontsize: float = 7.5) -> None:
-    """Lay ``fig`` out with ``caption`` under its axes: the text is wrapped to the figure's width
-    (the caption's own rendered character width), and the axes (``tight_layout``) end above it, so
-    no caption line covers an axis label however long the caption is. ``top``: the layout's upper
-    edge (figure fraction), below a suptitle that tight_layout does not see."""
-    import textwrap
-
-    probe = fig.text(0, 0, caption, fontsize=fontsize)
-    renderer = fig.canvas.get_renderer()
-    char_px = probe.get_window_extent(renderer).width / max(len(caption), 1)
-    probe.remove()
-    width_px = 0.88 * fig.get_figwidth() * fig.dpi  # text renders up to ~8% wider at savefig dpi
-    lines = textwrap.wrap(caption, max(20, int(width_px / char_px)))
-    height_in = (len(lines) * 1.25 * fontsize + 6) / 72  # line spacing 1.25, 6 pt of margin
-    fig.tight_layout(rect=(0, height_in / fig.get_figheight(), 1, top))
-    fig.text(0.01, 2 / 72 / fig.get_figheight(), "\n".join(lines), fontsize=fontsize, va="bottom")
 
 
 def _steps_k(x: float, _pos=None) -> str:
@@ -372,12 +283,6 @@ def plot_online_losses(curve: pd.DataFrame, path: str | Path | None = None):
 # The study's tables and figures from the results folder: ``python -m laser_lib.analysis``
 # --------------------------------------------------------------------------------------------
 
-# The paper's absolute thresholds (its reward scale, which the paper's tasks here have; Sec. V-B):
-# Door 100, Wipe 300. Not for the stock *_rs tasks, whose rewards are on robosuite 1.5's scale.
-PAPER_THRESHOLDS = {"door": 100.0, "door_damped": 100.0, "wipe": 300.0, "wipe_circles": 300.0,
-                    "door_literal": 100.0, "door_damped_literal": 100.0, "wipe_literal": 300.0,
-                    "wipe_circles_literal": 300.0}
-EXPERT_FRACTION = 0.5  # relative threshold: half the expert's final return (survives reward changes)
 BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of each task's longest run
 FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "online": "fig4_online.png"}
 # Variants drawn on a panel of their own: OSC (not in the paper) opens the Door, which the +-1 Nm
@@ -396,7 +301,7 @@ BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "
 def _expert_runs(results: Path) -> list[Path]:
     """Each base task's expert run: the seed ``laser_lib.experts`` chose (``experts/choice.csv``)
     where a choice was made, else seed 0."""
-    from laser_lib.experts import read_choice
+    from laser_lib.expert_choice import read_choice
     from laser_lib.runrecord import parse_run_name, run_name
 
     table = read_choice(results / "experts")
@@ -475,25 +380,6 @@ def split_ablations(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
         ablations.append(g[g["variant"].isin([*ABLATIONS, "original"]) & (g["env_steps"] <= end)])
     join = lambda parts: pd.concat(parts, ignore_index=True) if parts else curves.iloc[:0]  # noqa: E731
     return join(claims), join(ablations)
-
-
-def expert_summary(curves: pd.DataFrame) -> pd.DataFrame:
-    """One row per expert run (finished runs' curves): final and best evaluation return (and where),
-    final success rate, whether the curve has flattened (``experts.flattened``) and the paper's
-    threshold for its task."""
-    from laser_lib.experts import flattened
-
-    rows = []
-    for (task, seed), run in curves.groupby(["task", "seed"]):
-        run = run.sort_values("env_steps")
-        flat, deviation = flattened(run["return_mean"].to_numpy())
-        best = run.loc[run["return_mean"].idxmax()]
-        rows.append({"task": task, "seed": int(seed), "env_steps": int(run["env_steps"].iloc[-1]),
-                     "final_return": run["return_mean"].iloc[-1], "best_return": best["return_mean"],
-                     "best_at": int(best["env_steps"]), "final_success_rate": run["success_rate"].iloc[-1],
-                     "flattened": flat, "last3_deviation": deviation,
-                     "paper_threshold": PAPER_THRESHOLDS.get(task, float("nan"))})
-    return pd.DataFrame(rows)
 
 
 def plt_close(fig) -> None:

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from laser_lib import runrecord as rr
+from laser_lib.thresholds import PAPER_THRESHOLDS
 
 FLAT_LAST = 3  # evaluations at the end of the curve that must agree
 FLAT_TOLERANCE = 0.10  # ... each within this fraction of their mean
@@ -70,6 +71,23 @@ def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
         env.close()
 
 
+def expert_summary(curves: pd.DataFrame) -> pd.DataFrame:
+    """One row per expert run (finished runs' curves): final and best evaluation return (and where),
+    final success rate, whether the curve has flattened (``experts.flattened``) and the paper's
+    threshold for its task."""
+    rows = []
+    for (task, seed), run in curves.groupby(["task", "seed"]):
+        run = run.sort_values("env_steps")
+        flat, deviation = flattened(run["return_mean"].to_numpy())
+        best = run.loc[run["return_mean"].idxmax()]
+        rows.append({"task": task, "seed": int(seed), "env_steps": int(run["env_steps"].iloc[-1]),
+                     "final_return": run["return_mean"].iloc[-1], "best_return": best["return_mean"],
+                     "best_at": int(best["env_steps"]), "final_success_rate": run["success_rate"].iloc[-1],
+                     "flattened": flat, "last3_deviation": deviation,
+                     "paper_threshold": PAPER_THRESHOLDS.get(task, float("nan"))})
+    return pd.DataFrame(rows)
+
+
 def pending_seeds(results: str | Path, profile: str) -> dict[str, list[int]]:
     """Task -> the seeds ``params/experts.yaml``'s ``profile`` asks for whose run has not finished."""
     from laser_lib.sweep import REPO, load_sweep, unfinished
@@ -82,12 +100,12 @@ def pending_seeds(results: str | Path, profile: str) -> dict[str, list[int]]:
 
 def choose(results: str | Path = "results", episodes: int = 20,
            pending: dict[str, list[int]] | None = None) -> pd.DataFrame:
-    """One row per finished expert run with its policy: ``analysis.expert_summary``'s columns (final
+    """One row per finished expert run with its policy: ``expert_summary``'s columns (final
     and best evaluation, flattened and its deviation), the fresh evaluation (return mean/std, success
     rate), ``expert`` (True on the task's best seed by fresh return, the lowest seed on a tie) and
     ``seeds_pending``: a task with seeds in ``pending`` (task -> seeds not finished) gets no expert
     yet, since the best of its seeds is not known (issue 19: the best of its seeds)."""
-    from laser_lib.analysis import expert_summary, load_curves
+    from laser_lib.curves import load_curves
 
     curves = load_curves(results, "experts")  # finished runs only
     if curves.empty:
@@ -122,35 +140,6 @@ def write_choice(table: pd.DataFrame, results: str | Path) -> Path:
               for row in table.itertuples(index=False)]
     (out / "choice.md").write_text("\n".join(lines) + "\n")
     return out / "choice.md"
-
-
-def read_choice(experts_root: str | Path) -> pd.DataFrame | None:
-    """``<experts_root>/choice.csv`` with ``seeds_pending`` as text ("" where nothing is pending, also
-    in a file written before that column existed); None when there is no choice file."""
-    path = Path(experts_root) / "choice.csv"
-    if not path.is_file():
-        return None
-    table = pd.read_csv(path, dtype={"seeds_pending": str})
-    table["seeds_pending"] = table["seeds_pending"].fillna("") if "seeds_pending" in table else ""
-    return table
-
-
-def task_choice(experts_root: str | Path, task: str) -> tuple[int | None, str]:
-    """(the seed ``choice.csv`` marks as ``task``'s expert, the seeds it lists as not finished, e.g.
-    "1, 2"): (None, "") when there is no choice file or no row for ``task``; (None, "1, 2") while the
-    choice waits for those seeds."""
-    table = read_choice(experts_root)
-    if table is None:
-        return None, ""
-    rows = table[table["task"] == task]
-    chosen = rows[rows["expert"].astype(bool)]
-    return (int(chosen["seed"].iloc[0]) if len(chosen) else None), (rows["seeds_pending"].iloc[0] if len(rows) else "")
-
-
-def chosen_seed(experts_root: str | Path, task: str) -> int | None:
-    """The seed ``<experts_root>/choice.csv`` marks as ``task``'s expert (``task_choice``); None when
-    there is no choice file or it has no expert row for ``task``."""
-    return task_choice(experts_root, task)[0]
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from laser_lib.analysis import place_caption
+from laser_lib.captions import place_caption
 from laser_lib.envs import TASKS, make_env, robot_state
 
 
@@ -143,7 +143,7 @@ def plot_plane_share(shares: dict[str, np.ndarray], path: str | Path | None = No
     traversals with its 95% bootstrap CI as error bars."""
     import matplotlib.pyplot as plt
 
-    from laser_lib.analysis import iqm_ci
+    from laser_lib.stats import iqm_ci
 
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for i, (name, values) in enumerate(shares.items()):

@@ -174,7 +174,7 @@ def judge_absolute(claim: Claim, summary: pd.DataFrame) -> str:
     """One claim against the paper's absolute threshold (``analysis.PAPER_THRESHOLDS``): LASER's and the
     baseline's env steps to reach it (IQM, CI, seeds that reached it), and for zero-shot claims
     LASER's step-0 IQM against it."""
-    from laser_lib.analysis import PAPER_THRESHOLDS
+    from laser_lib.thresholds import PAPER_THRESHOLDS
 
     threshold = PAPER_THRESHOLDS.get(claim.task)
     if threshold is None:
@@ -282,7 +282,8 @@ def _training_compute(results: Path) -> tuple[int, float]:
     """(env steps, seconds) of training summed over every finished run's curve: its last row's env_steps and
     wall_s, which the training carries across resumes (time after a run's last checkpoint that a kill
     lost is not counted; evaluations are included, expert-data collection is not)."""
-    from laser_lib.analysis import finished_run, read_curve
+    from laser_lib.curves import read_curve
+    from laser_lib.runrecord import finished_run
 
     steps, seconds = 0, 0.0
     for path in _run_files(results, "curve.csv"):
@@ -442,7 +443,7 @@ def online_health(curves: pd.DataFrame) -> pd.DataFrame:
 
 def online_health_lines(results: Path) -> list[str]:
     """The report's Exp3 table of each finished online run's LASER at its end (``online_health``)."""
-    from laser_lib.analysis import load_curves
+    from laser_lib.curves import load_curves
     from laser_lib.laser import PRIOR_BOX
 
     curves = load_curves(results, "online")
@@ -511,7 +512,7 @@ def evaluation_swing(curves: pd.DataFrame) -> pd.DataFrame:
 def evaluation_swing_lines(results: Path) -> list[str]:
     """The report's line on how far a run's return moves from one evaluation to the next, over the
     finished runs of every experiment (none when there are none)."""
-    from laser_lib.analysis import load_curves
+    from laser_lib.curves import load_curves
 
     frames = [load_curves(results, d.name) for d in sorted(results.iterdir()) if (d / "summary.csv").is_file()]
     frames = [f for f in frames if not f.empty]
@@ -553,7 +554,8 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
 def expert_lines(results: Path) -> list[str]:
     """The experts' table (``experts/summary.csv``, and the fresh evaluation and choice of
     ``experts/choice.csv`` where ``python -m laser_lib.experts`` has run)."""
-    from laser_lib.experts import FLAT_LAST, FLAT_TOLERANCE, read_choice
+    from laser_lib.expert_choice import read_choice
+    from laser_lib.experts import FLAT_LAST, FLAT_TOLERANCE
 
     path = results / "experts" / "summary.csv"
     if not path.is_file():
@@ -587,7 +589,8 @@ def expert_lines(results: Path) -> list[str]:
 def write_report(results: str | Path, expert_returns: dict[str, float], profile: str | None = None) -> Path:
     """Write results/REPORT.md from the summary tables and Exp4's tables; return its path. With
     ``profile``, the report lists that profile's runs that are not finished yet."""
-    from laser_lib.analysis import EXPERT_FRACTION, PAPER_THRESHOLDS, iqm_ci
+    from laser_lib.stats import iqm_ci
+    from laser_lib.thresholds import EXPERT_FRACTION, PAPER_THRESHOLDS
 
     results = Path(results)
     claimed = {claim.task for claim in CLAIMS}  # the thresholds of the tasks the claims are on

@@ -119,6 +119,14 @@ def finished(run_dir: Path) -> tuple[bool, str]:
     return problem is None, problem or ""
 
 
+def finished_run(run_dir: Path) -> bool:
+    """Whether a run folder's curve is a finished run's (``runrecord.finished``, as the sweep judges
+    it): its status says done and every artefact it recorded has its recorded checksum; a folder the
+    sweep did not make (a curve.csv alone) counts. A damaged record (e.g. a curve cut short after the
+    run finished) does not: the report lists it (``report.runs_not_done``)."""
+    return finished(run_dir)[0]
+
+
 def damaged(run_dir: Path) -> str | None:
     """Why a run folder whose status says done is not finished (``finished``), or None: the record
     of a run that did finish no longer holds."""

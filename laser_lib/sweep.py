@@ -708,7 +708,7 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
     so is a task whose choice is still waiting for seeds to finish. Exp4's ``expert_dir`` (the expert
     it rolls out, ``<experts_root>/<task>-s<seed>``) is held to the same choice."""
     from laser_lib.experiments import base_task
-    from laser_lib.experts import task_choice
+    from laser_lib.expert_choice import task_choice
 
     problems = []
     for sw in sweeps:
@@ -917,9 +917,7 @@ def check_writable(results: Path) -> None:
 def unfinished(sweep: Sweep) -> list[Run]:
     """The runs of ``sweep`` without a finished run folder (not started, training, interrupted or
     failed), as the report's list of runs not done and the expert choice's pending seeds read it."""
-    from laser_lib.analysis import finished_run
-
-    return [run for run in sweep.runs if not run.run_dir.is_dir() or not finished_run(run.run_dir)]
+    return [run for run in sweep.runs if not run.run_dir.is_dir() or not rr.finished_run(run.run_dir)]
 
 
 def only(sweep: Sweep, selections: list[str]) -> Sweep:

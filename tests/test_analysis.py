@@ -7,6 +7,9 @@ import pandas as pd
 import pytest
 
 from laser_lib import analysis, report
+from laser_lib.curves import load_curves, read_curve
+from laser_lib.runrecord import finished_run
+from laser_lib.stats import iqm_ci
 
 
 def synthetic_curves() -> pd.DataFrame:
@@ -22,12 +25,12 @@ def synthetic_curves() -> pd.DataFrame:
 
 def test_iqm_ci_is_the_interquartile_mean_with_a_fixed_random_state():
     values = [1.0, 2.0, 3.0, 4.0, 100.0, -50.0, 2.5, 3.5]
-    iqm, lo, hi = analysis.iqm_ci(values, reps=300)
+    iqm, lo, hi = iqm_ci(values, reps=300)
     x = np.sort(values)
     assert iqm == pytest.approx(x[2:6].mean())  # the middle half of 8 values
     assert lo <= iqm <= hi
-    assert analysis.iqm_ci(values, reps=300) == (iqm, lo, hi)  # same table twice
-    assert np.isnan(analysis.iqm_ci([])[0])
+    assert iqm_ci(values, reps=300) == (iqm, lo, hi)  # same table twice
+    assert np.isnan(iqm_ci([])[0])
 
 
 def test_summary_returns_at_budgets_and_censored_steps_to_threshold():
@@ -198,7 +201,7 @@ def test_expert_returns_follow_the_recorded_choice_else_seed_zero(tmp_path):
 def test_curves_of_runs_not_finished_are_left_out(tmp_path):
     import json
 
-    from laser_lib.analysis import load_curves
+    from laser_lib.curves import load_curves
 
     for name, status in (("door-s0", "done"), ("door-s1", None), ("door-s2", "failed")):
         run = tmp_path / "experts" / name
@@ -210,7 +213,7 @@ def test_curves_of_runs_not_finished_are_left_out(tmp_path):
 
 
 def test_expert_summary_final_best_and_flattened():
-    from laser_lib.analysis import expert_summary
+    from laser_lib.experts import expert_summary
 
     curves = pd.DataFrame({"task": "door", "seed": 0, "env_steps": [0, 100, 200, 300, 400],
                            "return_mean": [250.0, 400.0, 300.0, 310.0, 305.0], "success_rate": 0.0})
@@ -467,9 +470,9 @@ def test_a_damaged_run_is_left_out_of_the_tables_and_listed_in_the_report_as_the
     damaged = results / "offline/door-original-s1"
     lines = (damaged / "curve.csv").read_text().splitlines(keepends=True)
     (damaged / "curve.csv").write_text("".join(lines[:-1]))  # `head -n 4`: a whole CSV, one row short
-    assert analysis.read_curve(damaged / "curve.csv").shape[0] == 3  # a well-formed file: only its checksum tells
-    assert not analysis.finished_run(damaged) and analysis.finished_run(results / "offline/door-original-s0")
-    assert sorted(analysis.load_curves(results, "offline")["run_id"].unique()) == ["door-original-s0"]
+    assert read_curve(damaged / "curve.csv").shape[0] == 3  # a well-formed file: only its checksum tells
+    assert not finished_run(damaged) and finished_run(results / "offline/door-original-s0")
+    assert sorted(load_curves(results, "offline")["run_id"].unique()) == ["door-original-s0"]
     why = "curve.csv does not match its recorded checksum"
     assert rr.damaged(damaged) == why
     assert "| offline | door-original-s1 | curve.csv does not match its recorded checksum |" in \
@@ -490,12 +493,12 @@ def test_a_malformed_curve_is_an_error_naming_its_file(tmp_path):
     run = tmp_path / "experts/door-s0"
     _finished_run(run, record_curve=False)
     (run / "curve.csv").write_bytes((run / "curve.csv").read_bytes()[:-12])
-    assert analysis.finished_run(run)  # its record holds: it recorded no curve checksum
+    assert finished_run(run)  # its record holds: it recorded no curve checksum
     with pytest.raises(ValueError, match=rf"{run / 'curve.csv'}: malformed curve: line\(s\) \[5\] lack a value"):
-        analysis.load_curves(tmp_path, "experts")
+        load_curves(tmp_path, "experts")
     (run / "curve.csv").write_text("not,a\ncurve\n")
     with pytest.raises(ValueError, match=rf"{run / 'curve.csv'}: malformed curve: no column\(s\)"):
-        analysis.read_curve(run / "curve.csv")
+        read_curve(run / "curve.csv")
 
 
 def test_the_analysis_refuses_a_missing_results_folder_and_creates_nothing(tmp_path):

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from laser_lib import experts
+from laser_lib import expert_choice, experts
 
 
 def test_flattened_is_the_last_three_within_ten_percent_of_their_mean():
@@ -110,11 +110,11 @@ def test_a_task_with_seeds_still_training_gets_no_expert_yet(tmp_path, monkeypat
     waiting = experts.choose(tmp_path, episodes=1, pending={"door": [2]})
     assert not waiting["expert"].any() and set(waiting["seeds_pending"]) == {"2"}
     experts.write_choice(waiting, tmp_path)
-    assert experts.chosen_seed(tmp_path / "experts", "door") is None
+    assert expert_choice.chosen_seed(tmp_path / "experts", "door") is None
     done = experts.choose(tmp_path, episodes=1, pending={})
     assert done["expert"].tolist() == [False, True] and set(done["seeds_pending"]) == {""}
     experts.write_choice(done, tmp_path)
-    assert experts.chosen_seed(tmp_path / "experts", "door") == 1
+    assert expert_choice.chosen_seed(tmp_path / "experts", "door") == 1
     # the report's experts table says why there is no expert yet
     analysis_summary = pd.DataFrame({"task": "door", "seed": [0, 1], "env_steps": 300, "final_return": [3.0, 4.0],
                                      "best_return": [3.0, 4.0], "best_at": 300, "flattened": False,

@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from laser_lib import analysis, experiments, sweep
+from laser_lib import analysis, experiments, stats, sweep
 from laser_lib import runrecord as rr
 from test_policy_stats import check_where_it_acts
 
@@ -371,7 +371,7 @@ def test_figures_notebook_is_stripped_and_tagged():
     assert not any(c.get("outputs") or c.get("execution_count") for c in nb.cells if c.cell_type == "code")
     params = sweep.notebook_parameters(REPO / "notebooks" / "05_figures.ipynb")
     assert set(params) == {"results", "bootstrap_reps", "profile"} and all(p["help"] for p in params.values())
-    assert ast.literal_eval(params["bootstrap_reps"]["default"]) == analysis.BOOTSTRAP_REPS  # make figures' tables
+    assert ast.literal_eval(params["bootstrap_reps"]["default"]) == stats.BOOTSTRAP_REPS  # make figures' tables
 
 
 def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results, tmp_path):

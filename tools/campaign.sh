@@ -81,7 +81,7 @@ lane_a() { settle b; }
 lane_b() { settle a; }
 
 choice_complete() {  # does results/experts/choice.csv name every task's expert, none pending?
-  .venv/bin/python -c "import sys; from laser_lib.experts import read_choice, task_choice
+  .venv/bin/python -c "import sys; from laser_lib.expert_choice import read_choice, task_choice
 table, root = read_choice('results/experts'), 'results/experts'
 chosen = [task_choice(root, task) for task in ([] if table is None else set(table['task']))]
 sys.exit(0 if chosen and all(seed is not None and not pending for seed, pending in chosen) else 1)"

@@ -36,13 +36,14 @@ from IPython.display import Markdown, display
 
 import laser_lib
 from laser_lib import analysis
+from laser_lib.runrecord import finished_run
 
 root = Path(laser_lib.__file__).resolve().parents[1] / results  # an absolute `results` stays as it is
 if not root.is_dir():
     raise FileNotFoundError(f"results folder not found: {root}")
 if bootstrap_reps < 100:
     raise ValueError(f"bootstrap_reps must be >= 100, got {bootstrap_reps}")
-if not any(analysis.finished_run(curve.parent) for curve in root.glob("*/*/curve.csv")):
+if not any(finished_run(curve.parent) for curve in root.glob("*/*/curve.csv")):
     raise FileNotFoundError(f"no finished run with a curve under {root}")
 summaries = analysis.build_study(root, reps=bootstrap_reps, profile=profile or None)
 print("rebuilt:", ", ".join(sorted(summaries)), "| figures in", root / "figures")

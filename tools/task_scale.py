@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 from laser_lib.agents import SACConfig  # noqa: E402
-from laser_lib.analysis import PAPER_THRESHOLDS  # noqa: E402
+from laser_lib.thresholds import PAPER_THRESHOLDS  # noqa: E402
 from laser_lib.envs import calibrated_task, make_env  # noqa: E402
 from scripted import door_opener, wipe_nearest_marker  # noqa: E402
 
