@@ -530,7 +530,7 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
     """The tasks' yardsticks (``tools/task_scale.py``: zero, random and scripted policies), and
     which thresholds (the paper's; ``relative``: the expert-relative ones, by base task: a transfer
     task's is its base task's) a policy that does nothing already reaches here."""
-    from laser_lib.experiments import base_task
+    from laser_lib.configs import base_task
 
     path = task_scale_path(results)
     if path is None:

@@ -22,7 +22,7 @@ the parameters it sets; later entries win. Its keys are checked like the profile
 Before any run starts, every file of the command is checked: each key of ``defaults`` and of
 each profile (but ``seeds``) must be a parameter of the notebook (papermill's
 ``inspect_notebook``), and every run's resolved parameters must build the notebook's typed config
-(``experiments.NOTEBOOK_CONFIGS``: types, tasks of ``envs.TASKS``, variants); what a run reads
+(``configs.NOTEBOOK_CONFIGS``: types, tasks of ``envs.TASKS``, variants); what a run reads
 from other runs must be done or made by an earlier file of the same command. String values may
 name other parameters and the results root as ``{results}``, ``{task}``, ``{seed}``...: they are
 formatted per run. Relative paths are relative to the repository root (papermill runs there).
@@ -141,7 +141,7 @@ def _abs(path: str | Path) -> Path:
 def _typed_config(notebook: Path, params: dict[str, Any], where: str):
     """The notebook's typed config built from ``params`` (None for a notebook without one);
     raises the config's error prefixed with ``where``."""
-    from laser_lib.experiments import NOTEBOOK_CONFIGS
+    from laser_lib.configs import NOTEBOOK_CONFIGS
 
     cls = NOTEBOOK_CONFIGS.get(notebook.name)
     if cls is None:
@@ -707,7 +707,7 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
     choice exists; a params file still naming another seed is refused, naming the value to set, and
     so is a task whose choice is still waiting for seeds to finish. Exp4's ``expert_dir`` (the expert
     it rolls out, ``<experts_root>/<task>-s<seed>``) is held to the same choice."""
-    from laser_lib.experiments import base_task
+    from laser_lib.configs import base_task
     from laser_lib.expert_choice import task_choice
 
     problems = []
@@ -744,7 +744,7 @@ def own_artefacts(run_dir: Path) -> list[str] | None:
     """The artefacts a done run folder must hold: its notebook config's ``artefacts()``, the config
     rebuilt from its request.json, as ``record_state`` checks a run of the current sweep; None (every
     artefact its status recorded) for a record without a typed config or one that no longer builds."""
-    from laser_lib.experiments import NOTEBOOK_CONFIGS
+    from laser_lib.configs import NOTEBOOK_CONFIGS
 
     request = rr.read_json(run_dir / rr.REQUEST) or {}
     cls = NOTEBOOK_CONFIGS.get(Path(str(request.get("notebook", ""))).name)

@@ -415,13 +415,13 @@ def test_a_resumed_laser_run_reuses_its_fitted_laser_and_refuses_one_of_another_
                                                                                         monkeypatch):
     import dataclasses
 
-    from laser_lib import experiments
+    from laser_lib import configs, experiments
     from laser_lib.laser import Laser
 
     expert_dir = tmp_path / "experts" / "door-s0"
     collect(experts["door"], "door", episodes=3, n_envs=2, progress=False, **SHORT).save(expert_dir / "expert.npz")
-    cfg = experiments.OfflineConfig(task="door", run_dir=str(tmp_path / "run"), experts_root=str(tmp_path / "experts"),
-                                    laser_epochs=2, laser_hidden=16, laser_batch_size=32)
+    cfg = configs.OfflineConfig(task="door", run_dir=str(tmp_path / "run"), experts_root=str(tmp_path / "experts"),
+                                laser_epochs=2, laser_hidden=16, laser_batch_size=32)
     first, history = experiments.fit_offline_laser(cfg)
     weights = {k: v.clone() for k, v in first.state_dict().items()}
 
@@ -447,10 +447,10 @@ def test_a_resumed_laser_run_reuses_its_fitted_laser_and_refuses_one_of_another_
 
 
 def test_rollout_clips_of_runs_without_their_final_policy_are_refused_before_any_work(tmp_path):
-    from laser_lib import experiments
+    from laser_lib import configs, experiments
 
-    cfg = experiments.QualitativeConfig(run_dir=str(tmp_path / "qual"), laser_path=str(tmp_path / "none.pt"),
-                                        clip_runs=[str(tmp_path / "offline/door-CDVAE-s0")])
+    cfg = configs.QualitativeConfig(run_dir=str(tmp_path / "qual"), laser_path=str(tmp_path / "none.pt"),
+                                    clip_runs=[str(tmp_path / "offline/door-CDVAE-s0")])
     with pytest.raises(FileNotFoundError, match="door-CDVAE-s0/model_final.zip"):
         experiments.run_qualitative(cfg)
     assert not (tmp_path / "qual").exists()  # refused before anything was computed or written
@@ -461,16 +461,16 @@ def test_a_laser_run_in_a_box_of_encoder_mean_stds_with_the_prior_warmup(tmp_pat
     weights with the box mean +- 1.5 stds, and its warm-up samples the prior (run.json)."""
     import json
 
-    from laser_lib import experiments
+    from laser_lib import configs, experiments
     from laser_lib.laser import Laser
 
     expert_dir = tmp_path / "experts" / "door-s0"
     collect(experts["door"], "door", episodes=3, n_envs=2, progress=False, **SHORT).save(expert_dir / "expert.npz")
-    cfg = experiments.OfflineConfig(task="door", run_dir=str(tmp_path / "run"), experts_root=str(tmp_path / "experts"),
-                                    laser_epochs=2, laser_hidden=16, laser_batch_size=32, total_steps=200, n_envs=2,
-                                    vec_env="dummy", horizon=20, eval_every=100, eval_episodes=1, checkpoint_every=100,
-                                    sac_hidden=32, sac_batch_size=16, sac_gradient_steps=1, sac_learning_starts=50,
-                                    sac_buffer_size=5000, latent_box_sds=1.5, sac_warmup="prior")
+    cfg = configs.OfflineConfig(task="door", run_dir=str(tmp_path / "run"), experts_root=str(tmp_path / "experts"),
+                                laser_epochs=2, laser_hidden=16, laser_batch_size=32, total_steps=200, n_envs=2,
+                                vec_env="dummy", horizon=20, eval_every=100, eval_episodes=1, checkpoint_every=100,
+                                sac_hidden=32, sac_batch_size=16, sac_gradient_steps=1, sac_learning_starts=50,
+                                sac_buffer_size=5000, latent_box_sds=1.5, sac_warmup="prior")
     curve = experiments.run_offline(cfg)["curve"]
     check_curve(curve, 200)
     fitted, space = Laser.load(cfg.laser_path), Laser.load(tmp_path / "run" / "laser_space.pt")

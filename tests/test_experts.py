@@ -75,12 +75,13 @@ def test_a_tie_goes_to_the_lowest_seed(tmp_path, monkeypatch):
 def test_a_finished_expert_whose_episodes_are_missing_is_rolled_out_again_not_retrained(tmp_path, monkeypatch):
     """A fresh clone has a committed expert's policy and curve but not its episodes (expert.npz is
     git-ignored): the rebuild collects the same episodes again instead of training for an hour."""
+    from laser_lib import configs
     from laser_lib import experiments as ex
 
-    cfg = ex.ExpertConfig(task="door", seed=0, run_dir=str(tmp_path / "door-s0"), total_steps=200, n_envs=2,
-                          vec_env="dummy", horizon=20, eval_every=100, eval_episodes=1, checkpoint_every=100,
-                          sac_hidden=32, sac_batch_size=16, sac_gradient_steps=1, sac_learning_starts=50,
-                          sac_buffer_size=5000, expert_episodes=3)  # params/experts.yaml's smoke profile
+    cfg = configs.ExpertConfig(task="door", seed=0, run_dir=str(tmp_path / "door-s0"), total_steps=200, n_envs=2,
+                               vec_env="dummy", horizon=20, eval_every=100, eval_episodes=1, checkpoint_every=100,
+                               sac_hidden=32, sac_batch_size=16, sac_gradient_steps=1, sac_learning_starts=50,
+                               sac_buffer_size=5000, expert_episodes=3)  # params/experts.yaml's smoke profile
     assert not ex.training_finished(cfg.run_dir, cfg.total_steps)
     first = ex.run_expert(cfg)
     model, data = ex.expert_files(cfg.run_dir)

@@ -19,12 +19,12 @@ import pandas as pd
 import pytest
 import yaml
 
-from laser_lib import analysis, experiments, stats, sweep
+from laser_lib import analysis, configs, stats, sweep
 from laser_lib import runrecord as rr
 from test_policy_stats import check_where_it_acts
 
 REPO = Path(__file__).resolve().parents[1]
-NOTEBOOK_CONFIGS = experiments.NOTEBOOK_CONFIGS
+NOTEBOOK_CONFIGS = configs.NOTEBOOK_CONFIGS
 PARAMS = sorted((REPO / "params").glob("*.yaml"))
 ORDER = ["experts", "offline", "beta_kl", "transfer", "online", "qualitative"]  # each builds on the previous
 

@@ -187,7 +187,7 @@ def test_prior_warmup_is_refused_outside_a_laser_space(tmp_path):
 def test_the_knobs_keep_the_recorded_runs_identity_at_their_defaults():
     """Every committed request of an offline or transfer run (OfflineConfig) asks the same config
     now: the knobs at their defaults stay out of it; set, they enter it."""
-    from laser_lib.experiments import OfflineConfig
+    from laser_lib.configs import OfflineConfig
 
     requests = [json.loads(p.read_text()) for p in sorted(REPO.glob("results/*/*/request.json"))]
     offline = [r["config"] for r in requests if r["notebook"] in ("notebooks/01_offline.ipynb",

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from laser_lib import experiments, sweep
+from laser_lib import configs, sweep
 from laser_lib import runrecord as rr
 
 REPO = Path(__file__).resolve().parents[1]
@@ -28,7 +28,7 @@ def fake_papermill(monkeypatch):
     calls = []
 
     def execute_notebook(input_path, output_path, parameters, **_):
-        cfg = experiments.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
+        cfg = configs.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
         run_dir = sweep._abs(cfg.run_dir)
         for name in cfg.artefacts():
             (run_dir / name).write_text(f"{name} of call {len(calls)}")
@@ -772,8 +772,8 @@ def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_
     """laser_refit_rows came after the first study's online runs (issue 38): at "newest", the rule
     those runs used, it stays out of the config a run's identity hashes, so the study profile (which
     names it) asks for the identities they recorded; the new default enters the identity."""
-    legacy = experiments.OnlineConfig(task="wipe", laser_refit_rows="newest").request_config()
-    new = experiments.OnlineConfig(task="wipe").request_config()
+    legacy = configs.OnlineConfig(task="wipe", laser_refit_rows="newest").request_config()
+    new = configs.OnlineConfig(task="wipe").request_config()
     assert "laser_refit_rows" not in legacy and new.pop("laser_refit_rows") == "buffer"
     assert legacy == new  # nothing else differs
     runs = sweep.load_sweep(REPO / "params/online.yaml", "study", "results").runs
@@ -808,7 +808,7 @@ def test_a_stop_signal_records_the_run_as_interrupted_starts_no_other_and_exits_
         if len(calls) == 1:
             os.kill(os.getpid(), getattr(signal, signame))
             time.sleep(30)  # the handler raises here; never reached to the end
-        cfg = experiments.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
+        cfg = configs.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
         for name in cfg.artefacts():
             (sweep._abs(cfg.run_dir) / name).write_text(name)
 
@@ -869,7 +869,8 @@ def test_the_advice_for_missing_expert_data_is_a_command_that_makes_only_that_ex
     """A LASER run whose expert's episodes are missing names the sweep that makes them: the profile the
     expert folder was made with (another would be refused as a changed run), and only that run; the
     command works as written."""
-    from laser_lib.experiments import OfflineConfig, fit_offline_laser
+    from laser_lib.configs import OfflineConfig
+    from laser_lib.experiments import fit_offline_laser
 
     results = tmp_path / "results"
     assert main(REPO / "params/experts.yaml", results=results) == 0  # smoke: door-s0, wipe-s0

@@ -1,7 +1,7 @@
 """Regenerate the experiment notebooks' skeletons (run once; the .ipynb files are the source after).
 
 The ``parameters`` cell of each notebook is written from its config dataclass in
-laser_lib/experiments.py (field, type, literal default, the field's comment), so the two agree;
+laser_lib/configs.py (field, type, literal default, the field's comment), so the two agree;
 tests/test_notebooks.py checks that they still do.
 """
 
@@ -17,14 +17,14 @@ import nbformat
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from laser_lib import experiments as ex  # noqa: E402
+from laser_lib import configs  # noqa: E402
 
 KERNEL = {"name": "python3", "display_name": "Python 3 (laser .venv)", "language": "python"}
 
 
 def field_comments(cls) -> dict[str, str]:
     """field name -> trailing comment in the class body of ``cls`` or of its dataclass bases."""
-    source = (ROOT / "laser_lib/experiments.py").read_text()
+    source = (ROOT / "laser_lib/configs.py").read_text()
     lines, out = source.splitlines(), {}
     wanted = [c.__name__ for c in cls.__mro__]
     for node in ast.parse(source).body:
@@ -37,7 +37,7 @@ def field_comments(cls) -> dict[str, str]:
 
 def parameters_cell(cls, overrides: dict) -> str:
     comments = field_comments(cls)
-    lines = [f"# Parameters (papermill injects a cell after this one). Fields of laser_lib.experiments.{cls.__name__}."]
+    lines = [f"# Parameters (papermill injects a cell after this one). Fields of laser_lib.configs.{cls.__name__}."]
     for f in dataclasses.fields(cls):
         default = overrides.get(f.name, f.default if f.default is not dataclasses.MISSING else f.default_factory())
         typ = f.type if isinstance(f.type, str) else f.type.__name__
@@ -66,7 +66,7 @@ def notebook(title: str, intro: str, cls, overrides: dict, body: list[tuple[str,
 SETUP = """import pandas as pd
 from IPython.display import Image, Markdown, display
 
-from laser_lib import analysis
+from laser_lib import analysis, configs
 from laser_lib import experiments as ex
 
 _before_parameters = set(globals())
@@ -75,7 +75,7 @@ _before_parameters = set(globals())
 
 def config_cell(cls) -> str:
     """The cell after the parameters: the typed config, checked (unknown names, types, values)."""
-    return f"cfg = ex.{cls.__name__}.from_namespace(globals(), before=_before_parameters)\ncfg"
+    return f"cfg = configs.{cls.__name__}.from_namespace(globals(), before=_before_parameters)\ncfg"
 
 # --- issue 17: the online notebook's LASER-health section (its text) ---
 ONLINE_SPACE_MD = ("## Did the LASER space hold together while the policy trained it?\n\n"
@@ -92,8 +92,8 @@ NOTEBOOKS = {
         "Paper Sec. IV-C / Exp1: an expert is trained to convergence in the original action space of a base "
         "task, then rolled out for 1,000 episodes; LASER is fitted on these (s, a, s') tuples. "
         "`reuse_expert` takes a committed expert policy instead of training one (`retrain=True` trains anyway).",
-        ex.ExpertConfig, {"run_dir": "results/experts/door-s0"},
-        [("code", config_cell(ex.ExpertConfig)),
+        configs.ExpertConfig, {"run_dir": "results/experts/door-s0"},
+        [("code", config_cell(configs.ExpertConfig)),
          ("code", "result = ex.run_expert(cfg)"),
          ("md", "## Expert training curve"),
          ("code", "if result['curve'] is not None:\n"
@@ -106,8 +106,8 @@ NOTEBOOKS = {
         "Paper Fig. 2: SAC in a LASER space fitted offline on expert data converges faster than SAC in the "
         "original space. One run = one task x variant x seed; `variant` is `original`, `osc` (the analytical "
         "action space, not in the paper) or a LASER variant (CDVAE = LASER, and its ablations).",
-        ex.OfflineConfig, {"run_dir": "results/offline/door-CDVAE-s0"},
-        [("code", config_cell(ex.OfflineConfig)),
+        configs.OfflineConfig, {"run_dir": "results/offline/door-CDVAE-s0"},
+        [("code", config_cell(configs.OfflineConfig)),
          ("code", "result = ex.run_offline(cfg)"),
          ("md", "## Reward curve"),
          ("code", "analysis.plot_curves(result['curve'], title=f'{cfg.task}: SAC in {cfg.variant} space')\n"
@@ -120,9 +120,9 @@ NOTEBOOKS = {
         "Paper Fig. 3: a LASER fitted on a base task's expert data (`door`, `wipe`) drives SAC on a transfer "
         "task (`door_damped`: hinge damping x5; `wipe_circles`: dirt on circles), compared with SAC in the "
         "original space of the transfer task. The paper reads the zero-shot return at step 0.",
-        ex.OfflineConfig, {"task": "door_damped", "run_dir": "results/transfer/door_damped-CDVAE-s0",
+        configs.OfflineConfig, {"task": "door_damped", "run_dir": "results/transfer/door_damped-CDVAE-s0",
                           "laser_from": "results/offline"},
-        [("code", config_cell(ex.OfflineConfig)),
+        [("code", config_cell(configs.OfflineConfig)),
          ("code", "result = ex.run_offline(cfg)"),
          ("md", "## Reward curve"),
          ("code", "analysis.plot_curves(result['curve'], title=f'{cfg.task}: SAC in {cfg.variant} space')\n"
@@ -132,8 +132,8 @@ NOTEBOOKS = {
         "Paper Fig. 4: the policy is an MLP head followed by the LASER decoder; LASER updates on the replay "
         "buffer alternate with SAC updates, and actor gradients flow into the decoder (`online`; "
         "`online_nograd` is the ablation without them).",
-        ex.OnlineConfig, {"run_dir": "results/online/door-online-s0"},
-        [("code", config_cell(ex.OnlineConfig)),
+        configs.OnlineConfig, {"run_dir": "results/online/door-online-s0"},
+        [("code", config_cell(configs.OnlineConfig)),
          ("code", "result = ex.run_online(cfg)"),
          ("md", "## Reward curve and LASER losses on replay batches"),
          ("code", "analysis.plot_curves(result['curve'], title=f'{cfg.task}: SAC, {cfg.variant}')\n"
@@ -150,8 +150,8 @@ NOTEBOOKS = {
         "paper saw 2 of 4 dims used); (b) end-effector paths under sinusoidal latent traversals (the paper saw "
         "motion parallel to the table). We add a measured alignment: the share of end-effector displacement "
         "in the table plane, LASER vs the original action space, and rollout clips of final policies.",
-        ex.QualitativeConfig, {},
-        [("code", config_cell(ex.QualitativeConfig)),
+        configs.QualitativeConfig, {},
+        [("code", config_cell(configs.QualitativeConfig)),
          ("code", "result = ex.run_qualitative(cfg)"),
          ("md", "## Exp4a: latent dimensions"),
          ("code", "display(result['activity'])\ndisplay(Image(filename=str(result['figures']['fig6'])))"),
