@@ -100,7 +100,7 @@ def fit_offline_laser(cfg: OfflineConfig) -> tuple[Laser, pd.DataFrame | None]:
         return Laser.load(cfg.laser_path), None
     data_path = expert_files(cfg.expert_dir)[1]
     if not data_path.is_file():  # expert.npz is git-ignored: a fresh clone makes it first
-        from laser_lib.sweep import rebuild_command
+        from laser_lib.sweep_plan import rebuild_command
 
         command = rebuild_command(cfg.expert_dir, "params/experts.yaml")
         raise FileNotFoundError(f"expert data {data_path} not found; make it with `{command}` (minutes: a finished "

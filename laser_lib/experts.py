@@ -90,7 +90,7 @@ def expert_summary(curves: pd.DataFrame) -> pd.DataFrame:
 
 def pending_seeds(results: str | Path, profile: str) -> dict[str, list[int]]:
     """Task -> the seeds ``params/experts.yaml``'s ``profile`` asks for whose run has not finished."""
-    from laser_lib.sweep import REPO, load_sweep, unfinished
+    from laser_lib.sweep_plan import REPO, load_sweep, unfinished
 
     pending: dict[str, list[int]] = {}
     for run in unfinished(load_sweep(REPO / "params" / "experts.yaml", profile, results)):

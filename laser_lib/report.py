@@ -318,7 +318,7 @@ def runs_not_done(results: Path, profile: str | None = None) -> list[str]:
     says so). Read from the run records alone (``status.json``), not from processes or git-ignored
     artefacts, so the committed report rebuilds equal from the committed files."""
     from laser_lib import runrecord as rr
-    from laser_lib.sweep import load_sweep, unfinished
+    from laser_lib.sweep_plan import load_sweep, unfinished
 
     lines, failed, damaged = [], [], []
     legacy = 0

@@ -462,7 +462,7 @@ def test_a_damaged_run_is_left_out_of_the_tables_and_listed_in_the_report_as_the
     """A finished run's curve cut short afterwards (its last row removed): the analysis leaves the
     curve out, the report and `sweep status` say which file no longer matches, the sweep reruns it."""
     from laser_lib import runrecord as rr
-    from laser_lib import sweep
+    from laser_lib import sweep_status
 
     results = tmp_path / "results"
     for seed in (0, 1):
@@ -477,7 +477,7 @@ def test_a_damaged_run_is_left_out_of_the_tables_and_listed_in_the_report_as_the
     assert rr.damaged(damaged) == why
     assert "| offline | door-original-s1 | curve.csv does not match its recorded checksum |" in \
         report.runs_not_done(results)
-    table = sweep.describe_runs(results).set_index("run_id")
+    table = sweep_status.describe_runs(results).set_index("run_id")
     assert table.loc["door-original-s1", "state"] == "damaged" and table.loc["door-original-s1", "error"] == why
     assert rr.record_state(damaged, {}, {}, None, ["curve.csv"]) == ("todo", f"rebuilding: {why}")
     # a missing git-ignored artefact is not damage (a fresh clone lacks it); a missing committed one is

@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from laser_lib import analysis, configs, stats, sweep
+from laser_lib import analysis, configs, stats, sweep, sweep_execute, sweep_plan, sweep_status
 from laser_lib import runrecord as rr
 from test_policy_stats import check_where_it_acts
 
@@ -36,7 +36,7 @@ def test_notebook_is_stripped_tagged_and_matches_its_config(name):
     assert not any(c.get("outputs") or c.get("execution_count") for c in nb.cells if c.cell_type == "code")
     tagged = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
     assert len(tagged) == 1
-    params = sweep.notebook_parameters(REPO / "notebooks" / name)
+    params = sweep_plan.notebook_parameters(REPO / "notebooks" / name)
     fields = {f.name: f for f in dataclasses.fields(NOTEBOOK_CONFIGS[name])}
     assert set(params) == set(fields), "notebook parameters and config fields differ"
     for key, info in params.items():
@@ -54,7 +54,7 @@ def test_every_yaml_key_of_every_profile_is_a_notebook_parameter(path, tmp_path)
     spec = yaml.safe_load(path.read_text())
     assert {"smoke", "quick", "paper"} <= set(spec["profiles"])
     for profile in spec["profiles"]:
-        runs = sweep.load_sweep(path, profile, tmp_path).runs  # validates every key
+        runs = sweep_plan.load_sweep(path, profile, tmp_path).runs  # validates every key
         assert runs and all(isinstance(r.params["seed"], int) for r in runs)
         assert all("seeds" in spec["profiles"][profile] for _ in [0]), f"{profile} has no explicit seeds"
 
@@ -68,14 +68,14 @@ def test_unknown_yaml_key_fails_before_any_run(tmp_path):
         sweep.main([str(path), "--profile", "smoke", "--results", str(tmp_path / "results")])
     assert not (tmp_path / "results").exists()
     with pytest.raises(ValueError, match="unknown profile 'quik'"):
-        sweep.load_sweep(REPO / "params/experts.yaml", "quik")
+        sweep_plan.load_sweep(REPO / "params/experts.yaml", "quik")
     with pytest.raises(FileNotFoundError, match="params file not found"):
-        sweep.load_sweep(tmp_path / "missing.yaml", "smoke")
+        sweep_plan.load_sweep(tmp_path / "missing.yaml", "smoke")
 
 
 @pytest.mark.parametrize("executor", ["local", "ray"])
 def test_unwritable_results_folder_or_bad_yaml_fails_before_any_run(tmp_path, executor, monkeypatch):
-    monkeypatch.setattr(sweep, "run_sweep", lambda *a, **k: pytest.fail("a run started"))
+    monkeypatch.setattr(sweep_execute, "run_sweep", lambda *a, **k: pytest.fail("a run started"))
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     with pytest.raises(PermissionError, match="is not writable"):
@@ -106,7 +106,7 @@ def test_status_lists_done_failed_interrupted_pending_legacy_and_incomplete_runs
         for name, content in [("request.json", request), ("status.json", status), ("running.json", running)]:
             if content:
                 (run_dir / name).write_text(json.dumps(content))
-    table = sweep.describe_runs(results).set_index("run_id")
+    table = sweep_status.describe_runs(results).set_index("run_id")
     assert table["state"].to_dict() == {"a-s0": "done", "b-s0": "failed", "c-s0": "interrupted", "d-s0": "pending",
                                         "e-s0": "legacy", "f-s0": "incomplete"}
     assert table.loc["b-s0", "error"] == "ValueError: boom"
@@ -119,14 +119,14 @@ def test_profile_progress_counts_finished_budgets_and_the_steps_an_unfinished_ru
     (tmp_path / "params").mkdir()
     shutil.copy(REPO / "params/online.yaml", tmp_path / "params")
     results = tmp_path / "results"
-    runs = sweep.load_sweep(tmp_path / "params/online.yaml", "study", results).runs
+    runs = sweep_plan.load_sweep(tmp_path / "params/online.yaml", "study", results).runs
     finished, training = runs[0], runs[1]
     for run in (finished, training):
         run.run_dir.mkdir(parents=True)
         (run.run_dir / "request.json").write_text("{}")
     (finished.run_dir / "status.json").write_text(json.dumps({"status": "done"}))
     (training.run_dir / "curve.csv").write_text("env_steps,return_mean\n0,1.0\n25008,2.0\n")
-    table = sweep.profile_progress(results, "study", tmp_path / "params").set_index("experiment")
+    table = sweep_status.profile_progress(results, "study", tmp_path / "params").set_index("experiment")
     budget = sum(int(run.params["total_steps"]) for run in runs)
     done = int(finished.params["total_steps"]) + 25008
     assert table.loc["online"].tolist() == [len(runs), 1, budget, done, budget - done]
@@ -164,7 +164,7 @@ def smoke_results(tmp_path_factory):
 def test_killed_sweep_resumes_without_redoing_finished_runs(smoke_results):
     results, first = smoke_results
     statuses = {p.parent.name: json.loads(p.read_text()) for p in (results / "offline").glob("*/status.json")}
-    assert len(statuses) == len(sweep.load_sweep(REPO / "params/offline.yaml", "smoke", results).runs)
+    assert len(statuses) == len(sweep_plan.load_sweep(REPO / "params/offline.yaml", "smoke", results).runs)
     assert all(s["status"] == "done" for s in statuses.values())
     for run_id, status in first.items():
         assert statuses[run_id]["finished"] == status["finished"], f"{run_id} was run again"
@@ -173,16 +173,16 @@ def test_killed_sweep_resumes_without_redoing_finished_runs(smoke_results):
 def test_every_run_has_its_artefacts_and_provenance(smoke_results):
     results, _ = smoke_results
     for exp in ORDER:
-        for run in sweep.load_sweep(REPO / f"params/{exp}.yaml", "smoke", results).runs:
-            assert sweep.run_status(run.run_dir)["status"] == "done", run.run_id
+        for run in sweep_plan.load_sweep(REPO / f"params/{exp}.yaml", "smoke", results).runs:
+            assert sweep_plan.run_status(run.run_dir)["status"] == "done", run.run_id
             assert (run.run_dir / run.notebook.name).is_file()
             prov = json.loads((run.run_dir / "provenance.json").read_text())
             assert prov["seed"] == run.params["seed"] and prov["git_commit"] and prov["packages"]["torch"]
             assert json.loads((run.run_dir / "params.json").read_text()) == run.params
             request = json.loads((run.run_dir / "request.json").read_text())
-            assert request["identity"] == sweep.run_status(run.run_dir)["identity"] == rr.identity(
+            assert request["identity"] == sweep_plan.run_status(run.run_dir)["identity"] == rr.identity(
                 {k: v for k, v in request.items() if k != "identity"})  # notebook, config, depends, task revision
-            assert set(sweep.run_status(run.run_dir)["artefacts"]) == set(run.artefacts)
+            assert set(sweep_plan.run_status(run.run_dir)["artefacts"]) == set(run.artefacts)
             if exp != "qualitative":
                 curve = pd.read_csv(run.run_dir / "curve.csv")
                 assert list(curve.columns) == analysis_columns()
@@ -228,7 +228,7 @@ def test_ray_executor_gives_the_local_executors_curves(smoke_results, tmp_path):
     assert sweep.main([str(REPO / "params/experts.yaml"), "--profile", "smoke", "--results", str(ray_results),
                        "--executor", "ray", "--jobs", "2"]) == 0
     cols = ["env_steps", "return_mean", "return_std", "success_rate"]
-    for run in sweep.load_sweep(REPO / "params/experts.yaml", "smoke", results).runs:
+    for run in sweep_plan.load_sweep(REPO / "params/experts.yaml", "smoke", results).runs:
         local = pd.read_csv(run.run_dir / "curve.csv")[cols]
         remote = pd.read_csv(ray_results / "experts" / run.run_id / "curve.csv")[cols]
         pd.testing.assert_frame_equal(local, remote)
@@ -289,9 +289,9 @@ def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_cu
     os.killpg(proc.pid, signal.SIGKILL)  # kill -9 the sweep, its kernel and the training inside it
     proc.wait()
     deadline = time.time() + 20  # the run's own process (a pool or Ray worker) dies a moment later
-    while sweep.describe_runs(results)["state"].tolist() == ["running"] and time.time() < deadline:
+    while sweep_status.describe_runs(results)["state"].tolist() == ["running"] and time.time() < deadline:
         time.sleep(0.2)
-    assert sweep.describe_runs(results)["state"].tolist() == ["interrupted"]
+    assert sweep_status.describe_runs(results)["state"].tolist() == ["interrupted"]
     checkpoint = Path(held.read_text())
     assert checkpoint.name == "step_0000000400"
     killed = pd.read_csv(checkpoint / "curve.csv")
@@ -301,7 +301,7 @@ def test_training_run_killed_after_its_first_checkpoint_resumes_to_a_complete_cu
     assert curve["env_steps"].tolist() == list(range(0, 1201, 200))  # complete, no gap, no duplicate
     # Resumed, not retrained: the rows up to the checkpoint are the killed run's, wall clock included.
     pd.testing.assert_frame_equal(curve.iloc[: len(killed)], killed)
-    assert sweep.run_status(run_dir)["status"] == "done"
+    assert sweep_plan.run_status(run_dir)["status"] == "done"
 
 
 @pytest.mark.parametrize("executor", ["local", "ray"])
@@ -320,18 +320,18 @@ def test_a_run_that_raises_is_recorded_and_the_others_finish(tmp_path, executor,
     assert sweep.main(argv) == 1
     err = capsys.readouterr().err
     bad, good = "door-1e+30-s0", "door-0.0005-s0"
-    failed, done = sweep.run_status(results / "experts" / bad), sweep.run_status(results / "experts" / good)
+    failed, done = sweep_plan.run_status(results / "experts" / bad), sweep_plan.run_status(results / "experts" / good)
     # the notebook's exception (type and message), not papermill's banner, on the console and in the status
     assert failed["status"] == "failed" and failed["error"].startswith("FloatingPointError: non-finite SAC")
     assert f"FAILED {bad}: {failed['error'][:100]}" in err
     assert f"{bad}: FAILED after" in err and "PapermillExecutionError" not in err
     assert "Traceback" in failed["traceback"] or "PapermillExecutionError" in failed["traceback"]
     assert done["status"] == "done" and (results / "experts" / good / "model_final.zip").is_file()
-    table = sweep.describe_runs(results).set_index("run_id")
+    table = sweep_status.describe_runs(results).set_index("run_id")
     assert table["state"].to_dict() == {bad: "failed", good: "done"}
     assert table.loc[bad, "error"] == failed["error"][:200]
     assert sweep.main(argv) == 1  # the failed run is retried (and fails again); the done one is skipped
-    assert sweep.run_status(results / "experts" / good)["finished"] == done["finished"]
+    assert sweep_plan.run_status(results / "experts" / good)["finished"] == done["finished"]
 
 
 LARGE = 2_000_000  # bytes; larger tracked files need a reason in docs/large_files.md
@@ -369,7 +369,7 @@ def test_figures_notebook_is_stripped_and_tagged():
     nb = nbformat.read(REPO / "notebooks" / "05_figures.ipynb", as_version=4)
     assert nb.metadata["kernelspec"]["name"] == "python3"
     assert not any(c.get("outputs") or c.get("execution_count") for c in nb.cells if c.cell_type == "code")
-    params = sweep.notebook_parameters(REPO / "notebooks" / "05_figures.ipynb")
+    params = sweep_plan.notebook_parameters(REPO / "notebooks" / "05_figures.ipynb")
     assert set(params) == {"results", "bootstrap_reps", "profile"} and all(p["help"] for p in params.values())
     assert ast.literal_eval(params["bootstrap_reps"]["default"]) == stats.BOOTSTRAP_REPS  # make figures' tables
 

@@ -210,7 +210,7 @@ def test_the_six_candidates_expand_from_a_params_file(tmp_path):
     the first study's setting (quantile box, uniform warm-up) is a plain CDVAE run's."""
     import yaml
 
-    from laser_lib import sweep
+    from laser_lib import sweep_plan
 
     spec = {"notebook": "notebooks/01_offline.ipynb", "experiment": "laser_space",
             "sweep": ["task", "latent_box_sds", "sac_warmup"],
@@ -218,11 +218,11 @@ def test_the_six_candidates_expand_from_a_params_file(tmp_path):
                          "sac_warmup": ["uniform", "prior"]},
             "profiles": {"smoke": {"seeds": [0]}}}
     (tmp_path / "grid.yaml").write_text(yaml.safe_dump(spec))
-    runs = sweep.load_sweep(tmp_path / "grid.yaml", "smoke", tmp_path / "results").runs
+    runs = sweep_plan.load_sweep(tmp_path / "grid.yaml", "smoke", tmp_path / "results").runs
     assert [r.run_id for r in runs] == ["door-0.0-uniform-s0", "door-0.0-prior-s0", "door-2.0-uniform-s0",
                                         "door-2.0-prior-s0", "door-1.5-uniform-s0", "door-1.5-prior-s0"]
     configs = [{k: v for k, v in r.config.items() if k != "run_dir"} for r in runs]
     assert len({json.dumps(c, sort_keys=True) for c in configs}) == 6
-    plain = sweep.load_sweep(REPO / "params/offline.yaml", "smoke", tmp_path / "results").runs
+    plain = sweep_plan.load_sweep(REPO / "params/offline.yaml", "smoke", tmp_path / "results").runs
     plain_cdvae = next(r for r in plain if r.run_id == "door-CDVAE-s0")
     assert "latent_box_sds" not in runs[0].config and "latent_box_sds" not in plain_cdvae.config

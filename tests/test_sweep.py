@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from laser_lib import configs, sweep
+from laser_lib import configs, runlock, sweep, sweep_checks, sweep_execute, sweep_plan, sweep_status
 from laser_lib import runrecord as rr
 
 REPO = Path(__file__).resolve().parents[1]
@@ -29,7 +29,7 @@ def fake_papermill(monkeypatch):
 
     def execute_notebook(input_path, output_path, parameters, **_):
         cfg = configs.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
-        run_dir = sweep._abs(cfg.run_dir)
+        run_dir = sweep_plan.repo_path(cfg.run_dir)
         for name in cfg.artefacts():
             (run_dir / name).write_text(f"{name} of call {len(calls)}")
         Path(output_path).write_text("{}")
@@ -68,7 +68,7 @@ def test_run_names_are_the_swept_values_then_the_seed_and_parse_back():
     for no_seed in ("door", "door-sx", "-s0", "door-CDVAE"):
         assert rr.parse_run_name(no_seed) == (no_seed, None)
     # the sweep names its runs so: every study run of offline.yaml parses back to its task, variant, seed
-    for run in sweep.load_sweep(REPO / "params/offline.yaml", "study", "results").runs:
+    for run in sweep_plan.load_sweep(REPO / "params/offline.yaml", "study", "results").runs:
         assert rr.parse_run_name(run.run_id) == (f"{run.params['task']}-{run.params['variant']}", run.params["seed"])
 
 def test_done_runs_are_skipped_and_a_missing_or_changed_artefact_is_rebuilt(tmp_path, fake_papermill):
@@ -77,11 +77,11 @@ def test_done_runs_are_skipped_and_a_missing_or_changed_artefact_is_rebuilt(tmp_
     assert fake_papermill == ["door-s0"]
     assert main(experts, results=results) == 0 and fake_papermill == ["door-s0"]  # done: skipped
     (results / "experts/door-s0/expert.npz").unlink()  # as in a fresh clone: git-ignored
-    assert sweep.describe_runs(results)["state"].tolist() == ["incomplete"]
+    assert sweep_status.describe_runs(results)["state"].tolist() == ["incomplete"]
     assert main(experts, results=results) == 0 and fake_papermill == ["door-s0"] * 2
     (results / "experts/door-s0/model_final.zip").write_text("truncated")
-    run = sweep.load_sweep(experts, "smoke", results).runs[0]
-    todo, _ = sweep.plan(sweep.load_sweep(experts, "smoke", results), say=lambda line: None)
+    run = sweep_plan.load_sweep(experts, "smoke", results).runs[0]
+    todo, _ = sweep_plan.plan(sweep_plan.load_sweep(experts, "smoke", results), say=lambda line: None)
     assert [r.run_id for r in todo] == ["door-s0"]
     assert rr.record_state(run.run_dir, run.params, run.config, todo[0].identity, run.artefacts)[1] == \
         "rebuilding: model_final.zip does not match its recorded checksum"
@@ -91,10 +91,10 @@ def test_a_changed_parameter_is_refused_naming_what_differs_and_nothing_is_lost(
     results = tmp_path / "results"
     assert main(write_params(tmp_path, "experts"), results=results) == 0
     before = snapshot(results)
-    with pytest.raises(sweep.ChangedRunError, match=r"door-s0 .*: parameters changed: total_steps: 200 -> 400"):
+    with pytest.raises(sweep_plan.ChangedRunError, match=r"door-s0 .*: parameters changed: total_steps: 200 -> 400"):
         main(write_params(tmp_path, "experts", "longer", total_steps=400), results=results)
     # a default no profile sets is part of the identity too (here: retrain, set to its default)
-    with pytest.raises(sweep.ChangedRunError, match="expert_episodes: 3 -> 4"):
+    with pytest.raises(sweep_plan.ChangedRunError, match="expert_episodes: 3 -> 4"):
         main(write_params(tmp_path, "experts", "more", expert_episodes=4, retrain=False), results=results)
     assert snapshot(results) == before and fake_papermill == ["door-s0"]
 
@@ -103,7 +103,7 @@ def test_profiles_share_a_folder_only_when_their_parameters_are_equal(tmp_path, 
     results = tmp_path / "results"
     assert main(write_params(tmp_path, "experts"), results=results) == 0
     quick = write_params(tmp_path, "experts", "quick")
-    with pytest.raises(sweep.ChangedRunError, match="total_steps: 200 -> 20000"):
+    with pytest.raises(sweep_plan.ChangedRunError, match="total_steps: 200 -> 20000"):
         sweep.main([str(quick), "--profile", "quick", "--results", str(results)])
     same = write_params(tmp_path, "experts", "same")  # another file, equal parameters: same run
     assert main(same, results=results) == 0 and fake_papermill == ["door-s0"]
@@ -126,10 +126,10 @@ def test_a_dependency_that_changed_makes_its_dependants_conflict(tmp_path, fake_
     offline = write_params(tmp_path, "offline", variant=["CDVAE"])
     assert main(experts, offline, results=results) == 0
     request = json.loads((results / "offline/door-CDVAE-s0/request.json").read_text())
-    expert_identity = sweep.run_status(results / "experts/door-s0")["identity"]
+    expert_identity = sweep_plan.run_status(results / "experts/door-s0")["identity"]
     assert request["depends"] == {f"{results}/experts/door-s0": expert_identity}
     assert main(write_params(tmp_path, "experts", "more", expert_episodes=5), results=results, extra=("--replace",)) == 0
-    with pytest.raises(sweep.ChangedRunError, match=r"door-CDVAE-s0 .*: dependencies changed: .*experts/door-s0"):
+    with pytest.raises(sweep_plan.ChangedRunError, match=r"door-CDVAE-s0 .*: dependencies changed: .*experts/door-s0"):
         main(offline, results=results)
     assert main(write_params(tmp_path, "experts", "more", expert_episodes=5), offline, results=results,
                 extra=("--replace",)) == 0  # the offline run, moved aside, reruns on the new expert
@@ -149,7 +149,7 @@ def test_a_run_whose_dependency_is_not_done_fails_before_any_run(tmp_path, fake_
 
 
 def test_legacy_records_rerun_in_place_when_equal_and_conflict_otherwise(tmp_path):
-    run = sweep.load_sweep(write_params(tmp_path, "experts"), "smoke", tmp_path / "results").runs[0]
+    run = sweep_plan.load_sweep(write_params(tmp_path, "experts"), "smoke", tmp_path / "results").runs[0]
     run.run_dir.mkdir(parents=True)
     (run.run_dir / "status.json").write_text(json.dumps({"status": "done"}))
     (run.run_dir / "params.json").write_text(json.dumps(run.params))
@@ -206,7 +206,7 @@ def test_a_skipped_corrupt_checkpoint_is_a_console_warning_and_recorded(tmp_path
     assert main(experts, results=results) == 0
     line = "door-s0: skipping checkpoint step_0000000100: unreadable state.json"
     assert f"WARNING {line}" in capsys.readouterr().err
-    assert sweep.run_status(results / "experts/door-s0")["warnings"][0].startswith(line)
+    assert sweep_plan.run_status(results / "experts/door-s0")["warnings"][0].startswith(line)
 
 
 @pytest.mark.parametrize("option, message", [
@@ -245,7 +245,7 @@ def test_a_failed_notebook_shows_its_exception_on_the_console_in_status_and_in_t
     err = capsys.readouterr().err
     assert "[experts] door-s0: FAILED after 0 s: ValueError: batch_size must be positive" in err
     assert "FAILED door-s0: ValueError: batch_size must be positive" in err
-    table = sweep.describe_runs(results)
+    table = sweep_status.describe_runs(results)
     assert table["error"].tolist() == ["ValueError: batch_size must be positive"]
     assert "| experts | door-s0 | ValueError: batch_size must be positive |" in runs_not_done(results)
 
@@ -255,7 +255,7 @@ def test_profile_overrides_set_parameters_per_matching_run(tmp_path):
     path = write_params(tmp_path, "offline", variant=["original", "CDVAE"], total_steps=200,
                         overrides=[{"match": {"variant": "original"}, "total_steps": 600},
                                    {"match": {"task": "door", "variant": "original"}, "eval_every": 300}])
-    runs = {r.run_id: r.params for r in sweep.load_sweep(path, "smoke", tmp_path / "results").runs}
+    runs = {r.run_id: r.params for r in sweep_plan.load_sweep(path, "smoke", tmp_path / "results").runs}
     assert runs["door-original-s0"]["total_steps"] == 600 and runs["door-original-s0"]["eval_every"] == 300
     assert runs["door-CDVAE-s0"]["total_steps"] == 200 and runs["door-CDVAE-s0"]["eval_every"] == 100
 
@@ -265,7 +265,7 @@ def test_an_override_narrows_the_seeds_of_the_runs_it_matches(tmp_path):
     path = write_params(tmp_path, "offline", variant=["osc", "CDVAE"], seeds=[0, 1, 2],
                         overrides=[{"match": {"variant": "osc"}, "seeds": [0, 2]},
                                    {"match": {"variant": "osc"}, "total_steps": 400}])
-    runs = {r.run_id: r.params for r in sweep.load_sweep(path, "smoke", tmp_path / "results").runs}
+    runs = {r.run_id: r.params for r in sweep_plan.load_sweep(path, "smoke", tmp_path / "results").runs}
     assert sorted(runs) == ["door-CDVAE-s0", "door-CDVAE-s1", "door-CDVAE-s2", "door-osc-s0", "door-osc-s2"]
     assert runs["door-osc-s2"]["total_steps"] == 400 and "seeds" not in runs["door-osc-s2"]
 
@@ -293,8 +293,8 @@ def test_provenance_names_the_commit_the_run_started_from(tmp_path, fake_papermi
     the run: ``git_commit`` is the one at its start, the later one is ``git_commit_at_end``."""
     experts, results = write_params(tmp_path, "experts"), tmp_path / "results"
     heads = iter(["a" * 40, "b" * 40])
-    real = sweep.provenance
-    monkeypatch.setattr(sweep, "provenance", lambda run, wall: {**real(run, wall), "git_commit": next(heads)})
+    real = sweep_execute.provenance
+    monkeypatch.setattr(sweep_execute, "provenance", lambda run, wall: {**real(run, wall), "git_commit": next(heads)})
     assert main(experts, results=results) == 0
     record = json.loads((results / "experts/door-s0/provenance.json").read_text())
     assert record["git_commit"] == "a" * 40 and record["git_commit_at_end"] == "b" * 40
@@ -310,7 +310,7 @@ def test_provenance_keeps_earlier_sittings_and_names_the_bytes_a_run_read(tmp_pa
     first = json.loads((expert_dir / rr.STATUS).read_text())
     record = json.loads((results / "offline/door-CDVAE-s0/provenance.json").read_text())
     assert record["read"] == {str(expert_dir): first["artefacts"]} and "earlier" not in record
-    assert record["cpu_model"] == sweep.cpu_model() != ""
+    assert record["cpu_model"] == sweep_execute.cpu_model() != ""
     (expert_dir / "expert.npz").unlink()  # as in a fresh clone: git-ignored, rebuilt
     assert main(experts, results=results) == 0 and fake_papermill == ["door-s0", "door-CDVAE-s0", "door-s0"]
     (expert_dir / "expert.npz").unlink()
@@ -334,19 +334,19 @@ def test_provenance_names_the_changed_files_of_a_dirty_tree(tmp_path, monkeypatc
     (repo / "results/r.txt").write_text("run output\n")
     for args in (["init", "-q"], ["add", "."], ["-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c"]):
         subprocess.run(["git", *args], cwd=repo, check=True)
-    monkeypatch.setattr(sweep, "REPO", repo)
-    run = sweep.Run("door-s0", {"seed": 0}, repo / "results", repo / "nb.ipynb", config={})
-    clean = sweep.provenance(run, 1.0)
+    monkeypatch.setattr(sweep_execute, "REPO", repo)  # where provenance reads it
+    run = sweep_plan.Run("door-s0", {"seed": 0}, repo / "results", repo / "nb.ipynb", config={})
+    clean = sweep_execute.provenance(run, 1.0)
     (repo / "results/r.txt").write_text("another run's output\n")
     assert (clean["git_dirty"], clean["git_dirty_files"], clean["git_diff_sha256"]) == (False, [], None)
-    assert sweep.provenance(run, 1.0)["git_dirty"] is False
+    assert sweep_execute.provenance(run, 1.0)["git_dirty"] is False
     diffs = []
     for body in ("a = 2\n", "a = 3\n"):
         (repo / "laser_lib/x.py").write_text(body)
-        dirty = sweep.provenance(run, 1.0)
+        dirty = sweep_execute.provenance(run, 1.0)
         assert dirty["git_dirty"] is True and dirty["git_dirty_files"] == ["laser_lib/x.py"]
         diffs.append(dirty["git_diff_sha256"])
-    assert len(set(diffs)) == 2 and sweep.provenance(run, 1.0)["git_diff_sha256"] == diffs[1]
+    assert len(set(diffs)) == 2 and sweep_execute.provenance(run, 1.0)["git_diff_sha256"] == diffs[1]
 
 
 def test_a_revised_task_definition_makes_its_runs_conflict(tmp_path, fake_papermill, monkeypatch):
@@ -361,10 +361,10 @@ def test_a_revised_task_definition_makes_its_runs_conflict(tmp_path, fake_paperm
         assert main(experts, results=results) == 0
     request = json.loads((results / "experts/door-s0" / rr.REQUEST).read_text())
     assert request["task_revision"] == 2 and envs.task_revision("door") == 3
-    literal = sweep.Run("wipe_literal-s0", {}, tmp_path, REPO / "notebooks/00_experts.ipynb",
+    literal = sweep_plan.Run("wipe_literal-s0", {}, tmp_path, REPO / "notebooks/00_experts.ipynb",
                         config={"task": "wipe_literal"})
     assert "task_revision" not in literal.request()
-    with pytest.raises(sweep.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
+    with pytest.raises(sweep_plan.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
         main(experts, results=results)
     assert fake_papermill == ["door-s0"]
 
@@ -372,7 +372,7 @@ def test_a_revised_task_definition_makes_its_runs_conflict(tmp_path, fake_paperm
 def test_only_runs_the_selected_runs_as_the_same_runs_of_the_full_sweep(tmp_path, fake_papermill):
     both = write_params(tmp_path, "experts", text_edit=lambda t: t.replace("task:\n  - door", "task:\n  - door\n  - wipe"))
     results = tmp_path / "results"
-    assert [r.run_id for r in sweep.load_sweep(both, "smoke", results).runs] == ["door-s0", "wipe-s0"]
+    assert [r.run_id for r in sweep_plan.load_sweep(both, "smoke", results).runs] == ["door-s0", "wipe-s0"]
     assert main(both, results=results, extra=("--only", "task=wipe")) == 0 and fake_papermill == ["wipe-s0"]
     assert main(both, results=results) == 0 and fake_papermill == ["wipe-s0", "door-s0"]  # wipe-s0: done, skipped
     for bad, message in (("colour=red", "'colour' is not a parameter"), ("task=sofa", "no run of experts matches"),
@@ -390,14 +390,14 @@ def test_max_steps_left_runs_only_the_first_run_that_can_finish_in_that_many_env
     fits: no error), and the run it keeps is the same run."""
     both = write_params(tmp_path, "experts", text_edit=lambda t: t.replace("task:\n  - door", "task:\n  - door\n  - wipe"))
     results = tmp_path / "results"
-    runs = {run.run_id: run for run in sweep.load_sweep(both, "smoke", results).runs}
-    assert {i: sweep.steps_to_train(r) for i, r in runs.items()} == {"door-s0": 200, "wipe-s0": 200}
+    runs = {run.run_id: run for run in sweep_plan.load_sweep(both, "smoke", results).runs}
+    assert {i: sweep_plan.steps_to_train(r) for i, r in runs.items()} == {"door-s0": 200, "wipe-s0": 200}
     (runs["wipe-s0"].run_dir / "checkpoints/step_0000000150").mkdir(parents=True)
     (runs["wipe-s0"].run_dir / "checkpoints/step_0000000050").mkdir()
-    assert sweep.steps_to_train(runs["wipe-s0"]) == 50  # from the newest checkpoint
+    assert sweep_plan.steps_to_train(runs["wipe-s0"]) == 50  # from the newest checkpoint
     assert main(both, results=results, extra=("--max-steps-left", "49")) == 0 and fake_papermill == []
     assert main(both, results=results, extra=("--max-steps-left", "50")) == 0 and fake_papermill == ["wipe-s0"]
-    assert sweep.steps_to_train(runs["wipe-s0"]) == 0  # finished
+    assert sweep_plan.steps_to_train(runs["wipe-s0"]) == 0  # finished
     assert main(both, results=results) == 0 and fake_papermill == ["wipe-s0", "door-s0"]  # wipe-s0: done, skipped
 
 
@@ -407,29 +407,29 @@ def test_max_steps_left_takes_one_run_a_call_and_passes_over_a_run_held_elsewher
     over for the next that fits, and a finished run is not the one taken."""
     both = write_params(tmp_path, "experts", text_edit=lambda t: t.replace("task:\n  - door", "task:\n  - door\n  - wipe"))
     results = tmp_path / "results"
-    runs = {run.run_id: run for run in sweep.load_sweep(both, "smoke", results).runs}
+    runs = {run.run_id: run for run in sweep_plan.load_sweep(both, "smoke", results).runs}
     order = list(runs)  # the sweep's own order
     assert main(both, results=results, extra=("--max-steps-left", "1000")) == 0 and fake_papermill == order[:1]
     assert main(both, results=results, extra=("--max-steps-left", "1000")) == 0 and fake_papermill == order
     assert main(both, results=results, extra=("--max-steps-left", "1000")) == 0 and fake_papermill == order  # none left
     fresh = tmp_path / "fresh"
-    runs = {run.run_id: run for run in sweep.load_sweep(both, "smoke", fresh).runs}
-    assert sweep.held_elsewhere(runs[order[0]].run_dir) is False  # never started: no lock file
+    runs = {run.run_id: run for run in sweep_plan.load_sweep(both, "smoke", fresh).runs}
+    assert runlock.held_elsewhere(runs[order[0]].run_dir) is False  # never started: no lock file
     runs[order[0]].run_dir.mkdir(parents=True)
     child = subprocess.Popen([sys.executable, "-c", f"""
 import fcntl, sys, time
-f = open({str(runs[order[0]].run_dir / sweep.LOCK)!r}, 'a'); fcntl.flock(f, fcntl.LOCK_EX)
+f = open({str(runs[order[0]].run_dir / runlock.LOCK)!r}, 'a'); fcntl.flock(f, fcntl.LOCK_EX)
 print('locked', flush=True); time.sleep(60)"""], stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout.readline().strip() == "locked"
-        assert sweep.held_elsewhere(runs[order[0]].run_dir) is True
+        assert runlock.held_elsewhere(runs[order[0]].run_dir) is True
         before = len(fake_papermill)
         assert main(both, results=fresh, extra=("--max-steps-left", "1000")) == 0
         assert fake_papermill[before:] == order[1:2]  # the held run passed over
     finally:
         child.kill()
         child.wait()
-    assert sweep.held_elsewhere(runs[order[0]].run_dir) is False  # the lock went with its process
+    assert runlock.held_elsewhere(runs[order[0]].run_dir) is False  # the lock went with its process
     with pytest.raises(ValueError, match="must be >= 0"):
         main(both, results=results, extra=("--max-steps-left", "-1"))
 
@@ -466,9 +466,9 @@ def test_a_laser_run_on_another_expert_than_the_chosen_one_is_refused_before_any
         main(offline, results=results)
     assert snapshot(results) == before and fake_papermill == ["door-s0"]  # nothing run, nothing touched
     chosen = write_params(tmp_path, "offline", "chosen", variant=["CDVAE"], expert_seed=1)
-    sweep.check_expert_choice([sweep.load_sweep(chosen, "smoke", results)])  # the chosen seed passes
+    sweep_checks.check_expert_choice([sweep_plan.load_sweep(chosen, "smoke", results)])  # the chosen seed passes
     (results / "experts/choice.csv").write_text(choice.replace("door,1,12.0,True", "door,1,12.0,False"))
-    sweep.check_expert_choice([sweep.load_sweep(offline, "smoke", results)])  # no choice for door: not checked
+    sweep_checks.check_expert_choice([sweep_plan.load_sweep(offline, "smoke", results)])  # no choice for door: not checked
 
 
 def test_a_laser_run_whose_task_still_waits_for_its_expert_choice_is_refused(tmp_path, fake_papermill):
@@ -483,26 +483,26 @@ def test_a_laser_run_whose_task_still_waits_for_its_expert_choice_is_refused(tmp
         main(offline, results=results)
     assert fake_papermill == ["door-s0"]  # nothing run
     original = write_params(tmp_path, "offline", "original", variant=["original"])
-    sweep.check_expert_choice([sweep.load_sweep(original, "smoke", results)])  # no expert data read: goes
+    sweep_checks.check_expert_choice([sweep_plan.load_sweep(original, "smoke", results)])  # no expert data read: goes
     (results / "experts/choice.csv").write_text(
         "task,seed,fresh_return_mean,expert,seeds_pending\ndoor,0,10.0,True,\n")
-    sweep.check_expert_choice([sweep.load_sweep(offline, "smoke", results)])  # chosen: goes
+    sweep_checks.check_expert_choice([sweep_plan.load_sweep(offline, "smoke", results)])  # chosen: goes
 
 
 def test_exp4_on_another_expert_than_the_chosen_one_or_before_the_choice_is_refused(tmp_path):
     results = tmp_path / "results"
     (results / "experts").mkdir(parents=True)
-    qualitative = sweep.load_sweep(REPO / "params/qualitative.yaml", "smoke", results)  # expert_dir: wipe-s0
+    qualitative = sweep_plan.load_sweep(REPO / "params/qualitative.yaml", "smoke", results)  # expert_dir: wipe-s0
     (results / "experts/choice.csv").write_text("task,seed,fresh_return_mean,expert\nwipe,0,5.0,False\n"
                                                 "wipe,1,6.0,True\n")
     with pytest.raises(ValueError, match=r"qualitative/wipe-s0: expert_dir .*wipe-s0, but .*chose seed 1 for wipe"):
-        sweep.check_expert_choice([qualitative])
+        sweep_checks.check_expert_choice([qualitative])
     (results / "experts/choice.csv").write_text("task,seed,fresh_return_mean,expert,seeds_pending\n"
                                                 "wipe,0,5.0,False,\"1, 2\"\n")
     with pytest.raises(ValueError, match=r"qualitative/wipe-s0: .*no expert for wipe yet"):
-        sweep.check_expert_choice([qualitative])
+        sweep_checks.check_expert_choice([qualitative])
     (results / "experts/choice.csv").write_text("task,seed,fresh_return_mean,expert\nwipe,0,5.0,True\n")
-    sweep.check_expert_choice([qualitative])  # the chosen seed passes
+    sweep_checks.check_expert_choice([qualitative])  # the chosen seed passes
 
 
 def test_a_run_another_process_is_executing_is_left_alone_until_that_process_ends(tmp_path, fake_papermill,
@@ -537,9 +537,9 @@ def test_a_recorded_pid_that_another_process_took_over_reads_as_not_alive():
     import time
 
     now = time.strftime("%Y-%m-%dT%H:%M:%S")
-    assert sweep._pid_alive(os.getpid(), now)  # this process began before now: it is the run's
-    assert not sweep._pid_alive(os.getpid(), "2000-01-01T00:00:00")  # began after the run started: not it
-    assert sweep._pid_alive(os.getpid())  # no start time recorded: the pid alone
+    assert runlock.pid_alive(os.getpid(), now)  # this process began before now: it is the run's
+    assert not runlock.pid_alive(os.getpid(), "2000-01-01T00:00:00")  # began after the run started: not it
+    assert runlock.pid_alive(os.getpid())  # no start time recorded: the pid alone
 
 
 def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
@@ -561,7 +561,7 @@ def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
     def runs_of(entries):
         named: dict[str, set[str]] = {}
         for params, only in entries:
-            sw = sweep.only(sweep.load_sweep(REPO / params, "study", "results"), only.split()[1::2])
+            sw = sweep_plan.only(sweep_plan.load_sweep(REPO / params, "study", "results"), only.split()[1::2])
             named.setdefault(sw.experiment, set()).update(run.run_id for run in sw.runs)
         return named
 
@@ -569,7 +569,7 @@ def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
     makefile = (REPO / "Makefile").read_text()
     experiments = re.search(r"^EXPERIMENTS := (.+)$", makefile, flags=re.M).group(1).split()
     for experiment in [*experiments, "laser_fits", "laser_space"]:
-        runs = {run.run_id for run in sweep.load_sweep(REPO / f"params/{experiment}.yaml", "study", "results").runs}
+        runs = {run.run_id for run in sweep_plan.load_sweep(REPO / f"params/{experiment}.yaml", "study", "results").runs}
         assert lanes.get(experiment, set()) | held.get(experiment, set()) == runs, experiment
         assert not lanes.get(experiment, set()) & held.get(experiment, set()), f"{experiment}: waiting runs in a lane"
 
@@ -776,7 +776,7 @@ def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_
     new = configs.OnlineConfig(task="wipe").request_config()
     assert "laser_refit_rows" not in legacy and new.pop("laser_refit_rows") == "buffer"
     assert legacy == new  # nothing else differs
-    runs = sweep.load_sweep(REPO / "params/online.yaml", "study", "results").runs
+    runs = sweep_plan.load_sweep(REPO / "params/online.yaml", "study", "results").runs
     recorded = {run.run_id: rr.read_json(run.run_dir / rr.REQUEST) for run in runs}
     assert any(recorded.values()), "no committed run of the online study found"
     for run in runs:
@@ -810,7 +810,7 @@ def test_a_stop_signal_records_the_run_as_interrupted_starts_no_other_and_exits_
             time.sleep(30)  # the handler raises here; never reached to the end
         cfg = configs.NOTEBOOK_CONFIGS[Path(input_path).name].from_params(parameters)
         for name in cfg.artefacts():
-            (sweep._abs(cfg.run_dir) / name).write_text(name)
+            (sweep_plan.repo_path(cfg.run_dir) / name).write_text(name)
 
     monkeypatch.setattr(papermill, "execute_notebook", execute_notebook)
     experts, results = write_params(tmp_path, "experts", seeds=[0, 1]), tmp_path / "results"
@@ -818,10 +818,10 @@ def test_a_stop_signal_records_the_run_as_interrupted_starts_no_other_and_exits_
     assert main(experts, results=results) == 128 + getattr(signal, signame)
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
     assert calls == ["door-s0"] and not (results / "experts/door-s1").exists()
-    status = sweep.run_status(results / "experts/door-s0")
+    status = sweep_plan.run_status(results / "experts/door-s0")
     assert status["status"] == "interrupted" and signame in status["error"]
-    assert not (results / "experts/door-s0" / sweep.RUNNING).exists()
-    assert sweep.describe_runs(results)["state"].tolist() == ["interrupted"]
+    assert not (results / "experts/door-s0" / runlock.RUNNING).exists()
+    assert sweep_status.describe_runs(results)["state"].tolist() == ["interrupted"]
     err = capsys.readouterr().err
     assert f"stopped by {signame}: 1 run(s) recorded as interrupted" in err and "1 not started" in err
     assert main(experts, results=results) == 0 and calls == ["door-s0", "door-s0", "door-s1"]
@@ -852,7 +852,7 @@ def test_ctrl_c_stops_a_smoke_sweep_and_its_kernel_within_seconds(tmp_path):
     finally:
         proc.kill()
     assert proc.returncode == 130, out[-3000:]
-    assert sweep.run_status(run_dir)["status"] == "interrupted"
+    assert sweep_plan.run_status(run_dir)["status"] == "interrupted"
     assert not (results / "experts/door-s1").exists()
     left = [p.name for p in Path("/proc").glob("[0-9]*") if _environ_has(p, f"LASER_TEST_TAG={tag}")]
     assert left == [], f"processes of the stopped sweep still running: {left}"
@@ -891,15 +891,15 @@ def test_the_advice_names_the_study_profile_for_the_committed_experts():
     run_dir = REPO / "results/experts/door-s0"
     if not (run_dir / rr.REQUEST).is_file():
         pytest.skip("no committed study experts")
-    command = sweep.rebuild_command("results/experts/door-s0", "params/experts.yaml")
+    command = sweep_plan.rebuild_command("results/experts/door-s0", "params/experts.yaml")
     assert command == ("python -m laser_lib.sweep params/experts.yaml --profile study --results results "
                        "--only task=door --only seed=0")
-    selected = sweep.only(sweep.load_sweep(REPO / "params/experts.yaml", "study", "results"), ["task=door", "seed=0"])
+    selected = sweep_plan.only(sweep_plan.load_sweep(REPO / "params/experts.yaml", "study", "results"), ["task=door", "seed=0"])
     assert [r.run_id for r in selected.runs] == ["door-s0"]
     # the profile is the right one (another would be refused on its parameters); what refuses it now is
     # the task: the committed expert ran on the first study's door, revision 2 (issue 36: now door_literal)
-    with pytest.raises(sweep.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
-        sweep.check_requests([selected])
+    with pytest.raises(sweep_plan.ChangedRunError, match=r"request changed: task_revision: 2 -> 3"):
+        sweep_checks.check_requests([selected])
 
 
 def test_a_stop_signal_reaches_the_runs_of_a_process_pool(tmp_path, monkeypatch):
@@ -919,6 +919,6 @@ def test_a_stop_signal_reaches_the_runs_of_a_process_pool(tmp_path, monkeypatch)
     monkeypatch.setattr(papermill, "execute_notebook", execute_notebook)
     experts, results = write_params(tmp_path, "experts", seeds=[0, 1, 2]), tmp_path / "results"
     assert main(experts, results=results, extra=("--jobs", "2")) == 130
-    states = {run_id: (sweep.run_status(results / "experts" / run_id) or {}).get("status")
+    states = {run_id: (sweep_plan.run_status(results / "experts" / run_id) or {}).get("status")
               for run_id in ("door-s0", "door-s1", "door-s2")}
     assert states["door-s0"] == states["door-s1"] == "interrupted" and states["door-s2"] in (None, "interrupted")

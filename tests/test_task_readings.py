@@ -116,7 +116,7 @@ def test_the_calibration_rule_picks_the_smallest_scale_that_opens_the_door():
 @pytest.mark.parametrize("params_file", sorted((REPO / "params").glob("*.yaml")), ids=lambda p: p.stem)
 def test_evaluation_stays_under_its_share_of_training_in_the_paper_and_study_profiles(params_file, profile):
     from laser_lib.configs import EVAL_SHARE_LIMIT, eval_share
-    from laser_lib.sweep import load_sweep
+    from laser_lib.sweep_plan import load_sweep
 
     for run in load_sweep(params_file, profile, REPO / "results" / profile).runs:
         p = run.config
