@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from laser_lib import runrecord as rr
-from laser_lib.experts import read_choice
+from laser_lib.expert_choice import read_choice
 
 BUDGET = 100_000  # env steps a candidate trains (params/laser_space.yaml, profile study)
 TASKS = ("door", "wipe")  # the base tasks (never the transfer tasks)
