@@ -1,13 +1,17 @@
 """Curves -> tidy tables -> summary statistics and figures.
 
-- ``load_curves(results, experiment)``: every run's curve.csv of an experiment in one tidy
-  DataFrame (one row per run x evaluation), written as ``curves.parquet`` by ``aggregate``.
+- ``curves.load_curves(results, experiment)``: every finished run's curve.csv of an experiment in one
+  tidy DataFrame (one row per run x evaluation), written as ``curves.parquet`` by ``aggregate``.
 - ``summarise(curves, budgets, thresholds)``: per task x variant, IQM and 95% stratified-bootstrap
   CI over seeds (rliable, fixed random state) of the zero-shot return (step 0), the return at
   fixed budgets (the last evaluation at or before each budget) and the env steps to reach each
   threshold. A seed that never reaches a threshold counts with its last evaluated step, a lower
   bound, and the ``reached`` column says how many seeds did: the statistic is then censored.
 - ``plot_curves``: the paper's Figs. 2-4 (IQM curve and CI band per variant, a panel per task).
+- ``build_study``: every table and figure of a results folder, and the report (``report``);
+  ``python -m laser_lib.analysis``.
+
+The IQM and its CI are ``stats.iqm_ci``; the thresholds ``thresholds``; figure captions ``captions``.
 """
 
 from __future__ import annotations

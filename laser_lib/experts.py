@@ -73,7 +73,7 @@ def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
 
 def expert_summary(curves: pd.DataFrame) -> pd.DataFrame:
     """One row per expert run (finished runs' curves): final and best evaluation return (and where),
-    final success rate, whether the curve has flattened (``experts.flattened``) and the paper's
+    final success rate, whether the curve has flattened (``flattened``) and the paper's
     threshold for its task."""
     rows = []
     for (task, seed), run in curves.groupby(["task", "seed"]):

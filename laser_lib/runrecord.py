@@ -120,7 +120,7 @@ def finished(run_dir: Path) -> tuple[bool, str]:
 
 
 def finished_run(run_dir: Path) -> bool:
-    """Whether a run folder's curve is a finished run's (``runrecord.finished``, as the sweep judges
+    """Whether a run folder's curve is a finished run's (``finished``, as the sweep judges
     it): its status says done and every artefact it recorded has its recorded checksum; a folder the
     sweep did not make (a curve.csv alone) counts. A damaged record (e.g. a curve cut short after the
     run finished) does not: the report lists it (``report.runs_not_done``)."""

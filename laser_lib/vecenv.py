@@ -254,7 +254,7 @@ def make_vec_env(task: str, n_envs: int = 16, seed: int | None = 0, vec_env: str
 
     Env ``i`` is seeded with ``seed + i``. ``vec_env`` is one of
 
-    - ``"workers"`` (default): ``laser_lib.vecenv.WorkerVecEnv``, one process per core (or
+    - ``"workers"`` (default): ``WorkerVecEnv``, one process per core (or
       ``n_workers``), each stepping its block of envs in turn;
     - ``"subproc"``: stable-baselines3's ``SubprocVecEnv``, one process per env;
     - ``"dummy"``: all envs in this process (fast start; smoke runs and tests).
