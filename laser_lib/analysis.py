@@ -27,7 +27,7 @@ from laser_lib.curves import load_curves, read_curve
 from laser_lib.experts import expert_summary
 from laser_lib.runrecord import finished_run
 from laser_lib.stats import BOOTSTRAP_REPS, iqm_ci
-from laser_lib.thresholds import EXPERT_FRACTION, PAPER_THRESHOLDS
+from laser_lib.thresholds import BASE, EXPERT_FRACTION, PAPER_THRESHOLDS
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -296,10 +296,6 @@ OWN_PANEL = ("osc",)
 # (params/offline.yaml), a sixth of the original space's 600k, so on fig2_offline's axis their
 # seven curves would crowd its first sixth under LASER's and the original space's.
 ABLATION_FIGURE = "fig2_ablations.png"
-BASE = {"door": "door", "door_damped": "door", "wipe": "wipe", "wipe_circles": "wipe",
-        "door_literal": "door_literal", "door_damped_literal": "door_literal", "wipe_literal": "wipe_literal",
-        "wipe_circles_literal": "wipe_literal",
-        "door_rs": "door_rs", "door_damped_rs": "door_rs", "wipe_rs": "wipe_rs", "wipe_circles_rs": "wipe_rs"}
 
 
 def _expert_runs(results: Path) -> list[Path]:
