@@ -32,7 +32,7 @@ def _ours(claim: Claim, stat: str, summary: pd.DataFrame, rules: ReportRules, re
     """The verdict table's short 'ours' cell: LASER's and the baseline's estimates, e.g.
     'zero-shot return 196 vs 162 (CDVAE vs original)' (the claim's note has their intervals);
     ``relative``: task -> the relative threshold."""
-    from laser_lib.analysis import PAPER_THRESHOLDS
+    from laser_lib.thresholds import PAPER_THRESHOLDS
 
     laser, base = _row(summary, claim.task, claim.laser, stat), _row(summary, claim.task, claim.baseline, stat)
     if laser is None or base is None:
@@ -54,7 +54,7 @@ def verdict_lines(results: Path, rules: ReportRules, expert_returns: dict[str, f
     """The claims: a table of one line each (claim, paper, ours, budget, verdict) and, under it, a
     numbered note per claim with the statistic, both sides' intervals, the verdict's reason, the
     threshold that does not decide it and what else the claim needs said."""
-    from laser_lib.analysis import BASE, EXPERT_FRACTION, PAPER_THRESHOLDS
+    from laser_lib.thresholds import BASE, EXPERT_FRACTION, PAPER_THRESHOLDS
 
     relative = {t: EXPERT_FRACTION * expert_returns[b] for t, b in BASE.items() if b in expert_returns}
     table = ["| claim | paper | ours: LASER vs baseline | budget (env steps) | verdict |", "|---|---|---|---|---|"]
@@ -87,7 +87,8 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
     (``report_rules.rules_for``: the literal reading's under ``results/literal``, else the second
     study's); return its path. With ``profile``, the report lists that profile's runs that are not
     finished yet (not for the literal reading, which is not planned again)."""
-    from laser_lib.analysis import EXPERT_FRACTION, PAPER_THRESHOLDS, iqm_ci
+    from laser_lib.stats import iqm_ci
+    from laser_lib.thresholds import EXPERT_FRACTION, PAPER_THRESHOLDS
 
     results = Path(results)
     rules = rules_for(results, profile)

@@ -74,7 +74,8 @@ def _training_compute(results: Path) -> tuple[int, float]:
     """(env steps, seconds) of training summed over every finished run's curve: its last row's env_steps and
     wall_s, which the training carries across resumes (time after a run's last checkpoint that a kill
     lost is not counted; evaluations are included, expert-data collection is not)."""
-    from laser_lib.analysis import finished_run, read_curve
+    from laser_lib.curves import read_curve
+    from laser_lib.runrecord import finished_run
 
     steps, seconds = 0, 0.0
     for path in _run_files(results, "curve.csv"):
@@ -110,7 +111,7 @@ def runs_not_done(results: Path, profile: str | None = None, rules: ReportRules 
     artefacts, so the committed report rebuilds equal from the committed files. Where ``rules`` are
     not ``planned`` (the literal reading), no profile is planned: a line says why."""
     from laser_lib import runrecord as rr
-    from laser_lib.sweep import load_sweep, unfinished
+    from laser_lib.sweep_plan import load_sweep, unfinished
 
     lines, failed, damaged = [], [], []
     legacy = 0
@@ -244,7 +245,7 @@ def online_health(curves: pd.DataFrame) -> pd.DataFrame:
 
 def online_health_lines(results: Path) -> list[str]:
     """The report's Exp3 table of each finished online run's LASER at its end (``online_health``)."""
-    from laser_lib.analysis import load_curves
+    from laser_lib.curves import load_curves
     from laser_lib.laser import PRIOR_BOX
 
     curves = load_curves(results, "online")
@@ -313,7 +314,7 @@ def evaluation_swing(curves: pd.DataFrame) -> pd.DataFrame:
 def evaluation_swing_lines(results: Path, rules: ReportRules = LITERAL) -> list[str]:
     """The report's line on how far a run's return moves from one evaluation to the next, over the
     finished runs of every experiment (none when there are none)."""
-    from laser_lib.analysis import load_curves
+    from laser_lib.curves import load_curves
 
     frames = [load_curves(results, d.name) for d in sorted(results.iterdir()) if (d / "summary.csv").is_file()]
     frames = [f for f in frames if not f.empty]
@@ -332,7 +333,7 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
     """The tasks' yardsticks (``tools/task_scale.py``: zero, random and scripted policies), and
     which thresholds (the paper's; ``relative``: the expert-relative ones, by base task: a transfer
     task's is its base task's) a policy that does nothing already reaches here."""
-    from laser_lib.experiments import base_task
+    from laser_lib.configs import base_task
 
     path = task_scale_path(results)
     if path is None:
@@ -356,7 +357,8 @@ def yardstick_lines(results: Path, thresholds: dict[str, float], relative: dict[
 def expert_lines(results: Path) -> list[str]:
     """The experts' table (``experts/summary.csv``, and the fresh evaluation and choice of
     ``experts/choice.csv`` where ``python -m laser_lib.experts`` has run)."""
-    from laser_lib.experts import FLAT_LAST, FLAT_TOLERANCE, read_choice
+    from laser_lib.expert_choice import read_choice
+    from laser_lib.experts import FLAT_LAST, FLAT_TOLERANCE
 
     path = results / "experts" / "summary.csv"
     if not path.is_file():

@@ -195,7 +195,7 @@ def judge_absolute(claim: Claim, summary: pd.DataFrame) -> str:
     """One claim against the paper's absolute threshold (``analysis.PAPER_THRESHOLDS``): LASER's and the
     baseline's env steps to reach it (IQM, CI, seeds that reached it), and for zero-shot claims
     LASER's step-0 IQM against it."""
-    from laser_lib.analysis import PAPER_THRESHOLDS
+    from laser_lib.thresholds import PAPER_THRESHOLDS
 
     threshold = PAPER_THRESHOLDS.get(claim.task)
     if threshold is None:

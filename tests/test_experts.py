@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from laser_lib import experts
+from laser_lib import expert_choice, experts
 
 
 def test_flattened_is_the_last_three_within_ten_percent_of_their_mean():
@@ -75,12 +75,13 @@ def test_a_tie_goes_to_the_lowest_seed(tmp_path, monkeypatch):
 def test_a_finished_expert_whose_episodes_are_missing_is_rolled_out_again_not_retrained(tmp_path, monkeypatch):
     """A fresh clone has a committed expert's policy and curve but not its episodes (expert.npz is
     git-ignored): the rebuild collects the same episodes again instead of training for an hour."""
+    from laser_lib import configs
     from laser_lib import experiments as ex
 
-    cfg = ex.ExpertConfig(task="door", seed=0, run_dir=str(tmp_path / "door-s0"), total_steps=200, n_envs=2,
-                          vec_env="dummy", horizon=20, eval_every=100, eval_episodes=1, checkpoint_every=100,
-                          sac_hidden=32, sac_batch_size=16, sac_gradient_steps=1, sac_learning_starts=50,
-                          sac_buffer_size=5000, expert_episodes=3)  # params/experts.yaml's smoke profile
+    cfg = configs.ExpertConfig(task="door", seed=0, run_dir=str(tmp_path / "door-s0"), total_steps=200, n_envs=2,
+                               vec_env="dummy", horizon=20, eval_every=100, eval_episodes=1, checkpoint_every=100,
+                               sac_hidden=32, sac_batch_size=16, sac_gradient_steps=1, sac_learning_starts=50,
+                               sac_buffer_size=5000, expert_episodes=3)  # params/experts.yaml's smoke profile
     assert not ex.training_finished(cfg.run_dir, cfg.total_steps)
     first = ex.run_expert(cfg)
     model, data = ex.expert_files(cfg.run_dir)
@@ -110,11 +111,11 @@ def test_a_task_with_seeds_still_training_gets_no_expert_yet(tmp_path, monkeypat
     waiting = experts.choose(tmp_path, episodes=1, pending={"door": [2]})
     assert not waiting["expert"].any() and set(waiting["seeds_pending"]) == {"2"}
     experts.write_choice(waiting, tmp_path)
-    assert experts.chosen_seed(tmp_path / "experts", "door") is None
+    assert expert_choice.chosen_seed(tmp_path / "experts", "door") is None
     done = experts.choose(tmp_path, episodes=1, pending={})
     assert done["expert"].tolist() == [False, True] and set(done["seeds_pending"]) == {""}
     experts.write_choice(done, tmp_path)
-    assert experts.chosen_seed(tmp_path / "experts", "door") == 1
+    assert expert_choice.chosen_seed(tmp_path / "experts", "door") == 1
     # the report's experts table says why there is no expert yet
     analysis_summary = pd.DataFrame({"task": "door", "seed": [0, 1], "env_steps": 300, "final_return": [3.0, 4.0],
                                      "best_return": [3.0, 4.0], "best_at": 300, "flattened": False,
