@@ -16,12 +16,15 @@ The rule, fixed before the runs:
 ``python -m laser_lib.laser_space --results results`` writes ``<results>/laser_space/choice.csv``
 (one row per candidate and task) and ``choice.md`` and prints them. The choice is made only when
 every candidate has every seed finished on both tasks; until then the table says what is pending.
+``--profile smoke`` (the tests) reads the candidates, seeds and budget of that profile of
+``params/laser_space.yaml`` instead of the study's (``STUDY``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +38,39 @@ TASKS = ("door", "wipe")  # the base tasks (never the transfer tasks)
 SEEDS = (0, 1)
 FIRST_STUDY = (0.0, "uniform")  # the first study's setting: ties go to it
 KEYS = ["latent_box_sds", "sac_warmup"]
+PARAMS = "params/laser_space.yaml"
+
+
+@dataclass(frozen=True)
+class Design:
+    """What the selection compares: the candidates, on which tasks, with which seeds, to which budget."""
+
+    tasks: tuple[str, ...] = TASKS  # base tasks whose expert-normalised scores are summed
+    boxes: tuple[float, ...] = (0.0, 2.0, 1.5)  # latent_box_sds, widest first (ties go to the wider)
+    warmups: tuple[str, ...] = ("uniform", "prior")  # sac_warmup, the first study's first
+    seeds: tuple[int, ...] = SEEDS  # every one must have finished before a choice is made
+    budget: int = BUDGET  # env steps each run trains; the area spans [0, budget]
+
+
+STUDY = Design()
+
+
+def design_of(profile: str, params_file: str | Path = PARAMS) -> Design:
+    """The Design of one profile of ``params_file`` (its runs' tasks, boxes, warm-ups, seeds, budget)."""
+    from laser_lib.sweep_plan import load_sweep, repo_path
+
+    runs = [r.params for r in load_sweep(repo_path(params_file), profile).runs]
+    budgets = {int(p["total_steps"]) for p in runs}
+    if len(budgets) != 1:
+        raise ValueError(f"{params_file}: profile {profile}: the candidates train to different budgets {sorted(budgets)}")
+
+    def ordered(key, ref):  # the profile's values in the study's order (ties depend on it)
+        values = {p[key] for p in runs}
+        return tuple(v for v in ref if v in values) + tuple(sorted(values - set(ref)))
+
+    return Design(tasks=ordered("task", TASKS), boxes=ordered("latent_box_sds", STUDY.boxes),
+                  warmups=ordered("sac_warmup", STUDY.warmups), seeds=tuple(sorted({int(p["seed"]) for p in runs})),
+                  budget=budgets.pop())
 
 
 def curve_area(steps: np.ndarray, returns: np.ndarray, budget: int = BUDGET) -> float:
@@ -57,7 +93,7 @@ def curve_area(steps: np.ndarray, returns: np.ndarray, budget: int = BUDGET) -> 
     return float(np.sum((s[1:] - s[:-1]) * (r[1:] + r[:-1]) / 2) / budget)
 
 
-def run_rows(results: str | Path) -> pd.DataFrame:
+def run_rows(results: str | Path, budget: int = BUDGET) -> pd.DataFrame:
     """One row per finished run of ``<results>/laser_space``: task, latent_box_sds, sac_warmup,
     seed, return at 0, lowest, at the budget (its last evaluation at or before it), area."""
     rows = []
@@ -67,12 +103,12 @@ def run_rows(results: str | Path) -> pd.DataFrame:
         if not ok or params is None or not (run_dir / "curve.csv").is_file():
             continue
         curve = pd.read_csv(run_dir / "curve.csv")
-        at = curve[curve.env_steps <= BUDGET]
+        at = curve[curve.env_steps <= budget]
         rows.append({"task": params["task"], "latent_box_sds": float(params["latent_box_sds"]),
                      "sac_warmup": params["sac_warmup"], "seed": int(params["seed"]),
                      "return_0": float(curve.return_mean.iloc[0]), "return_lowest": float(curve.return_mean.min()),
                      "return_at_budget": float(at.return_mean.iloc[-1]),
-                     "area": curve_area(curve.env_steps.to_numpy(), curve.return_mean.to_numpy())})
+                     "area": curve_area(curve.env_steps.to_numpy(), curve.return_mean.to_numpy(), budget)})
     return pd.DataFrame(rows, columns=["task", *KEYS, "seed", "return_0", "return_lowest", "return_at_budget", "area"])
 
 
@@ -86,13 +122,13 @@ def expert_returns(results: str | Path) -> dict[str, float]:
     return {row.task: float(row.fresh_return_mean) for row in chosen.itertuples()}
 
 
-def candidates(runs: pd.DataFrame, experts: dict[str, float]) -> pd.DataFrame:
+def candidates(runs: pd.DataFrame, experts: dict[str, float], design: Design = STUDY) -> pd.DataFrame:
     """Per candidate and task: seeds finished, mean return at 0 / lowest / at the budget / area over
     seeds, and the score (mean area / expert return); NaN score where seeds or the expert are missing."""
     rows = []
-    for box in (0.0, 2.0, 1.5):
-        for warmup in ("uniform", "prior"):
-            for task in TASKS:
+    for box in design.boxes:
+        for warmup in design.warmups:
+            for task in design.tasks:
                 g = runs[(runs.task == task) & (runs.latent_box_sds == box) & (runs.sac_warmup == warmup)]
                 done = sorted(int(s) for s in g.seed)
                 row = {"latent_box_sds": box, "sac_warmup": warmup, "task": task, "seeds": ", ".join(map(str, done)),
@@ -101,7 +137,7 @@ def candidates(runs: pd.DataFrame, experts: dict[str, float]) -> pd.DataFrame:
                 expert = experts.get(task, np.nan)
                 if np.isfinite(expert) and expert <= 0:
                     raise ValueError(f"{task}'s expert return is {expert}: a score divided by it would flip its sign")
-                complete = set(done) >= set(SEEDS)
+                complete = set(done) >= set(design.seeds)
                 row["expert_return"] = expert
                 row["score"] = row["area"] / expert if complete else np.nan
                 rows.append(row)
@@ -110,10 +146,12 @@ def candidates(runs: pd.DataFrame, experts: dict[str, float]) -> pd.DataFrame:
 
 def choose(table: pd.DataFrame) -> tuple[tuple[float, str] | None, pd.DataFrame]:
     """(the chosen (latent_box_sds, sac_warmup), or None while any candidate's score is missing;
-    the candidates' totals, best first by the rule, ties as the module docstring says)."""
-    totals = table.groupby(KEYS, sort=False)["score"].agg(lambda s: s.sum(min_count=len(TASKS)) if s.notna().all()
+    the candidates' totals, best first by the rule, ties as the module docstring says). ``table`` is
+    ``candidates``'s: its rows come in the design's order, which the ties follow."""
+    tasks = table["task"].nunique()
+    totals = table.groupby(KEYS, sort=False)["score"].agg(lambda s: s.sum(min_count=tasks) if s.notna().all()
                                                             else np.nan).reset_index(name="total")
-    box_rank = {0.0: 0, 2.0: 1, 1.5: 2}
+    box_rank = {b: i for i, b in enumerate(dict.fromkeys(table["latent_box_sds"]))}
     totals["total_3sig"] = [float(f"{t:.3g}") if np.isfinite(t) else np.nan for t in totals.total]
     totals["_key"] = [(-t3, (b, w) != FIRST_STUDY, box_rank[b], w != "uniform")
                       for t3, b, w in zip(totals.total_3sig, totals.latent_box_sds, totals.sac_warmup)]
@@ -124,19 +162,19 @@ def choose(table: pd.DataFrame) -> tuple[tuple[float, str] | None, pd.DataFrame]
     return (float(best.latent_box_sds), str(best.sac_warmup)), totals.reset_index(drop=True)
 
 
-def write_choice(results: str | Path) -> tuple[tuple[float, str] | None, Path]:
-    """Build the table, choose, and write ``<results>/laser_space/choice.{csv,md}``."""
+def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[float, str] | None, Path]:
+    """Build the table, choose, and write ``<results>/laser_space/choice.{csv,md,json}``."""
     out = Path(results) / "laser_space"
     out.mkdir(parents=True, exist_ok=True)
-    table = candidates(run_rows(results), expert_returns(results))
+    table = candidates(run_rows(results, design.budget), expert_returns(results), design)
     choice, totals = choose(table)
     table.to_csv(out / "choice.csv", index=False)
     lines = ["# Issue 41: the LASER space's settings (`python -m laser_lib.laser_space`)", "",
-             "The rule (params/laser_space.yaml, fixed before the runs): the highest sum over door and wipe of "
-             f"the mean over seeds {list(SEEDS)} of the area under the evaluation curve (0-{BUDGET // 1000}k env "
+             f"The rule (params/laser_space.yaml, fixed before the runs): the highest sum over {' and '.join(design.tasks)} of "
+             f"the mean over seeds {list(design.seeds)} of the area under the evaluation curve (0-{design.budget:,} env "
              "steps, as a mean return) divided by the task's expert return. This tuning is the LASER space's "
              "alone: the original and OSC spaces have no such knob.", "",
-             "| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at 100k | area | expert | score |",
+             f"| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at {design.budget:,} | area | expert | score |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
         lines.append(f"| {r.latent_box_sds:g} | {r.sac_warmup} | {r.task} | {r.seeds or '-'} | {r.return_0:.4g} | "
@@ -155,8 +193,9 @@ def write_choice(results: str | Path) -> tuple[tuple[float, str] | None, Path]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default="results")
+    parser.add_argument("--profile", default="study", help=f"the profile of {PARAMS} whose candidates are compared")
     args = parser.parse_args(argv)
-    _, path = write_choice(args.results)
+    _, path = write_choice(args.results, STUDY if args.profile == "study" else design_of(args.profile))
     print(path.read_text())
 
 

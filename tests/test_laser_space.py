@@ -78,3 +78,10 @@ def test_write_choice_reads_finished_run_folders_and_the_expert_choice(tmp_path)
     assert choice == (2.0, "prior") and "**Choice: latent_box_sds 2, sac_warmup prior**" in md.read_text()
     (tmp_path / "laser_space/door-CDVAE-2.0-prior-s1/status.json").write_text('{"status": "failed"}')
     assert ls.write_choice(tmp_path)[0] is None  # a seed not finished: no choice
+
+
+def test_the_study_profile_of_the_params_file_is_the_design_the_module_states():
+    # the rule's constants and params/laser_space.yaml's study profile must not drift apart
+    assert ls.design_of("study") == ls.STUDY
+    smoke = ls.design_of("smoke")
+    assert smoke.boxes == (0.0, 1.5) and smoke.warmups == ("prior",) and smoke.budget == 200

@@ -26,7 +26,7 @@ from test_policy_stats import check_where_it_acts
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOK_CONFIGS = configs.NOTEBOOK_CONFIGS
 PARAMS = sorted((REPO / "params").glob("*.yaml"))
-ORDER = ["experts", "offline", "beta_kl", "transfer", "online", "qualitative"]  # each builds on the previous
+ORDER = ["experts", "offline", "laser_fits", "laser_space", "beta_kl", "transfer", "online", "qualitative"]  # each builds on the previous
 
 
 @pytest.mark.parametrize("name", sorted(NOTEBOOK_CONFIGS))
@@ -145,6 +145,8 @@ def smoke_results(tmp_path_factory):
     results = tmp_path_factory.mktemp("results")
     env = dict(os.environ, OMP_NUM_THREADS="1")
     subprocess.run(_sweep_cmd("experts", results), cwd=REPO, env=env, check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "laser_lib.experts", "--results", str(results), "--profile", "smoke",
+                    "--episodes", "2"], cwd=REPO, env=env, check=True, capture_output=True)  # as the campaign does
     proc = subprocess.Popen(_sweep_cmd("offline", results), cwd=REPO, env=env, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 300
@@ -158,6 +160,8 @@ def smoke_results(tmp_path_factory):
         done = subprocess.run(_sweep_cmd(exp, results), cwd=REPO, env=env, capture_output=True, text=True)
         assert done.returncode == 0, done.stderr[-3000:]
     analysis.build_study(results, reps=200)
+    subprocess.run([sys.executable, "-m", "laser_lib.laser_space", "--results", str(results), "--profile", "smoke"],
+                   cwd=REPO, env=env, check=True, capture_output=True)  # issue 41's table over the candidates' runs
     return results, first
 
 
@@ -195,12 +199,23 @@ def analysis_columns() -> list[str]:
     return CURVE_COLUMNS
 
 
+def test_the_laser_space_choice_is_made_from_the_smoke_candidates(smoke_results):
+    results, _ = smoke_results
+    table = pd.read_csv(results / "laser_space" / "choice.csv")
+    assert len(table) == 2 and table["score"].notna().all()  # 2 boxes x the prior warm-up on door, seed 0
+    assert "**Choice: latent_box_sds" in (results / "laser_space" / "choice.md").read_text()
+    assert set(json.loads((results / "laser_space" / "choice.json").read_text())) == {"latent_box_sds", "sac_warmup"}
+
+
 def test_aggregation_tables_and_figures(smoke_results):
     results, _ = smoke_results
     for exp, fig in analysis.FIGURES.items():
         summary = pd.read_csv(results / exp / "summary.csv")
-        assert list(summary.columns) == ["task", "variant", "statistic", "iqm", "ci_low", "ci_high", "seeds",
-                                         "reached", "values"]
+        # the second study's rules (the smoke root is not the literal reading): each side's estimate and
+        # interval named (under 5 seeds the seeds' mean and range, never a "95% CI"), mean and range beside
+        assert list(summary.columns) == ["task", "variant", "statistic", "estimate", "point", "interval", "low",
+                                         "high", "mean", "min", "max", "seeds", "reached", "values"]
+        assert set(zip(summary["estimate"], summary["interval"])) == {("mean", "range")}  # smoke: < 5 seeds
         assert "zero_shot" in set(summary["statistic"])
         assert any(s.startswith("steps_to[") for s in summary["statistic"])
         tidy = pd.read_parquet(results / exp / "curves.parquet")
@@ -393,7 +408,7 @@ def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results,
     for name in names:
         assert f"](figures/{name})" in text, f"{name} is not shown"
         assert (results / "figures" / name).stat().st_size > 0
-    assert "| claim | paper | statistic |" in text  # the report is shown
+    assert "| claim | paper | ours: LASER vs baseline | budget (env steps) | verdict |" in text  # the report is shown
     assert "profile not finished yet" not in text  # every smoke run finished (no section of runs not finished)
     assert "have finished; none is missing" in text  # and the report says so
     with pytest.raises(pm.PapermillExecutionError, match="results folder not found"):

@@ -596,7 +596,7 @@ fi
     subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
                    capture_output=True, timeout=60)
     calls = (tmp_path / "calls.log").read_text().splitlines()
-    last = "params/online.yaml --profile study --results results --only task=wipe"  # the rest's last sweep
+    last = "params/transfer.yaml --profile study --results results --only task=wipe_circles --only variant=original"
     assert sum(last in c for c in calls) == 2, calls  # the pass that finished a run, then an idle one
     assert calls[0].startswith("-m laser_lib.sweep params/experts.yaml --profile study --results results --only task=door")
 

@@ -21,8 +21,8 @@
 #                                # (0.6-1.2 GB a run; `start` prunes first: ~90 runs would fill the disk)
 #
 # The order is the second study's (issue 42): the experts, Door's then Wipe's, with what reads no
-# LASER beside them (OSC, the damped door's original space, the online runs after issue 38's
-# validation runs); then issue 41's selection of the LASER space's settings (laser_fits, laser_space),
+# LASER beside them (OSC, the damped door's original space, issue 38's validation runs of the online
+# LASER); then issue 41's selection of the LASER space's settings (laser_fits, laser_space),
 # once both tasks' experts are chosen. Both lanes run the same list, `rest`: a run one lane is
 # executing, the other leaves alone (laser_lib.sweep: run.lock) and moves on. A sweep refuses a LASER
 # run while its task's expert choice is pending (or names another seed than its params file), so a
@@ -102,6 +102,10 @@ WAITING=(
   "params/transfer.yaml --only variant=CDVAE"  # issue 41's choice
   "params/beta_kl.yaml"  # issue 41's choice
   "params/qualitative.yaml"  # reads offline/wipe-CDVAE-s0
+  # the online LASER is a LASER variant too: its latent box and warm-up follow issue 41's choice (if
+  # the choice is not the first study's setting, online's config gains the knob before these start)
+  "params/online.yaml --only task=door"  # issue 41's choice
+  "params/online.yaml --only task=wipe"  # issue 41's choice
 )
 
 rest() {  # the study's runs that can run now, in order
@@ -109,7 +113,6 @@ rest() {  # the study's runs that can run now, in order
   validate door
   sweep params/offline.yaml --only task=door --only variant=osc
   sweep params/transfer.yaml --only task=door_damped --only variant=original
-  sweep params/online.yaml --only task=door
   sweep params/experts.yaml --only task=wipe
   # the experts' choice, once every seed of a task has finished (a sweep refuses a LASER run while
   # its task's choice is pending, or names another seed than its params file)
@@ -119,7 +122,6 @@ rest() {  # the study's runs that can run now, in order
   validate wipe
   sweep params/offline.yaml --only task=wipe --only variant=osc
   sweep params/transfer.yaml --only task=wipe_circles --only variant=original
-  sweep params/online.yaml --only task=wipe
 }
 
 lane_running() {  # is lane $1 of this checkout running? (its pid, as `start` wrote it, still that lane)
