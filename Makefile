@@ -36,7 +36,7 @@ reproduce: $(STAMP)
 	$(VPY) -m laser_lib.sweep $(foreach e,$(EXPERIMENTS),params/$(e).yaml) --profile $(PROFILE) --results $(RESULTS)
 	$(VPY) -m laser_lib.analysis --results $(RESULTS) --profile $(PROFILE)
 
-# Tables and figures from the results already on disk (no training; minutes: README): the study's
+# Tables and figures from the results already on disk (no training; minutes: docs/running.md): the study's
 # (results/) by default; FIGURES_FROM=results/literal for the first study's, the literal reading
 # (profile literal, its own rules: laser_lib/report_rules.py); FIGURES_FROM=results/quick for a quick
 # run's. notebooks/05_figures.ipynb rebuilds them (laser_lib.analysis.build_study) and its executed

@@ -359,7 +359,7 @@ def plot_online_losses(curve: pd.DataFrame, path: str | Path | None = None):
 BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of each task's longest run
 FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "online": "fig4_online.png"}
 # Variants drawn on a panel of their own: OSC (not in the paper) opens the Door, which the +-1 Nm
-# torque spaces cannot (README), so its returns (~3,000) would flatten the paper's curves (~250).
+# torque spaces cannot (docs/tasks.md), so its returns (~3,000) would flatten the paper's curves (~250).
 OWN_PANEL = ("osc",)
 # Exp1's ablations (paper Fig. 2) in a figure of their own: the study trains them 100k env steps
 # (params/offline.yaml), a sixth of the original space's 600k, so on fig2_offline's axis their

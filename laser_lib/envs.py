@@ -138,7 +138,7 @@ STOCK_TORQUE_BASIS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
 DOOR_TORQUE_CANDIDATES = (1.0, 2.0, 5.0, 10.0, 20.0, 40.0)
 DOOR_TORQUE_LIMIT = 10.0
 # Wipe's horizon: robosuite's own Wipe (the suite's descendant) runs 1000 steps; at the suite's 250 the
-# reward sums to at most 253.3, below the paper's 300 (README, "The tasks").
+# reward sums to at most 253.3, below the paper's 300 (docs/tasks.md).
 WIPE_HORIZON = 1000
 
 # Overridable parameters per environment, with their defaults. Comments say where each comes from.

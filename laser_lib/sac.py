@@ -7,7 +7,7 @@
 calls to NumPy's and torch's random streams in the same order, so for the same seed and buffer the
 weights after any number of updates are bitwise the same (``tests/test_agents.py``). What it leaves
 out is Python around that maths, 6-11% of an update on this CPU (batch 128, [256, 256], one
-thread; the rest is the maths itself; see "Training throughput" in the README):
+thread; the rest is the maths itself; see docs/throughput.md):
 
 - torch.distributions objects: SB3 builds a ``Normal`` per actor call, whose argument validation
   runs its own small tensor ops (isnan, comparisons, all()) twice per call; here the tanh-Gaussian

@@ -5,7 +5,7 @@ The rule (PAPER_SUITE.md, "What the suite leaves open"): the smallest scale of
 ``door_opener``) reaches and holds the goal band on ``door``: the episode ends with the hinge within
 0.05 rad of 1.04 rad and still (the task's success), having been there for at least ``HOLD_STEPS``
 steps. Door has no initialisation noise and the opener is deterministic, so one episode per scale
-measures it. Also written, for the README and the report:
+measures it. Also written, for docs/tasks.md and the report:
 
 - the damped door (``door_damped``, damping 50) under the same opener at each scale;
 - the gripper: the opener at the chosen scale with robosuite 1.5's gripper (``suite_gripper=False``:

@@ -1,4 +1,4 @@
-"""The scale of the paper's tasks: return and episode length of simple policies (README table).
+"""The scale of the paper's tasks: return and episode length of simple policies (docs/tasks.md).
 
 For each task (default: the calibrated ``door``, ``door_damped``, ``wipe``, ``wipe_circles`` and their
 literal readings ``*_literal``): zero actions, uniform random actions, the deterministic policy of an
