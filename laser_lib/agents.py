@@ -251,19 +251,23 @@ def _make_eval_env(cfg: TrainConfig):
     return env
 
 
-def evaluate(model, env, episodes: int, seed: int, where_it_acts: bool = False) -> dict[str, float]:
+def evaluate(model, env, episodes: int, seed: int, where_it_acts: bool = False,
+             progress: bool = False) -> dict[str, float]:
     """Deterministic-policy return over ``episodes`` episodes whose reset seeds are seed, seed+1, ...
 
     Returns return_mean, return_std (sum of rewards per episode), success_rate (robosuite's
     success at any step of the episode) and episodes. With ``where_it_acts``, also the
     ``policy_stats.EVAL_ACTION_COLUMNS`` over these episodes' deterministic actions (every step
     of every episode: ``_where_it_acts``); reading them draws no random number and changes no action.
+    With ``progress``, also progress_final and progress_max: the mean over episodes of
+    ``env.unwrapped.task_progress()`` at the episode's end and its largest value in the episode
+    (Door: hinge angle in rad; Wipe: markers wiped; ``envs.PROGRESS_UNITS``), read the same way.
     """
-    returns, successes = [], []
+    returns, successes, finals, peaks = [], [], [], []
     steps: dict[str, list] = {"obs": [], "action": [], "decoded": []}
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
-        total, success, done = 0.0, False, False
+        total, success, done, peak = 0.0, False, False, -np.inf
         while not done:
             action, _ = model.predict(obs, deterministic=True)
             steps["obs"].append(obs)
@@ -273,10 +277,17 @@ def evaluate(model, env, episodes: int, seed: int, where_it_acts: bool = False) 
             total += reward
             success = success or bool(info.get("is_success", False))
             done = terminated or truncated
+            if progress:
+                peak = max(peak, env.unwrapped.task_progress())
         returns.append(total)
         successes.append(success)
+        if progress:
+            finals.append(env.unwrapped.task_progress())
+            peaks.append(peak)
     out = {"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)),
            "success_rate": float(np.mean(successes)), "episodes": episodes}
+    if progress:
+        out.update(progress_final=float(np.mean(finals)), progress_max=float(np.mean(peaks)))
     if where_it_acts:
         out.update(_where_it_acts(model, env, *(np.asarray(steps[k]) for k in ("obs", "action", "decoded"))))
     return out

@@ -439,6 +439,10 @@ def _make_robosuite(task: str, params: dict[str, Any], seed: int | None):
         return _robosuite_class(task)(**kwargs)
 
 
+# What ``TaskEnv.task_progress`` reads, per family: the unit a person checks an expert by.
+PROGRESS_UNITS = {"Door": "hinge angle (rad)", "Wipe": "markers wiped"}
+
+
 class TaskEnv(gym.Env):
     """A robosuite task as a gymnasium env with a flat float32 observation ``[s_r, s_nr]``.
 
@@ -525,6 +529,17 @@ class TaskEnv(gym.Env):
         truncated = bool(done and not terminated)
         info = dict(info, is_success=bool(self.sim_env._check_success()))
         return self._flatten(obs_dict), float(reward), terminated, truncated, info
+
+    def task_progress(self) -> float:
+        """How far the task is done now, in its own unit (``PROGRESS_UNITS``): Door the hinge angle
+        (rad; the goal is 1.04), Wipe the number of markers wiped. Reads the simulator, draws no
+        random number and changes nothing (issue 42: the experts against the paper's scale)."""
+        env = self.sim_env
+        if self._env_name == "Door":
+            return float(env.sim.data.qpos[env.hinge_qpos_addr])
+        if self._suite == "paper":
+            return float(env._wiped.sum())
+        return float(len(env.wiped_markers))
 
     def _early_termination(self) -> bool:
         if self._suite == "paper":  # set by the task's _post_action (laser_lib.paper_tasks)

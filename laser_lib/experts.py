@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from laser_lib import runrecord as rr
+from laser_lib.envs import PROGRESS_UNITS, family
 from laser_lib.thresholds import PAPER_THRESHOLDS
 
 FLAT_LAST = 3  # evaluations at the end of the curve that must agree
@@ -54,7 +55,8 @@ def flattened(returns: np.ndarray, last: int = FLAT_LAST, tolerance: float = FLA
 
 
 def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
-    """The run's final policy on ``episodes`` fresh episodes of its task (``agents.evaluate``)."""
+    """The run's final policy on ``episodes`` fresh episodes of its task (``agents.evaluate``, with
+    the task's progress: Door's hinge angle, Wipe's markers wiped)."""
     from stable_baselines3 import SAC
 
     from laser_lib.agents import evaluate
@@ -66,7 +68,7 @@ def fresh_evaluation(run_dir: Path, episodes: int = 20) -> dict[str, float]:
     task = json.loads((run_dir / "params.json").read_text())["task"]
     env = make_env(task, seed=FRESH_SEED)
     try:
-        return evaluate(SAC.load(policy, device="cpu"), env, episodes=episodes, seed=FRESH_SEED)
+        return evaluate(SAC.load(policy, device="cpu"), env, episodes=episodes, seed=FRESH_SEED, progress=True)
     finally:
         env.close()
 
@@ -118,7 +120,9 @@ def choose(results: str | Path = "results", episodes: int = 20,
         return table
     fresh = pd.DataFrame([fresh_evaluation(d, episodes) for d, ok in zip(run_dirs, has_policy) if ok])
     table = table.assign(fresh_return_mean=fresh["return_mean"], fresh_return_std=fresh["return_std"],
-                         fresh_success_rate=fresh["success_rate"], fresh_episodes=episodes)
+                         fresh_success_rate=fresh["success_rate"], fresh_progress_final=fresh.get("progress_final", np.nan),
+                         fresh_progress_max=fresh.get("progress_max", np.nan),
+                         progress_unit=[PROGRESS_UNITS[family(t)[0]] for t in table["task"]], fresh_episodes=episodes)
     # ties (Door's episodes are deterministic) go to the lowest seed
     table = table.sort_values(["task", "seed"], ignore_index=True)
     table["expert"] = table.index.isin(table.groupby("task")["fresh_return_mean"].idxmax())

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from laser_lib.report_rules import LITERAL, ReportRules
@@ -366,15 +367,24 @@ def expert_lines(results: Path) -> list[str]:
     table = pd.read_csv(path)
     fresh = read_choice(results / "experts")
     if fresh is not None:
-        keep = ["task", "seed", "fresh_return_mean", "fresh_return_std", "fresh_episodes", "expert", "seeds_pending"]
+        keep = ["task", "seed", "fresh_return_mean", "fresh_return_std", "fresh_episodes", "fresh_success_rate",
+                "fresh_progress_final", "fresh_progress_max", "progress_unit", "expert", "seeds_pending"]
         table = table.merge(fresh[[c for c in keep if c in fresh]], on=["task", "seed"], how="left")
+    # the fresh episodes in the task's own terms (issue 42: Door's experts open the door, Wipe's wipe
+    # markers), where the choice recorded them (the first study's choice did not)
+    progress = "fresh_progress_final" in table and table["fresh_progress_final"].notna().any()
     lines = ["", "## The experts", "",
              f"Original-space SAC (`params/experts.yaml`, finished runs). Flattened: the last {FLAT_LAST} evaluations "
              f"within {FLAT_TOLERANCE:.0%} of their mean. Fresh: the final policy on new episodes "
-             "(`python -m laser_lib.experts`); a task's expert is its best fresh return.", "",
+             "(`python -m laser_lib.experts`); a task's expert is its best fresh return."
+             + (" Fresh success: the share of fresh episodes with the task's success at any step (Door: the hinge "
+                "within 0.05 rad of its 1.04 rad goal and still); progress: the mean over the fresh episodes of "
+                "the hinge angle (Door) or the markers wiped (Wipe) at the episode's end, and of its largest value "
+                "in the episode." if progress else ""), "",
              "| task | seed | env steps | final evaluation | best (at) | flattened (last-3 deviation) | success (final) "
-             "| fresh evaluation | expert | paper's threshold |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| fresh evaluation |" + (" fresh success | progress: end / largest |" if progress else "")
+             + " expert | paper's threshold |",
+             "|---|---|---|---|---|---|---|---|" + ("---|---|" if progress else "") + "---|---|"]
     for r in table.itertuples():
         has_fresh = "fresh_return_mean" in table and pd.notna(r.fresh_return_mean)
         # Door's episodes are all alike: an sd of 1e-14 is the float sum's rounding, shown as 0
@@ -385,5 +395,14 @@ def expert_lines(results: Path) -> list[str]:
             f"not chosen yet (seeds {pending} not finished)" if pending else ("yes" if r.expert else "no"))
         lines.append(f"| {r.task} | {r.seed} | {r.env_steps / 1e3:g}k | {r.final_return:.4g} | {r.best_return:.4g} "
                      f"({r.best_at / 1e3:g}k) | {'yes' if r.flattened else 'no'} ({r.last3_deviation:.0%}) "
-                     f"| {r.final_success_rate:.0%} | {fresh_s} | {expert} | {r.paper_threshold:g} |")
+                     f"| {r.final_success_rate:.0%} | {fresh_s} |" + (_progress_cells(r) if progress else "")
+                     + f" {expert} | {r.paper_threshold:g} |")
     return lines
+
+
+def _progress_cells(r) -> str:
+    """" 90% | 1.04 / 1.05 hinge angle (rad) |" for an expert row with its fresh progress, else dashes."""
+    if pd.isna(getattr(r, "fresh_progress_final", np.nan)):
+        return " - | - |"
+    return (f" {r.fresh_success_rate:.0%} | {r.fresh_progress_final:.3g} / {r.fresh_progress_max:.3g} "
+            f"{r.progress_unit} |")

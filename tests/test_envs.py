@@ -244,3 +244,31 @@ def test_seed_everything_seeds_python_numpy_torch_and_envs():
         np.testing.assert_array_equal(x, y)
     with pytest.raises(ValueError, match="non-negative"):
         seed_everything(-1)
+
+
+@pytest.mark.parametrize("task", ["door", "door_literal", "wipe", "wipe_literal"])
+def test_task_progress_reads_the_hinge_angle_or_the_markers_wiped(task):
+    """Issue 42's yardstick of an expert in the task's own unit (envs.PROGRESS_UNITS), read from the
+    simulator: Door's hinge qpos (rad), Wipe's count of wiped markers; reading it changes nothing."""
+    from laser_lib.agents import evaluate
+
+    env = make_env(task, seed=0)
+    env.reset(seed=0)
+    sim = env.unwrapped.sim_env
+    assert env.task_progress() == 0.0  # a closed door, no marker wiped
+    if task.startswith("door"):
+        sim.sim.data.qpos[sim.hinge_qpos_addr] = 0.5
+        assert env.task_progress() == 0.5
+    else:
+        sim._wiped[[0, 3]] = True
+        assert env.task_progress() == 2.0
+
+    class Still:  # a deterministic policy that holds still
+        def predict(self, obs, deterministic=True):
+            return np.zeros(env.action_space.shape), None
+
+    plain = evaluate(Still(), env, episodes=1, seed=3)
+    read = evaluate(Still(), env, episodes=1, seed=3, progress=True)
+    assert read["return_mean"] == plain["return_mean"]  # the reading draws and moves nothing
+    assert 0.0 <= read["progress_final"] <= read["progress_max"]
+    env.close()

@@ -50,11 +50,22 @@ def test_choice_marks_the_seed_with_the_best_fresh_return(tmp_path):
     assert list(table["seed"]) == [0, 1] and list(table["flattened"]) == [True, False]
     assert table["expert"].sum() == 1
     assert table.loc[table["expert"], "fresh_return_mean"].item() == table["fresh_return_mean"].max()
+    # and how far each opened the door in those episodes (issue 42: the experts against the paper's scale)
+    assert set(table["progress_unit"]) == {"hinge angle (rad)"}
+    assert ((table["fresh_progress_final"] >= -0.01) & (table["fresh_progress_final"] <= table["fresh_progress_max"])).all()
     # the fresh return is the policy's own deterministic episode from reset seed FRESH_SEED
     again = experts.fresh_evaluation(tmp_path / "experts" / "door-s1", episodes=1)
     assert again["return_mean"] == table.loc[table["seed"] == 1, "fresh_return_mean"].item()
     path = experts.write_choice(table, tmp_path)
     assert pd.read_csv(tmp_path / "experts" / "choice.csv")["expert"].sum() == 1 and "door" in path.read_text()
+    # the report's experts table gives the fresh episodes' success and hinge angle
+    from laser_lib import report
+    from laser_lib.curves import load_curves
+
+    experts.expert_summary(load_curves(tmp_path, "experts")).to_csv(tmp_path / "experts" / "summary.csv", index=False)
+    lines = report.expert_lines(tmp_path)
+    assert "| fresh success | progress: end / largest |" in lines[5]
+    assert all(" hinge angle (rad) |" in line for line in lines[7:9]), lines
 
 
 def test_fresh_evaluation_of_a_run_without_a_policy_says_so(tmp_path):
