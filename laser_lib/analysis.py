@@ -23,10 +23,11 @@ import numpy as np
 import pandas as pd
 
 from laser_lib.captions import place_caption
-from laser_lib.curves import load_curves, read_curve
+from laser_lib.captions import steps_k as _steps_k
+from laser_lib.curves import load_curves, original_space_curves, read_curve, study_curves
 from laser_lib.experts import expert_summary
 from laser_lib.runrecord import finished_run
-from laser_lib.stats import BOOTSTRAP_REPS, iqm_ci
+from laser_lib.stats import BOOTSTRAP_REPS, curve_bands, iqm_ci, side_statistic
 from laser_lib.thresholds import BASE, EXPERT_FRACTION, PAPER_THRESHOLDS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -66,20 +67,6 @@ SUMMARY_COLUMNS = ["task", "variant", "statistic", "iqm", "ci_low", "ci_high", "
 # "95% CI" over 3 seeds), with the seeds' mean and range beside for the every-seed rule.
 NAMED_COLUMNS = ["task", "variant", "statistic", "estimate", "point", "interval", "low", "high", "mean", "min",
                  "max", "seeds", "reached", "values"]
-
-
-def side_statistic(values: list[float], rules, reps: int = BOOTSTRAP_REPS) -> dict[str, float | str]:
-    """One side's statistic over its seeds by ``rules`` (``ReportRules.interval``): with
-    ``rules.ci_seeds`` seeds or more, the IQM and its 95% stratified-bootstrap CI, else the mean and
-    the seeds' range; the mean, min and max beside either way."""
-    x = np.asarray(values, dtype=float)
-    estimate, interval = rules.interval(len(x))
-    if estimate == "IQM":
-        point, low, high = iqm_ci(x, reps=reps)
-    else:
-        point, low, high = float(x.mean()), float(x.min()), float(x.max())
-    return {"estimate": estimate, "point": point, "interval": interval, "low": low, "high": high,
-            "mean": float(x.mean()), "min": float(x.min()), "max": float(x.max())}
 
 
 def summarise(curves: pd.DataFrame, budgets: Iterable[int] = (),
@@ -132,22 +119,6 @@ def summarise(curves: pd.DataFrame, budgets: Iterable[int] = (),
     return pd.DataFrame(rows, columns=NAMED_COLUMNS if rules.named_intervals else SUMMARY_COLUMNS)
 
 
-def curve_bands(curves: pd.DataFrame, reps: int = 500, rules=None) -> pd.DataFrame:
-    """Per task x variant x env_steps: IQM over seeds and its 95% CI (the curve figures' data); by
-    ``rules`` with ``named_intervals`` (the second study's), under ``rules.ci_seeds`` seeds the mean
-    and the seeds' range instead (in the same columns: the figure's caption names them)."""
-    rows = []
-    for (task, variant, steps), g in curves.groupby(["task", "variant", "env_steps"], sort=True):
-        if rules is not None and rules.named_intervals:
-            side = side_statistic(list(g["return_mean"]), rules, reps=reps)
-            iqm, lo, hi = side["point"], side["low"], side["high"]
-        else:
-            iqm, lo, hi = iqm_ci(g["return_mean"], reps=reps)
-        rows.append({"task": task, "variant": variant, "env_steps": steps, "iqm": iqm, "ci_low": lo,
-                     "ci_high": hi, "seeds": len(g)})
-    return pd.DataFrame(rows)
-
-
 def evaluation_caption(curves: pd.DataFrame) -> str:
     """What each point of a curve is: the mean return of N deterministic evaluation episodes, N per
     task where the tasks differ (the study: Door 1, Wipe 20)."""
@@ -177,11 +148,6 @@ def curves_caption(curves: pd.DataFrame, what: str, zero_actions: bool = False, 
                 "mean over seeds, band: its 95% stratified-bootstrap CI; a variant with one seed has no band")
     dashed = "; dashed: the return of zero actions (tools/task_scale.py)" if zero_actions else ""
     return f"{what}: {evaluation_caption(curves)}; {body}{dashed}."
-
-
-def _steps_k(x: float, _pos=None) -> str:
-    """An env-step tick in thousands: 200000 -> "200k", 0 -> "0" (a matplotlib tick formatter)."""
-    return f"{x / 1e3:g}k" if x else "0"
 
 
 def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None = None, reps: int = 500,
@@ -358,6 +324,7 @@ def plot_online_losses(curve: pd.DataFrame, path: str | Path | None = None):
 
 BUDGET_FRACTIONS = (0.25, 0.5, 1.0)  # budgets at which returns are tabulated: shares of each task's longest run
 FIGURES = {"offline": "fig2_offline.png", "transfer": "fig3_transfer.png", "online": "fig4_online.png"}
+BOTH_STUDIES_FIGURE = "claims_both_studies.png"  # the second study's root: the literal reading beside it
 # Variants drawn on a panel of their own: OSC (not in the paper) opens the Door, which the +-1 Nm
 # torque spaces cannot (docs/tasks.md), so its returns (~3,000) would flatten the paper's curves (~250).
 OWN_PANEL = ("osc",)
@@ -398,36 +365,6 @@ def expert_final_returns(results: Path) -> dict[str, float]:
             if len(curve):
                 out[parse_run_name(run_dir.name)[0]] = float(curve["return_mean"].iloc[-1])
     return out
-
-
-def original_space_curves(results: Path) -> pd.DataFrame:
-    """Exp1's original-space curves: the offline experiment's 'original' runs, and for a task that
-    has none there, its expert runs (the study trains its experts as Exp1's original-space runs:
-    same SAC settings and seeds, ``params/experts.yaml``), labelled as the offline experiment's."""
-    offline = load_curves(results, "offline")
-    own = offline[offline["variant"] == "original"] if not offline.empty else offline
-    experts = load_curves(results, "experts")
-    if not experts.empty:
-        experts = experts[(experts["variant"] == "original")]
-        if not own.empty:
-            experts = experts[~experts["task"].isin(own["task"].unique())]
-        own = pd.concat([own, experts.assign(experiment="offline")], ignore_index=True)
-    return own
-
-
-def study_curves(results: Path, experiment: str) -> pd.DataFrame:
-    """An experiment's curves. Exp1 (offline) takes its original-space baseline from the expert runs
-    where it has no runs of its own; Exp3 (online) takes Exp1's original-space runs as baseline."""
-    curves = load_curves(results, experiment)
-    if experiment in ("offline", "online") and not curves.empty:
-        base = original_space_curves(results)
-        if not base.empty:
-            base = base[base["task"].isin(curves["task"].unique())]
-            if experiment == "offline" and "variant" in curves:
-                have = set(curves.loc[curves["variant"] == "original", "task"])
-                base = base[~base["task"].isin(have)]
-            curves = pd.concat([curves, base.assign(experiment=experiment)], ignore_index=True)
-    return curves
 
 
 def split_ablations(curves: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -570,6 +507,10 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
                    "(REPORT.md); dashed: the return of zero actions.")
         plt_close(plot_curves(per_seed, title="experts: original-space SAC (the study's expert runs)",
                               path=figures / "experts.png", reps=reps, caption=caption, zero_actions=zero))
+    if rules is not LITERAL and (results / "literal").is_dir():  # issue 42: both readings, claim by claim
+        from laser_lib.both_studies import plot_both_studies
+
+        plt_close(plot_both_studies(results / "literal", results, figures / BOTH_STUDIES_FIGURE, reps=reps))
     usage = latent_usage(results)
     if not usage.empty:
         usage.to_csv(results / "beta_kl" / "summary.csv", index=False)

@@ -1,4 +1,5 @@
-"""Captions under the study's figures (matplotlib): wrapped to the figure's width, below its axes."""
+"""Captions under the study's figures (matplotlib): wrapped to the figure's width, below its axes;
+and the env-step tick labels (``steps_k``)."""
 
 from __future__ import annotations
 
@@ -19,3 +20,8 @@ def place_caption(fig, caption: str, top: float = 1.0, fontsize: float = 7.5) ->
     height_in = (len(lines) * 1.25 * fontsize + 6) / 72  # line spacing 1.25, 6 pt of margin
     fig.tight_layout(rect=(0, height_in / fig.get_figheight(), 1, top))
     fig.text(0.01, 2 / 72 / fig.get_figheight(), "\n".join(lines), fontsize=fontsize, va="bottom")
+
+
+def steps_k(x: float, _pos=None) -> str:
+    """An env-step tick in thousands: 200000 -> "200k", 0 -> "0" (a matplotlib tick formatter)."""
+    return f"{x / 1e3:g}k" if x else "0"

@@ -1,5 +1,6 @@
 """Run curves: one run's ``curve.csv`` checked whole, and an experiment's finished runs' curves in
-one tidy table (one row per run x evaluation).
+one tidy table (one row per run x evaluation); an experiment's curves with the baseline runs it
+shares with others (``study_curves``: Exp1's original space is the experts', Exp3's is Exp1's).
 
 A curve is read only from a finished run (``runrecord.finished_run``), so tables and figures never
 mix partial curves with finished ones.
@@ -51,4 +52,34 @@ def load_curves(results: str | Path, experiment: str) -> pd.DataFrame:
         return pd.DataFrame()
     curves = pd.concat(frames, ignore_index=True)
     curves.insert(0, "experiment", experiment)
+    return curves
+
+
+def original_space_curves(results: Path) -> pd.DataFrame:
+    """Exp1's original-space curves: the offline experiment's 'original' runs, and for a task that
+    has none there, its expert runs (the study trains its experts as Exp1's original-space runs:
+    same SAC settings and seeds, ``params/experts.yaml``), labelled as the offline experiment's."""
+    offline = load_curves(results, "offline")
+    own = offline[offline["variant"] == "original"] if not offline.empty else offline
+    experts = load_curves(results, "experts")
+    if not experts.empty:
+        experts = experts[(experts["variant"] == "original")]
+        if not own.empty:
+            experts = experts[~experts["task"].isin(own["task"].unique())]
+        own = pd.concat([own, experts.assign(experiment="offline")], ignore_index=True)
+    return own
+
+
+def study_curves(results: Path, experiment: str) -> pd.DataFrame:
+    """An experiment's curves. Exp1 (offline) takes its original-space baseline from the expert runs
+    where it has no runs of its own; Exp3 (online) takes Exp1's original-space runs as baseline."""
+    curves = load_curves(results, experiment)
+    if experiment in ("offline", "online") and not curves.empty:
+        base = original_space_curves(results)
+        if not base.empty:
+            base = base[base["task"].isin(curves["task"].unique())]
+            if experiment == "offline" and "variant" in curves:
+                have = set(curves.loc[curves["variant"] == "original", "task"])
+                base = base[~base["task"].isin(have)]
+            curves = pd.concat([curves, base.assign(experiment=experiment)], ignore_index=True)
     return curves

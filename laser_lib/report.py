@@ -144,6 +144,10 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
              "  (`laser_lib/paper_tasks.py`); see `params/` and `laser_lib/`.",
              *rules_line,
              *verdict_lines(results, rules, expert_returns, zero_returns)]
+    if not literal:  # issue 42: the paper's sentences against both readings, the literal one beside
+        from laser_lib.both_studies import sentence_lines
+
+        lines += sentence_lines(results, results / "literal")
     lines += ablation_lines(results, rules)
     lines += online_health_lines(results)
     lines += expert_lines(results)

@@ -1,5 +1,7 @@
-"""The study's one statistic: the interquartile mean (IQM) of per-seed values with its 95%
-stratified-bootstrap CI (rliable, fixed random state: the same values give the same interval).
+"""The study's statistics: the interquartile mean (IQM) of per-seed values with its 95%
+stratified-bootstrap CI (rliable, fixed random state: the same values give the same interval);
+one side's statistic by a study's rules (``side_statistic``: under 5 seeds in the second study the
+mean and the seeds' range); and the curve figures' line and band per evaluation (``curve_bands``).
 """
 
 from __future__ import annotations
@@ -8,6 +10,7 @@ import warnings
 from typing import Iterable
 
 import numpy as np
+import pandas as pd
 
 BOOTSTRAP_REPS = 2000  # stratified-bootstrap resamples for the CIs
 BOOTSTRAP_SEED = 0  # fixed random state: the same curves give the same table
@@ -36,3 +39,33 @@ def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, 
     finally:
         np.random.set_state(saved)
     return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
+
+
+def side_statistic(values: list[float], rules, reps: int = BOOTSTRAP_REPS) -> dict[str, float | str]:
+    """One side's statistic over its seeds by ``rules`` (``ReportRules.interval``): with
+    ``rules.ci_seeds`` seeds or more, the IQM and its 95% stratified-bootstrap CI, else the mean and
+    the seeds' range; the mean, min and max beside either way."""
+    x = np.asarray(values, dtype=float)
+    estimate, interval = rules.interval(len(x))
+    if estimate == "IQM":
+        point, low, high = iqm_ci(x, reps=reps)
+    else:
+        point, low, high = float(x.mean()), float(x.min()), float(x.max())
+    return {"estimate": estimate, "point": point, "interval": interval, "low": low, "high": high,
+            "mean": float(x.mean()), "min": float(x.min()), "max": float(x.max())}
+
+
+def curve_bands(curves: pd.DataFrame, reps: int = 500, rules=None) -> pd.DataFrame:
+    """Per task x variant x env_steps: IQM over seeds and its 95% CI (the curve figures' data); by
+    ``rules`` with ``named_intervals`` (the second study's), under ``rules.ci_seeds`` seeds the mean
+    and the seeds' range instead (in the same columns: the figure's caption names them)."""
+    rows = []
+    for (task, variant, steps), g in curves.groupby(["task", "variant", "env_steps"], sort=True):
+        if rules is not None and rules.named_intervals:
+            side = side_statistic(list(g["return_mean"]), rules, reps=reps)
+            iqm, lo, hi = side["point"], side["low"], side["high"]
+        else:
+            iqm, lo, hi = iqm_ci(g["return_mean"], reps=reps)
+        rows.append({"task": task, "variant": variant, "env_steps": steps, "iqm": iqm, "ci_low": lo,
+                     "ci_high": hi, "seeds": len(g)})
+    return pd.DataFrame(rows)

@@ -26,8 +26,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("run configs and plans", ("configs", "runlock", "sweep_plan")),
     ("experiments", ("stats", "captions", "qualitative", "experiments")),
     ("runs", ("expert_choice", "sweep_checks", "sweep_execute", "sweep_status", "sweep")),
-    ("results", ("thresholds", "curves", "experts", "laser_space", "report_rules", "verdicts", "report_tables", "report",
-                 "analysis")),
+    ("results", ("thresholds", "curves", "experts", "laser_space", "report_rules", "verdicts", "report_tables",
+                 "both_studies", "report", "analysis")),
 )
 
 Graph = dict[str, dict[str, int]]  # module -> {module it imports: line of the first such import}

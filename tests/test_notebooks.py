@@ -415,3 +415,24 @@ def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results,
         pm.execute_notebook(str(REPO / "notebooks/05_figures.ipynb"), str(tmp_path / "bad.ipynb"),
                             parameters={"results": str(tmp_path / "missing")}, kernel_name="python3",
                             progress_bar=False)
+
+
+def test_both_readings_side_by_side_claim_by_claim(smoke_results, tmp_path):
+    """Issue 42: the paper's sentences against both readings' verdicts (the literal reading's as its
+    committed REPORT.md states them), and the figure of each claim, the literal reading beside."""
+    from laser_lib import both_studies
+
+    results, _ = smoke_results
+    literal = REPO / "results" / "literal"
+    table = [line.split(" | ") for line in (literal / "REPORT.md").read_text().splitlines()
+             if line.startswith("| Exp") or line.startswith("| LASER vs")]
+    stated = {cells[0].lstrip("| "): cells[-1].rsplit(" (", 1)[0] for cells in table}
+    assert both_studies.claim_verdicts(literal) == stated
+    lines = both_studies.sentence_lines(results, literal)
+    assert len([line for line in lines if line.startswith("| Exp") or line.startswith("| LASER vs")]) == 8
+    assert any("takes 500,000 steps" in line and "| not measurable on this task |" in line for line in lines)
+    assert both_studies.sentence_lines(results, tmp_path / "none") == []  # no literal reading beside: no section
+    fig = both_studies.plot_both_studies(literal, results, tmp_path / "both.png", reps=50)
+    assert len(fig.axes) == 2 * len(both_studies.DRAWN) and (tmp_path / "both.png").stat().st_size > 0
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles[0] == "Exp1 Door: literal reading (results/literal)" and titles[1].endswith("second study (results)")
