@@ -648,7 +648,7 @@ def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that
         return [c for c in (tmp_path / "calls.log").read_text().splitlines() if c.startswith("-m laser_lib.sweep")]
 
     script = (tmp_path / "tools/campaign.sh").read_text()
-    rate, fit_s = (int(re.search(rf"^{k}=(\d+)", script, flags=re.M).group(1)) for k in ("RATE", "FIT_S"))
+    rate, fit_s = (int(re.search(rf"^{k}=(\d+)", script, flags=re.M).group(1)) for k in ("RATE_B", "FIT_S"))  # lane b's
     calls = rest_calls(time.time() + 3600)
     n_rest = sum(c.startswith("-m laser_lib.sweep") for c in calls) // 2
     capped = calls[:n_rest]

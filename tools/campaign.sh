@@ -48,7 +48,15 @@ LOGS=campaign-logs
 # (results/*/*/status.json and curve.csv, 2026-12-14): 123-175 env steps/s of training per run,
 # evaluations included (the slowest: transfer/door_damped-original-s0); a LASER fit and the env
 # start took 420-550 s before the first step (offline, Door, 250k rows), other runs ~20 s.
-RATE=120  # env steps/s a run trains at, the slowest measured rounded down
+# The second study: lane a runs at normal priority and lane b under `nice -n 19`, so lane a trains
+# near the rate of a run alone (two lanes do 1.59x one: results/measurements/concurrency.md; at
+# 149-163 env steps/s a lane for two, tools/bench_lanes.py, one alone is ~190-200) and lane b gets
+# what lane a leaves. Then lane a finishes a 1.5M-step Wipe run within a session (~2.5 h) when it
+# starts it at the session's start, which two equal lanes (~2.7-3 h) would not: on a new machine a
+# run cut off starts again from 0. Lane b's RATE keeps such runs out of its passes that must finish.
+RATE_A=170  # env steps/s of a run on lane a (normal priority), below the ~190-200 of a run alone
+RATE_B=60  # env steps/s of a run on lane b (nice 19): lane a's leftover of the two cores
+RATE=$RATE_A  # the lane's own: set by lane_a / lane_b
 FIT_S=600  # s before a run's first step, the longest measured rounded up
 
 until_s() {  # the session's end (epoch s) from campaign-logs/until while it lies ahead; else nothing
@@ -77,8 +85,8 @@ validate() {  # issue 38's validation runs of the online LASER's fix on task $1 
 # The second study (issue 42) in the order its issue gives: the experts first (Door's, then Wipe's),
 # and beside them what reads no LASER; Door's claims before Wipe's. Both lanes run the same list
 # (run.lock shares its runs out: a run one lane is executing, the other leaves alone).
-lane_a() { settle b; }
-lane_b() { settle a; }
+lane_a() { RATE=$RATE_A; settle b; }
+lane_b() { RATE=$RATE_B; settle a; }  # started under nice -n 19 (`start`)
 
 choice_complete() {  # does results/experts/choice.csv name every task's expert, none pending?
   .venv/bin/python -c "import sys; from laser_lib.expert_choice import read_choice, task_choice
@@ -109,11 +117,14 @@ WAITING=(
 )
 
 rest() {  # the study's runs that can run now, in order
+  # the experts first, Wipe's right after Door's: a Wipe expert (1.5M env steps, ~2.7 h on two lanes)
+  # finishes within a session only if it starts near the session's start, and on a new machine a
+  # run cut off starts again from 0; the shorter runs after them fill the sessions' ends (FITTING)
   sweep params/experts.yaml --only task=door
+  sweep params/experts.yaml --only task=wipe
   validate door
   sweep params/offline.yaml --only task=door --only variant=osc
   sweep params/transfer.yaml --only task=door_damped --only variant=original
-  sweep params/experts.yaml --only task=wipe
   # the experts' choice, once every seed of a task has finished (a sweep refuses a LASER run while
   # its task's choice is pending, or names another seed than its params file)
   choice_complete || .venv/bin/python -m laser_lib.experts --results results
@@ -248,7 +259,9 @@ case "${1:-}" in
       if lane_running $lane; then echo "lane $lane is already running"; continue; fi
       cp "$0" "$LOGS/.lane_$lane.sh" && mv "$LOGS/.lane_$lane.sh" "$LOGS/lane_$lane.sh"
       echo "=== start $(date -u +%FT%TZ) at $(git rev-parse --short HEAD)" >> "$log"
-      nohup bash "$LOGS/lane_$lane.sh" "lane_$lane" >> "$log" 2>&1 &
+      # lane b at the lowest priority (see RATE_A above); its children (kernels, env workers) inherit it
+      [ $lane = b ] && niceness=19 || niceness=0
+      nohup nice -n $niceness bash "$LOGS/lane_$lane.sh" "lane_$lane" >> "$log" 2>&1 &
       echo $! > "$LOGS/lane_$lane.pid"
       echo "lane $lane: pid $!, log $log"
     done ;;
