@@ -50,7 +50,8 @@ LOGS=campaign-logs
 # start took 420-550 s before the first step (offline, Door, 250k rows), other runs ~20 s.
 # The second study: lane a runs at normal priority and lane b under `nice -n 19`, so lane a trains
 # near the rate of a run alone (two lanes do 1.59x one: results/measurements/concurrency.md; at
-# 149-163 env steps/s a lane for two, tools/bench_lanes.py, one alone is ~190-200) and lane b gets
+# 149-163 env steps/s a lane for two, tools/bench_lanes.py, one alone would by that ratio be
+# ~190-200, not yet measured on these tasks) and lane b gets
 # what lane a leaves. Then lane a finishes a 1.5M-step Wipe run within a session (~2.5 h) when it
 # starts it at the session's start, which two equal lanes (~2.7-3 h) would not: on a new machine a
 # run cut off starts again from 0. Lane b's RATE keeps such runs out of its passes that must finish.
