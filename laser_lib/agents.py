@@ -251,6 +251,26 @@ def _make_eval_env(cfg: TrainConfig):
     return env
 
 
+def save_policy(model, path: str | Path) -> Path:
+    """A finished run's final model as an SB3 zip (``SAC.load`` reads it, its policy's weights, actor
+    and critics, bitwise the model's) without the optimizers' Adam moments: 1.6 MB instead of 3.5
+    for a study expert, so the experts' policies stay under the 2 MB a committed file may have
+    without a reason (issue 42: the repository grows by at most ~60 MB). Later runs only predict
+    with it; training resumes from the run's checkpoints, which keep the moments."""
+    from collections import defaultdict
+
+    optimizers = [getattr(model, "ent_coef_optimizer", None), model.actor.optimizer, model.critic.optimizer]
+    kept = [(opt, opt.state) for opt in optimizers if opt is not None]
+    try:
+        for opt, _ in kept:
+            opt.state = defaultdict(dict)  # a fresh optimizer's: no step taken
+        model.save(path)
+    finally:
+        for opt, state in kept:
+            opt.state = state
+    return Path(path)
+
+
 def evaluate(model, env, episodes: int, seed: int, where_it_acts: bool = False,
              progress: bool = False) -> dict[str, float]:
     """Deterministic-policy return over ``episodes`` episodes whose reset seeds are seed, seed+1, ...
@@ -487,7 +507,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
     finally:
         venv.close()
         eval_env.close()
-    model.save(run_dir / "model_final.zip")
+    save_policy(model, run_dir / "model_final.zip")
     if hasattr(model, "save_laser"):  # online LASER: the learned space, reusable like an offline one
         model.save_laser(run_dir / "laser_final.pt")
     curve = pd.DataFrame(curve_rows, columns=CURVE_COLUMNS)

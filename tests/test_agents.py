@@ -481,3 +481,30 @@ def test_a_laser_run_in_a_box_of_encoder_mean_stds_with_the_prior_warmup(tmp_pat
     assert all(torch.equal(v, space.state_dict()[k]) for k, v in fitted.state_dict().items() if k.startswith("decoder"))
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     assert run["sac"]["warmup"] == "prior" and run["laser_path"].endswith("laser_space.pt")
+
+
+def test_save_policy_keeps_the_weights_and_drops_only_the_optimizers_moments(tmp_path):
+    """The final model as committed (agents.save_policy): SB3 loads it, its policy's weights and
+    deterministic actions equal the model's, it is smaller than SB3's own save, and the model in
+    memory keeps its optimizers' moments."""
+    import torch
+    from stable_baselines3 import SAC
+
+    from laser_lib.agents import save_policy
+    from laser_lib.envs import make_env
+
+    env = make_env("door", seed=0, horizon=20)
+    model = SAC("MlpPolicy", env, policy_kwargs={"net_arch": [32]}, learning_starts=10, batch_size=8, seed=0,
+                device="cpu")
+    model.learn(40)
+    moments = len(model.critic.optimizer.state)
+    assert moments > 0
+    model.save(tmp_path / "full.zip")
+    slim = SAC.load(save_policy(model, tmp_path / "slim.zip"), device="cpu")
+    assert (tmp_path / "slim.zip").stat().st_size < (tmp_path / "full.zip").stat().st_size
+    ours, theirs = model.policy.state_dict(), slim.policy.state_dict()
+    assert ours.keys() == theirs.keys() and all(torch.equal(ours[k], theirs[k]) for k in ours)
+    obs = np.stack([env.reset(seed=s)[0] for s in range(3)])
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], slim.predict(obs, deterministic=True)[0])
+    assert len(model.critic.optimizer.state) == moments and len(slim.critic.optimizer.state) == 0
+    env.close()
