@@ -183,6 +183,35 @@ def _execute_notebook(run: Run) -> None:
     finally:
         STOP.armed = False
         os.environ.pop(KERNEL_TAG, None)
+    strip_media(run.run_dir / run.notebook.name)
+
+
+MEDIA_NOTE = ("[figure not kept in this executed copy (issue 42: the repository grows by at most ~60 MB); "
+              "the cell above redraws it from the run's files]")
+
+
+def strip_media(notebook: Path) -> int:
+    """Drop the images an executed notebook embeds (a curve figure is ~55 KB of base64; the study's
+    figures are drawn from the curves under ``results/figures``), each output keeping its text with
+    ``MEDIA_NOTE`` in place of the picture, so executed copies stay small (the style's rule: media
+    as files beside them, not embedded). Rewrites ``notebook`` when it had any; returns how many."""
+    import nbformat
+
+    nb = nbformat.read(notebook, as_version=4)
+    dropped = 0
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            images = [k for k in out.get("data", {}) if k.startswith("image/")]
+            for key in images:
+                del out["data"][key]
+                dropped += 1
+            if images:
+                out["data"]["text/plain"] = MEDIA_NOTE
+    if dropped:
+        tmp = notebook.with_name(f".{notebook.name}.tmp")
+        nbformat.write(nb, tmp)
+        os.replace(tmp, notebook)
+    return dropped
 
 
 def execute_run(run: Run) -> dict[str, Any]:

@@ -361,23 +361,27 @@ def test_no_committed_file_above_2_mb_without_a_written_reason():
     assert [f for f in large if f not in listed] == [], "files above 2 MB without a reason in docs/large_files.md"
 
 
-def test_executed_notebooks_show_each_figure_once_and_link_their_clips(smoke_results):
-    """Clips are files beside the notebook, never embedded; no image is shown twice."""
+def test_executed_notebooks_embed_no_media_and_link_their_clips(smoke_results):
+    """Executed run notebooks stay small (issue 42): no image is embedded (each figure's output says
+    so, sweep_execute.strip_media), clips are files beside the notebook, linked; Exp4's figures are
+    files beside its notebook too."""
+    from laser_lib.sweep_execute import MEDIA_NOTE
+
     results, _ = smoke_results
+    notes = 0
     for path in sorted(results.glob("*/*/*.ipynb")):
         nb = nbformat.read(path, as_version=4)
-        images = [o["data"]["image/png"] for c in nb.cells if c.cell_type == "code" for o in c.outputs
-                  if "image/png" in o.get("data", {})]
-        assert len(images) == len(set(images)), f"{path.name}: a figure is shown twice"
-        assert not any("image/gif" in o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+        outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+        assert not any(k.startswith("image/") for o in outputs for k in o.get("data", {})), f"{path}: media embedded"
+        notes += sum(o.get("data", {}).get("text/plain") == MEDIA_NOTE for o in outputs)
+    assert notes > 0  # the runs' figures were there, and each says where it went
     qual = sorted(results.glob("qualitative/*/04_qualitative.ipynb"))
     assert qual
     text = qual[0].read_text()
     for clip in qual[0].parent.glob("clip_*.gif"):
         assert f"]({clip.name})" in text, f"{clip.name} is not linked from the notebook"
         assert clip.stat().st_size < LARGE
-    assert len([o for c in nbformat.read(qual[0], as_version=4).cells if c.cell_type == "code" for o in c.outputs
-                if "image/png" in o.get("data", {})]) == 3  # Fig. 6, Fig. 7, the alignment chart
+    assert len(list(qual[0].parent.glob("*.png"))) >= 3  # Fig. 6, Fig. 7, the alignment chart, as files
 
 
 def test_figures_notebook_is_stripped_and_tagged():

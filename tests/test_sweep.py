@@ -926,3 +926,27 @@ def test_a_stop_signal_reaches_the_runs_of_a_process_pool(tmp_path, monkeypatch)
     states = {run_id: (sweep_plan.run_status(results / "experts" / run_id) or {}).get("status")
               for run_id in ("door-s0", "door-s1", "door-s2")}
     assert states["door-s0"] == states["door-s1"] == "interrupted" and states["door-s2"] in (None, "interrupted")
+
+
+def test_strip_media_drops_embedded_images_and_keeps_the_rest(tmp_path):
+    """An executed copy keeps its text, tables and errors; its images become a note (issue 42)."""
+    import nbformat
+
+    from laser_lib.sweep_execute import MEDIA_NOTE, strip_media
+
+    nb = nbformat.v4.new_notebook()
+    cell = nbformat.v4.new_code_cell("plot()")
+    cell.outputs = [nbformat.v4.new_output("display_data", data={"image/png": "iVBORw0KGgo=" * 1000,
+                                                                 "text/plain": "<Figure>"}),
+                    nbformat.v4.new_output("execute_result", data={"text/html": "<table/>", "text/plain": "df"},
+                                           execution_count=1),
+                    nbformat.v4.new_output("stream", name="stdout", text="return 12.5\n")]
+    nb.cells = [nbformat.v4.new_markdown_cell("# run"), cell]
+    path = tmp_path / "run.ipynb"
+    nbformat.write(nb, path)
+    before = path.stat().st_size
+    assert strip_media(path) == 1 and path.stat().st_size < before / 2
+    out = nbformat.read(path, as_version=4).cells[1].outputs
+    assert out[0]["data"] == {"text/plain": MEDIA_NOTE}
+    assert out[1]["data"] == {"text/html": "<table/>", "text/plain": "df"} and out[2]["text"] == "return 12.5\n"
+    assert strip_media(path) == 0  # nothing left to drop: the file is not rewritten
