@@ -220,6 +220,10 @@ class ExpertConfig(RunConfig):
         return ["model_final.zip", "expert.npz"]  # expert.npz: the data LASER is fitted on (Exp1)
 
 
+# LASER's ablations (paper Sec. V-A, Fig. 2): variants no later run reads the LASER of
+ABLATION_VARIANTS = ("CDAE", "CVAE", "CAE", "DVAE", "DAE", "VAE", "AE")
+
+
 @dataclass
 class OfflineConfig(RunConfig):
     """SAC in one action space; LASER variants are fitted on a base task's expert data."""
@@ -288,8 +292,11 @@ class OfflineConfig(RunConfig):
         return [self.laser_path.parent] if self.laser_from else [self.expert_dir]
 
     def artefacts(self) -> list[str]:
-        fitted = ["laser.pt"] if self.uses_laser and not self.laser_from else []
-        return super().artefacts() + fitted  # transfer runs and Exp4 read laser.pt
+        # transfer runs, Exp4 and issue 41's candidates read LASER's own (CDVAE) laser.pt; no run reads
+        # an ablation's (Fig. 2's CDAE ... AE: 42 fits of ~0.95 MB in the second study), so git keeps
+        # those out (.gitignore; issue 42's ~60 MB) and a fresh clone of such a run is done without it
+        kept = self.uses_laser and not self.laser_from and self.variant not in ABLATION_VARIANTS
+        return super().artefacts() + (["laser.pt"] if kept else [])
 
 
 @dataclass

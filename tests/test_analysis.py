@@ -568,9 +568,16 @@ def test_the_artefacts_a_finished_run_may_lack_are_the_ones_git_ignores():
 
     repo = Path(__file__).resolve().parents[1]
 
-    def ignored(name: str) -> bool:  # in a run folder that no .gitignore exception names
-        return subprocess.run(["git", "check-ignore", "-q", f"results/offline/door-VAE-s7/{name}"], cwd=repo).returncode == 0
+    def ignored(name: str, run: str = "door-CDVAE-s7") -> bool:  # in a run folder no .gitignore exception names
+        return subprocess.run(["git", "check-ignore", "-q", f"results/offline/{run}/{name}"], cwd=repo).returncode == 0
 
     assert all(ignored(name) for name in rr.NOT_IN_GIT)
     assert not any(ignored(name) for name in ("curve.csv", "laser.pt", "laser_final.pt", "status.json",
                                                "encoder_means.csv", "clip_door-CDVAE-s0.gif"))
+    # an ablation's LASER is git-ignored, and so it is no recorded artefact of its run (no later run reads it)
+    from laser_lib.configs import ABLATION_VARIANTS, OfflineConfig
+
+    for variant in ABLATION_VARIANTS:
+        assert ignored("laser.pt", f"wipe-{variant}-s2"), variant
+        assert OfflineConfig(variant=variant).artefacts() == ["curve.csv"]
+    assert OfflineConfig(variant="CDVAE").artefacts() == ["curve.csv", "laser.pt"]
