@@ -197,6 +197,8 @@ def strip_media(notebook: Path) -> int:
     as files beside them, not embedded). Rewrites ``notebook`` when it had any; returns how many."""
     import nbformat
 
+    if not notebook.is_file():  # nothing executed (papermill writes it from the first cell on)
+        return 0
     nb = nbformat.read(notebook, as_version=4)
     dropped = 0
     for cell in nb.cells:

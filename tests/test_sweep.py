@@ -32,7 +32,7 @@ def fake_papermill(monkeypatch):
         run_dir = sweep_plan.repo_path(cfg.run_dir)
         for name in cfg.artefacts():
             (run_dir / name).write_text(f"{name} of call {len(calls)}")
-        Path(output_path).write_text("{}")
+        Path(output_path).write_text('{"cells": [], "metadata": {}, "nbformat": 4, "nbformat_minor": 5}')
         calls.append(run_dir.name)
 
     monkeypatch.setattr(papermill, "execute_notebook", execute_notebook)
@@ -741,6 +741,15 @@ def test_campaign_commit_commits_each_finished_run_then_the_report_built_from_co
     commit()
     assert log()[0] == "report: rebuilt with offline/c-s0"
     assert not (tmp_path / "campaign-logs/report_pending").exists()
+
+    # the watcher's rebuilds wait REPORT_EVERY_S after the last one (figures committed anew each time)
+    (tmp_path / "results/offline/b-s0/policy.zip").unlink()
+    watched = subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "commit"], cwd=tmp_path, capture_output=True,
+                             text=True, env={**env, "REPORT_EVERY_S": "3600"}).stdout
+    assert log()[0].startswith("results: offline/b-s0") and "the last rebuild is under 3600 s old" in watched
+    assert (tmp_path / "campaign-logs/report_pending").read_text().split() == ["offline/b-s0"]
+    commit()  # by hand: now
+    assert log()[0] == "report: rebuilt with offline/b-s0"
 
 
 def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_path):

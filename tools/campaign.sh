@@ -16,7 +16,8 @@
 #                                # a clean clone of HEAD (committed files only), copied back, staged
 #   tools/campaign.sh commit     # each finished run committed on its own, then the report rebuilt
 #                                # and committed (a run with an unexplained large file is left out)
-#   tools/campaign.sh watch      # `commit` every WATCH_S s (300) while a lane runs (`start` starts it)
+#   tools/campaign.sh watch      # `commit` every WATCH_S s (300) while a lane runs (`start` starts it);
+#                                # its report rebuilds at most every REPORT_EVERY_S s (3 h)
 #   tools/campaign.sh prune      # delete the SAC checkpoints of done runs whose files are committed
 #                                # (0.6-1.2 GB a run; `start` prunes first: ~90 runs would fill the disk)
 #
@@ -226,6 +227,14 @@ commit_finished() {  # each finished run its own commit, then the report rebuilt
   done
   [ -n "$committed" ] && echo "$committed" >> "$LOGS/report_pending"
   [ -s "$LOGS/report_pending" ] || return 0
+  # the watcher's rebuilds at most every REPORT_EVERY_S s: each commits the figures anew (~1.5 MB
+  # of PNGs), and ~150 rebuilds would outgrow issue 42's ~60 MB; `commit` by hand rebuilds now
+  local last
+  last=$(git log -1 --format=%ct --grep '^report: rebuilt' 2>/dev/null)
+  if [ -n "${REPORT_EVERY_S:-}" ] && [ -n "$last" ] && [ $(( $(date +%s) - last )) -lt "$REPORT_EVERY_S" ]; then
+    echo "report: pending ($(wc -w < "$LOGS/report_pending") run(s)); the last rebuild is under $REPORT_EVERY_S s old"
+    return 0
+  fi
   rebuild_report || { echo "report: make figures failed; pending"; return 1; }
   git add -- README.md $REBUILT || return 1
   if git diff --cached --quiet -- README.md $REBUILT; then
@@ -270,7 +279,7 @@ case "${1:-}" in
   lane_b) lane_b ;;
   lane_watch|watch)  # while a lane runs, and once more after both have ended
     while lane_running a || lane_running b; do
-      echo "=== $(date -u +%FT%TZ)"; commit_finished; sleep "${WATCH_S:-300}"
+      echo "=== $(date -u +%FT%TZ)"; REPORT_EVERY_S=${REPORT_EVERY_S:-10800} commit_finished; sleep "${WATCH_S:-300}"
     done
     echo "=== $(date -u +%FT%TZ) both lanes have ended"; commit_finished ;;
   commit) mkdir -p "$LOGS"; commit_finished ;;
