@@ -108,8 +108,10 @@ def run_rows(results: str | Path, budget: int = BUDGET) -> pd.DataFrame:
                      "sac_warmup": params["sac_warmup"], "seed": int(params["seed"]),
                      "return_0": float(curve.return_mean.iloc[0]), "return_lowest": float(curve.return_mean.min()),
                      "return_at_budget": float(at.return_mean.iloc[-1]),
+                     "ends_below_start": bool(at.return_mean.iloc[-1] < curve.return_mean.iloc[0]),
                      "area": curve_area(curve.env_steps.to_numpy(), curve.return_mean.to_numpy(), budget)})
-    return pd.DataFrame(rows, columns=["task", *KEYS, "seed", "return_0", "return_lowest", "return_at_budget", "area"])
+    return pd.DataFrame(rows, columns=["task", *KEYS, "seed", "return_0", "return_lowest", "return_at_budget",
+                                       "ends_below_start", "area"])
 
 
 def expert_returns(results: str | Path) -> dict[str, float]:
@@ -132,6 +134,7 @@ def candidates(runs: pd.DataFrame, experts: dict[str, float], design: Design = S
                 g = runs[(runs.task == task) & (runs.latent_box_sds == box) & (runs.sac_warmup == warmup)]
                 done = sorted(int(s) for s in g.seed)
                 row = {"latent_box_sds": box, "sac_warmup": warmup, "task": task, "seeds": ", ".join(map(str, done)),
+                       "below_start": int(g["ends_below_start"].sum()) if "ends_below_start" in g else 0,
                        **{c: float(g[c].mean()) if len(g) else np.nan
                           for c in ("return_0", "return_lowest", "return_at_budget", "area")}}
                 expert = experts.get(task, np.nan)
@@ -174,20 +177,70 @@ def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[flo
              f"the mean over seeds {list(design.seeds)} of the area under the evaluation curve (0-{design.budget:,} env "
              "steps, as a mean return) divided by the task's expert return. This tuning is the LASER space's "
              "alone: the original and OSC spaces have no such knob.", "",
-             f"| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at {design.budget:,} | area | expert | score |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             f"| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at {design.budget:,} | ends below "
+             "step 0 | area | expert | score |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
         lines.append(f"| {r.latent_box_sds:g} | {r.sac_warmup} | {r.task} | {r.seeds or '-'} | {r.return_0:.4g} | "
-                     f"{r.return_lowest:.4g} | {r.return_at_budget:.4g} | {r.area:.4g} | {r.expert_return:.4g} | "
-                     f"{r.score:.4g} |")
+                     f"{r.return_lowest:.4g} | {r.return_at_budget:.4g} | {r.below_start} of "
+                     f"{len(r.seeds.split(', ')) if r.seeds else 0} | {r.area:.4g} | {r.expert_return:.4g} | {r.score:.4g} |")
     lines += ["", "Totals (best first):", "", "| latent_box_sds | sac_warmup | total |", "|---|---|---|"]
     lines += [f"| {r.latent_box_sds:g} | {r.sac_warmup} | {r.total:.4g} |" for r in totals.itertuples()]
     lines += ["", f"**Choice: latent_box_sds {choice[0]:g}, sac_warmup {choice[1]}**" if choice else
               "**No choice yet**: some candidate lacks a finished seed or a task's expert is not chosen."]
+    if plot_candidates(results, choice, design, out / "candidates.png") is not None:
+        lines += ["", "![each candidate's evaluation curves](candidates.png)"]
     (out / "choice.md").write_text("\n".join(lines) + "\n")
     (out / "choice.json").write_text(json.dumps({"latent_box_sds": choice[0], "sac_warmup": choice[1]}
                                                 if choice else {"pending": True}))
     return choice, out / "choice.md"
+
+
+def plot_candidates(results: str | Path, choice: tuple[float, str] | None, design: Design = STUDY,
+                    path: str | Path | None = None):
+    """A panel per base task: each candidate's return over its seeds' evaluations (mean; its seeds'
+    range shaded for the chosen one and the first study's setting), the chosen bold, the first
+    study's (0, uniform) dashed. Returns the figure, or None before any candidate has finished."""
+    import matplotlib
+
+    matplotlib.use("Agg") if path is not None else None
+    import matplotlib.pyplot as plt
+
+    from laser_lib.captions import place_caption, steps_k
+    from laser_lib.curves import load_curves
+
+    curves = load_curves(results, "laser_space")
+    if curves.empty:
+        return None
+    params = {p.parent.name: rr.read_json(p) or {} for p in (Path(results) / "laser_space").glob("*/params.json")}
+    curves = curves.assign(latent_box_sds=[float(params.get(r, {}).get("latent_box_sds", np.nan)) for r in curves.run_id],
+                           sac_warmup=[params.get(r, {}).get("sac_warmup") for r in curves.run_id])
+    fig, axes = plt.subplots(1, len(design.tasks), figsize=(5.5 * len(design.tasks), 4), squeeze=False)
+    for ax, task in zip(axes[0], design.tasks):
+        for i, (box, warmup) in enumerate((b, w) for b in design.boxes for w in design.warmups):
+            g = curves[(curves.task == task) & (curves.latent_box_sds == box) & (curves.sac_warmup == warmup)]
+            if g.empty:
+                continue
+            band = g.groupby("env_steps")["return_mean"].agg(["mean", "min", "max"]).reset_index()
+            chosen, first = (box, warmup) == choice, (box, warmup) == FIRST_STUDY
+            label = f"box {'quantile' if box == 0 else f'+-{box:g} sd'}, {warmup}" + (" (chosen)" if chosen else "")
+            ax.plot(band.env_steps, band["mean"], color=f"C{i}", linewidth=2.5 if chosen else 1.2,
+                    linestyle="--" if first else "-", label=label + (" (first study's)" if first else ""))
+            if chosen or first:
+                ax.fill_between(band.env_steps, band["min"], band["max"], color=f"C{i}", alpha=0.15)
+        ax.set(title=task, xlabel="env steps", ylabel=f"return (mean of seeds {list(design.seeds)})")
+        ax.xaxis.set_major_formatter(plt.FuncFormatter(steps_k))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Issue 41: SAC in the CDVAE space under each latent box and warm-up")
+    place_caption(fig, "Each line a candidate's mean evaluation return over its seeds (one deterministic episode "
+                  "an evaluation); bold: the choice by the rule of params/laser_space.yaml (the highest sum over "
+                  "the base tasks of the expert-normalised area under these curves); dashed: the first study's "
+                  "setting (the quantile box, uniform warm-up); shaded: those two's seeds' range.", top=0.93)
+    if path is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return fig
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -72,10 +72,17 @@ def test_write_choice_reads_finished_run_folders_and_the_expert_choice(tmp_path)
         (run / "params.json").write_text(json.dumps({"task": task, "latent_box_sds": box, "sac_warmup": warmup,
                                                      "seed": seed}))
         ret = 150.0 if (box, warmup) == (2.0, "prior") else 100.0
-        pd.DataFrame({"env_steps": [0, 50_000, 100_000], "return_mean": [ret] * 3}).to_csv(run / "curve.csv",
-                                                                                             index=False)
+        fall = 40.0 if (box, warmup) == (0.0, "uniform") and seed == 1 else 0.0  # one run ends below step 0
+        pd.DataFrame({"run_id": run.name, "task": task, "variant": "CDVAE", "seed": seed,
+                      "env_steps": [0, 50_000, 100_000], "return_mean": [ret, ret, ret - fall]}).to_csv(
+            run / "curve.csv", index=False)
     choice, md = ls.write_choice(tmp_path)
     assert choice == (2.0, "prior") and "**Choice: latent_box_sds 2, sac_warmup prior**" in md.read_text()
+    table = pd.read_csv(tmp_path / "laser_space/choice.csv")
+    below = table.set_index(["latent_box_sds", "sac_warmup", "task"])["below_start"]
+    assert below[(0.0, "uniform", "door")] == 1 and below.sum() == 2  # seed 1 of the first study's, each task
+    assert "| 1 of 2 |" in md.read_text() and "](candidates.png)" in md.read_text()
+    assert (tmp_path / "laser_space/candidates.png").stat().st_size > 0
     (tmp_path / "laser_space/door-CDVAE-2.0-prior-s1/status.json").write_text('{"status": "failed"}')
     assert ls.write_choice(tmp_path)[0] is None  # a seed not finished: no choice
 
