@@ -87,12 +87,14 @@ def _panel(ax, results: Path, claim, reps: int) -> str:
     import matplotlib.pyplot as plt
 
     from laser_lib.captions import steps_k
-    from laser_lib.curves import study_curves
+    from laser_lib.curves import original_space_curves, study_curves
     from laser_lib.report_rules import LITERAL, rules_for
     from laser_lib.stats import curve_bands
 
     rules = rules_for(results, None)
     curves = study_curves(results, claim.experiment) if (results / claim.experiment).is_dir() else pd.DataFrame()
+    if claim.experiment in ("offline", "online") and (curves.empty or claim.baseline not in set(curves["variant"])):
+        curves = pd.concat([curves, original_space_curves(results)], ignore_index=True)  # the experts, before LASER's
     sides = {"laser": claim.laser, "baseline": claim.baseline}
     if not curves.empty:
         curves = curves[(curves["task"] == claim.task) & curves["variant"].isin(sides.values())]
@@ -124,7 +126,7 @@ def _panel(ax, results: Path, claim, reps: int) -> str:
 
 def plot_both_studies(literal: str | Path, study: str | Path, path: str | Path | None = None, reps: int = 500):
     """A row per claim of the paper (``DRAWN``), the literal reading (left) and the second study
-    (right) on one return scale per row; writes ``path`` (PNG) when given; returns the figure."""
+    (right), each on its own return scale; writes ``path`` (PNG) when given; returns the figure."""
     import matplotlib
 
     matplotlib.use("Agg") if path is not None else None
@@ -133,7 +135,7 @@ def plot_both_studies(literal: str | Path, study: str | Path, path: str | Path |
     from laser_lib.captions import place_caption
 
     roots = {"literal reading (results/literal)": Path(literal), "second study (results)": Path(study)}
-    fig, axes = plt.subplots(len(DRAWN), 2, figsize=(10, 3.3 * len(DRAWN)), squeeze=False, sharey="row")
+    fig, axes = plt.subplots(len(DRAWN), 2, figsize=(10, 3.3 * len(DRAWN)), squeeze=False)
     bands = {}
     for row, claim in zip(axes, DRAWN):
         for ax, (name, root) in zip(row, roots.items()):
@@ -142,7 +144,8 @@ def plot_both_studies(literal: str | Path, study: str | Path, path: str | Path |
     fig.suptitle("The paper's claims, both readings: LASER (C0) against its baseline (C1)")
     caption = ("Each row one claim of the paper (Sec. V-B, Figs. 2-4), on the task of that reading: left the first "
                "study (the suite read literally: Door at +-1 Nm, Wipe at horizon 250), right the second (the "
-               "calibrated tasks: Door at 10 Nm per unit action, Wipe at horizon 1000); one return scale per row. "
+               "calibrated tasks: Door at 10 Nm per unit action, Wipe at horizon 1000), each panel on its own "
+               "return scale (the door opened at 10 Nm pays ~10x what holding it at +-1 Nm does). "
                "Lines: each side's return over seeds ("
                + "; ".join(f"{k.split(' (')[0]}: {v}" for k, v in bands.items())
                + "). Dashed: the paper's threshold; stars: the env steps at which the paper says each side reaches it "
