@@ -145,7 +145,7 @@ def plot_both_studies(literal: str | Path, study: str | Path, path: str | Path |
     caption = ("Each row one claim of the paper (Sec. V-B, Figs. 2-4), on the task of that reading: left the first "
                "study (the suite read literally: Door at +-1 Nm, Wipe at horizon 250), right the second (the "
                "calibrated tasks: Door at 10 Nm per unit action, Wipe at horizon 1000), each panel on its own "
-               "return scale (the door opened at 10 Nm pays ~10x what holding it at +-1 Nm does). "
+               "return scale (an opened door pays thousands an episode, the literal door's returns stay in the hundreds). "
                "Lines: each side's return over seeds ("
                + "; ".join(f"{k.split(' (')[0]}: {v}" for k, v in bands.items())
                + "). Dashed: the paper's threshold; stars: the env steps at which the paper says each side reaches it "
