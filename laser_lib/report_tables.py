@@ -280,11 +280,20 @@ def _smallest_action_std(path: Path) -> float:
     return float(Laser.load(path).action_std.min()) if path.is_file() else float("nan")
 
 
+# The yardsticks of each reading's tasks (tools/task_scale.py): the first study's table names its
+# literal tasks door, wipe, ...; the second's names the calibrated ones so (the literal ones *_literal).
+YARDSTICKS = {"literal": "task_scale.csv", "study": "yardsticks.csv"}
+
+
 def task_scale_path(results: Path) -> Path | None:
-    """The tasks' yardsticks (``tools/task_scale.py``): ``<results>/measurements/task_scale.csv``, else
-    the committed study's (a quick or smoke root has none of its own; the yardsticks are the tasks',
-    whatever profile trains on them); None when neither exists."""
-    for path in (results / "measurements" / "task_scale.csv", REPO / "results" / "measurements" / "task_scale.csv"):
+    """The yardsticks of the tasks ``results`` ran on (``tools/task_scale.py``; ``YARDSTICKS`` by its
+    reading, ``report_rules.rules_for``): ``<results>/measurements/<name>``, else the committed one
+    (a quick or smoke root has none of its own; the yardsticks are the tasks', whatever profile
+    trains on them); None when neither exists."""
+    from laser_lib.report_rules import rules_for
+
+    name = YARDSTICKS["literal" if rules_for(results, None).name == "literal" else "study"]
+    for path in (results / "measurements" / name, REPO / "results" / "measurements" / name):
         if path.is_file():
             return path
     return None

@@ -287,7 +287,7 @@ def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_
     pd.DataFrame({"task": ["door", "door", "wipe", "wipe_circles"],
                   "policy": ["zero actions", "uniform random", "zero actions", "zero actions"],
                   "episodes": 20, "return_mean": [250.0, 176.5, 24.3, 21.0]}).to_csv(
-        tmp_path / "measurements/task_scale.csv", index=False)
+        tmp_path / "measurements/yardsticks.csv", index=False)  # a second-study root's (the calibrated tasks')
     lines = report.yardstick_lines(tmp_path, {"door": 100, "wipe": 300, "wipe_circles": 300},
                                    {"door": 300.0, "wipe": 20.0})
     assert lines[0].endswith("door: zero actions 250, uniform random 176.5; wipe: zero actions 24.3; "
@@ -301,8 +301,12 @@ def test_yardsticks_say_which_thresholds_a_policy_that_does_nothing_reaches(tmp_
                          "here shows nothing learnt"]
     # a root without measurements of its own (a quick run's) takes the committed study's yardsticks
     quick = tmp_path / "quick"
-    assert "`results/measurements/task_scale.csv`" in report.yardstick_lines(quick, {}, {})[0]
+    assert "`results/measurements/yardsticks.csv`" in report.yardstick_lines(quick, {}, {})[0]
     assert report.zero_action_returns(quick)["door"] == 250.0  # tools/task_scale.py's measurement
+    # each reading its own tasks' table: Wipe holding still scores 97.3 at horizon 1000, 24.3 at 250
+    assert report.zero_action_returns(quick)["wipe"] == pytest.approx(97.35, abs=0.01)
+    literal = report_tables.REPO / "results" / "literal"
+    assert report.zero_action_returns(literal)["wipe"] == pytest.approx(24.34, abs=0.01)
     monkeypatch.setattr(report_tables, "REPO", tmp_path / "no-repo")  # where task_scale_path looks
     assert report.yardstick_lines(quick, {}, {}) == []  # no measurements anywhere: no line
 
