@@ -36,13 +36,14 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from laser_lib.configs import ABLATION_VARIANTS
 from laser_lib.report_rules import LITERAL, ReportRules
 
 PLANE_SHARE_PARALLEL = 0.9  # Exp4b: "approximately parallel to the xy-plane"
 MIN_SEEDS = LITERAL.min_seeds  # the first study's: finished seeds a side needs for a verdict
 THRESHOLD = LITERAL.steps_statistic  # the first study's steps statistic: steps_to[0.5x_expert]
 RULES_ADDED_LATER = LITERAL.rules_added_later()  # the first study's rules added after results existed
-ABLATIONS = ["CDVAE", "CDAE", "CVAE", "CAE", "DVAE", "DAE", "VAE", "AE"]  # LASER and its ablations (paper Sec. V-A)
+ABLATIONS = ["CDVAE", *ABLATION_VARIANTS]  # LASER and its ablations (paper Sec. V-A; configs.ABLATION_VARIANTS)
 
 
 
