@@ -7,9 +7,10 @@ tasks              tasks, paper_tasks (the Door and Wipe definitions), sensors, 
                    (robosuite's step, leaner), envs (the task family as gymnasium envs, robot state)
 models and spaces  seeding, data (the (s, a, s') dataset), policy_stats, runrecord (a run folder's
                    records), laser (the LASER model, paper Sec. IV), sac, vecenv (make_vec_env),
-                   wrappers (act in a LASER space), online, online_plots, agents (SAC runs), bench
+                   wrappers (act in a LASER space), captions (figure captions and PNG files),
+                   online, online_plots, agents (SAC runs), bench
 run configs/plans  configs (each notebook's typed config), runlock, sweep_plan (params files into runs)
-experiments        stats (IQM and CI), captions, qualitative (Exp4), experiments (what notebooks run)
+experiments        stats (IQM and CI), qualitative (Exp4), experiments (what notebooks run)
 runs               expert_choice, sweep_checks, sweep_execute, sweep_status, sweep (the command)
 results            thresholds, curves, experts, laser_space, report, analysis (tables, figures)
 """

@@ -22,7 +22,7 @@ from typing import Iterable
 import numpy as np
 import pandas as pd
 
-from laser_lib.captions import place_caption
+from laser_lib.captions import place_caption, save_png
 from laser_lib.captions import steps_k as _steps_k
 from laser_lib.curves import load_curves, original_space_curves, read_curve, study_curves
 from laser_lib.experts import expert_summary
@@ -205,7 +205,7 @@ def plot_curves(curves: pd.DataFrame, title: str = "", path: str | Path | None =
     place_caption(fig, caption, top=0.95 if rows > 1 else 1.0)
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig
 
 
@@ -266,7 +266,7 @@ def plot_ablations(curves: pd.DataFrame, path: Path | None, zero_actions: dict[s
                   "; right: each variant's IQM and 95% CI at that budget") + ", named in its curve's colour.")
     place_caption(fig, caption, top=0.95 if len(tasks) > 1 else 0.97)
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig
 
 
@@ -296,7 +296,7 @@ def plot_laser_history(history: pd.DataFrame, path: str | Path | None = None):
     axes[0].legend()
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig
 
 
@@ -314,7 +314,7 @@ def plot_online_losses(curve: pd.DataFrame, path: str | Path | None = None):
         ax.legend()
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig
 
 
@@ -446,7 +446,7 @@ def plot_latent_usage(usage: pd.DataFrame, path: str | Path | None = None):
                   top=1 - 0.3 / fig.get_figheight())
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig
 
 

@@ -132,7 +132,7 @@ def plot_both_studies(literal: str | Path, study: str | Path, path: str | Path |
     matplotlib.use("Agg") if path is not None else None
     import matplotlib.pyplot as plt
 
-    from laser_lib.captions import place_caption
+    from laser_lib.captions import place_caption, save_png
 
     roots = {"literal reading (results/literal)": Path(literal), "second study (results)": Path(study)}
     fig, axes = plt.subplots(len(DRAWN), 2, figsize=(10, 3.3 * len(DRAWN)), squeeze=False)
@@ -153,5 +153,5 @@ def plot_both_studies(literal: str | Path, study: str | Path, path: str | Path |
     place_caption(fig, caption, top=0.97)
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110)
+        save_png(fig, path, dpi=110)
     return fig

@@ -206,7 +206,7 @@ def plot_candidates(results: str | Path, choice: tuple[float, str] | None, desig
     matplotlib.use("Agg") if path is not None else None
     import matplotlib.pyplot as plt
 
-    from laser_lib.captions import place_caption, steps_k
+    from laser_lib.captions import place_caption, save_png, steps_k
     from laser_lib.curves import load_curves
 
     curves = load_curves(results, "laser_space")
@@ -238,7 +238,7 @@ def plot_candidates(results: str | Path, choice: tuple[float, str] | None, desig
                   "the base tasks of the expert-normalised area under these curves); dashed: the first study's "
                   "setting (the quantile box, uniform warm-up); shaded: those two's seeds' range.", top=0.93)
     if path is not None:
-        fig.savefig(path, dpi=110)
+        save_png(fig, path, dpi=110)
         plt.close(fig)
     return fig
 

@@ -33,6 +33,8 @@ def plot_laser_space(curve: pd.DataFrame, path: str | Path | None = None):
     the normalisers' smallest std."""
     import matplotlib.pyplot as plt
 
+    from laser_lib.captions import save_png
+
     fig, axes = plt.subplots(1, 4, figsize=(17, 3.2))
     kl = kl_per_dim(curve)
     if kl.shape[1] <= 1:
@@ -62,5 +64,5 @@ def plot_laser_space(curve: pd.DataFrame, path: str | Path | None = None):
 def _finish(fig, path: str | Path | None):
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig

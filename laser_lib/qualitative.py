@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from laser_lib.captions import place_caption
+from laser_lib.captions import place_caption, save_png
 from laser_lib.envs import TASKS, make_env, robot_state
 
 
@@ -103,7 +103,7 @@ def plot_encoder_means(means: pd.DataFrame, path: str | Path | None = None):
                   f"({means['rollout'].nunique()} rollouts, spread sideways within each dim). A dim whose "
                   "points sit at 0 is unused.")
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig
 
 
@@ -134,7 +134,7 @@ def plot_traversals(paths: np.ndarray, table_z: float | None = None, path: str |
     caption = f"{len(paths)} traversals of {n_steps} steps each"
     place_caption(fig, caption + ("; the shaded plane is the table top" if table_z is not None else ""), top=0.95)
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig
 
 
@@ -156,7 +156,7 @@ def plot_plane_share(shares: dict[str, np.ndarray], path: str | Path | None = No
     place_caption(fig, "Bars: interquartile mean over traversals of the share of squared end-effector displacement "
                   "in the table's xy-plane; error bars: its 95% stratified-bootstrap CI. Isotropic motion gives 2/3.")
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120)
     return fig
 
 

@@ -585,3 +585,39 @@ def test_the_artefacts_a_finished_run_may_lack_are_the_ones_git_ignores():
         assert ignored("laser.pt", f"wipe-{variant}-s2"), variant
         assert OfflineConfig(variant=variant).artefacts() == ["curve.csv"]
     assert OfflineConfig(variant="CDVAE").artefacts() == ["curve.csv", "laser.pt"]
+
+
+def test_save_png_writes_the_same_palette_png_twice_and_refuses_transparency(tmp_path):
+    """captions.save_png: a figure with a shaded band (thousands of blended colours in RGBA) becomes a
+    palette PNG of at most PNG_COLOURS colours, close to the RGBA rendering and the same bytes on a
+    second save; an image with transparent pixels is refused rather than flattened."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    from laser_lib.captions import PNG_COLOURS, palette_png, save_png
+
+    fig, ax = plt.subplots(figsize=(3, 2))
+    x = np.linspace(0, 1, 50)
+    ax.plot(x, x ** 2)
+    ax.fill_between(x, x ** 2 - 0.2, x ** 2 + 0.2, alpha=0.3)
+    save_png(fig, tmp_path / "a.png", dpi=80)
+    save_png(fig, tmp_path / "b.png", dpi=80)
+    rgba = io.BytesIO()
+    fig.savefig(rgba, format="png", dpi=80)
+    plt.close(fig)
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    paletted, original = Image.open(tmp_path / "a.png"), Image.open(rgba)
+    assert paletted.mode == "P" and len(paletted.getcolors(PNG_COLOURS + 1)) <= PNG_COLOURS
+    assert paletted.size == original.size
+    error = np.abs(np.asarray(paletted.convert("RGB"), float) - np.asarray(original.convert("RGB"), float))
+    assert error.mean() < 2.0  # of 255: the same picture, not a blank or shifted one
+
+    clear = io.BytesIO()
+    Image.new("RGBA", (4, 4), (255, 0, 0, 0)).save(clear, format="PNG")
+    with pytest.raises(ValueError, match="transparent"):
+        palette_png(clear.getvalue())

@@ -22,9 +22,9 @@ REPO = Path(__file__).resolve().parents[1]
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("tasks", ("__init__", "tasks", "sensors", "fastwipe", "fastsim", "paper_tasks", "envs")),
     ("models and spaces", ("seeding", "data", "policy_stats", "runrecord", "laser", "sac", "vecenv", "wrappers",
-                           "online", "online_plots", "agents", "bench")),
+                           "captions", "online", "online_plots", "agents", "bench")),
     ("run configs and plans", ("configs", "runlock", "sweep_plan")),
-    ("experiments", ("stats", "captions", "qualitative", "experiments")),
+    ("experiments", ("stats", "qualitative", "experiments")),
     ("runs", ("expert_choice", "sweep_checks", "sweep_execute", "sweep_status", "sweep")),
     ("results", ("thresholds", "curves", "experts", "laser_space", "report_rules", "verdicts", "report_tables",
                  "both_studies", "report", "analysis")),

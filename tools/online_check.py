@@ -47,6 +47,8 @@ def plot(online: pd.DataFrame, original: pd.DataFrame, budget: int, path: Path) 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from laser_lib.captions import save_png
+
     # the whole curves so far, the budget marked: the table is cut there, the figure shows what came after
     task, seed = online["task"].iloc[0], int(online["seed"].iloc[0])
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.9))
@@ -76,7 +78,7 @@ def plot(online: pd.DataFrame, original: pd.DataFrame, budget: int, path: Path) 
              f"line is the check's budget ({budget:,} env steps), where its table is cut. LASER losses are means over "
              "the replay batches of its updates since the previous evaluation.",
              fontsize=7.5, wrap=True, va="bottom")
-    fig.savefig(path, dpi=120)
+    save_png(fig, path, dpi=120)
     plt.close(fig)
 
 
