@@ -6,7 +6,8 @@ parallel envs (the paper used 16, Sec. V-A). A run directory holds:
     curve.csv                 one row per evaluation (CURVE_COLUMNS), written atomically
     checkpoints/step_<N>/     model.zip (policy, critics, optimisers), replay_buffer.pkl,
                               curve.csv, state.json; written to a temp folder, then renamed
-    model_final.zip           the final policy
+    model_final.zip           the final policy (SB3 zip: actor and critics, no Adam moments)
+    actor.pt                  its actor alone (not for online-LASER runs): Exp4's rollout clips
     run.json                  the resolved TrainConfig
 
 Evaluation: every ``eval_every`` env steps (and always at step 0, where the paper reads its
@@ -271,6 +272,28 @@ def save_policy(model, path: str | Path) -> Path:
     return Path(path)
 
 
+def save_actor(model, path: str | Path) -> Path:
+    """The final policy's actor alone (SB3 ``Actor.save``: its weights and constructor arguments;
+    ~0.3 MB where the whole zip is ~1.6 MB): all a deterministic rollout needs, so the runs whose
+    clips Exp4 renders commit it instead of a SAC zip (issue 42: "no other SAC zip"). Its actions
+    are in the run's action space (a LASER run's latent: ``wrappers.wrap_with_laser`` decodes)."""
+    model.actor.save(str(path))
+    return Path(path)
+
+
+def load_actor(path: str | Path):
+    """An ``actor.pt`` (``save_actor``) on the CPU: ``.predict(obs, deterministic=True)`` gives the
+    actions ``SAC.load(model_final.zip).predict`` gives, bit for bit (tests/test_agents.py). Stochastic
+    actions differ in their random draws: ``SAC.load`` reseeds torch with the run's seed and builds
+    the critics first, so ``collect`` keeps reading the zip."""
+    from stable_baselines3.sac.policies import Actor
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"actor file not found: {path}")
+    return Actor.load(str(path), device="cpu")
+
+
 def evaluate(model, env, episodes: int, seed: int, where_it_acts: bool = False,
              progress: bool = False) -> dict[str, float]:
     """Deterministic-policy return over ``episodes`` episodes whose reset seeds are seed, seed+1, ...
@@ -510,6 +533,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = False) -> pd.
     save_policy(model, run_dir / "model_final.zip")
     if hasattr(model, "save_laser"):  # online LASER: the learned space, reusable like an offline one
         model.save_laser(run_dir / "laser_final.pt")
+    else:  # an online actor holds its LASER and decodes inside SAC's policy: SB3's Actor.load cannot rebuild it
+        save_actor(model, run_dir / "actor.pt")
     curve = pd.DataFrame(curve_rows, columns=CURVE_COLUMNS)
     write_csv_atomic(curve, run_dir / "curve.csv")
     return curve

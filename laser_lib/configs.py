@@ -188,10 +188,10 @@ class RunConfig(NotebookConfig):
         self.train_config()
 
     def artefacts(self) -> list[str]:
-        # The analysis reads the curve. The final policy (model_final.zip, git-ignored like the
-        # checkpoints) is not required: a fresh clone of a committed run is done without it, instead
-        # of training hours again for a file only Exp4's rollout clips read; those clip runs' policies
-        # are committed (.gitignore) and run_qualitative checks them before any work.
+        # The analysis reads the curve. The final policy (model_final.zip and actor.pt, git-ignored
+        # like the checkpoints) is not required: a fresh clone of a committed run is done without it,
+        # instead of training hours again for a file only Exp4's rollout clips read; those clip runs'
+        # actors are committed (.gitignore) and run_qualitative checks them before any work.
         return ["curve.csv"]
 
 

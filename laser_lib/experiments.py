@@ -156,11 +156,11 @@ def run_qualitative(cfg: QualitativeConfig) -> dict[str, Any]:
     from laser_lib import qualitative as q
     from laser_lib.data import TransitionDataset
 
-    missing = [str(Path(r) / "model_final.zip") for r in cfg.clip_runs if not (Path(r) / "model_final.zip").is_file()]
+    missing = [str(Path(r) / "actor.pt") for r in cfg.clip_runs if not (Path(r) / "actor.pt").is_file()]
     if missing:
-        raise FileNotFoundError(f"the rollout clips need these runs' final policies, which are not here: {missing} "
-                                "(git keeps a run's model_final.zip only where .gitignore lets it: the study's "
-                                "clip runs); rerun those runs or drop them from clip_runs")
+        raise FileNotFoundError(f"the rollout clips need these runs' final actors, which are not here: {missing} "
+                                "(git keeps a run's actor.pt only where .gitignore lets it: the study's clip runs; "
+                                "online-LASER runs write none); rerun those runs or drop them from clip_runs")
     out = Path(cfg.run_dir)
     out.mkdir(parents=True, exist_ok=True)
     laser = Laser.load(cfg.laser_path)

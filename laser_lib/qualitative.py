@@ -171,20 +171,20 @@ def shrink_frames(frames: list[np.ndarray], size: int, stride: int) -> list[np.n
 
 def render_clip(run_dir: str | Path, out: str | Path, n_steps: int = 100, seed: int = 0, size: int = 160,
                 stride: int = 2) -> Path:
-    """Render ``run_dir``'s final SAC policy for ``n_steps`` steps into a GIF file at ``out``
-    (every ``stride``-th step, ``size`` px square; the notebook links the file, never embeds it)."""
+    """Render ``run_dir``'s final SAC actor (``actor.pt``, deterministic) for ``n_steps`` steps into a
+    GIF file at ``out`` (every ``stride``-th step, ``size`` px square; the notebook links the file, never embeds it)."""
     import imageio
 
-    from laser_lib.agents import TrainConfig, _sac_class
+    from laser_lib.agents import TrainConfig, load_actor
 
     run_dir = Path(run_dir)
     cfg = TrainConfig(**json.loads((run_dir / "run.json").read_text()))
+    model = load_actor(run_dir / "actor.pt")  # deterministic: the zip's actions, bit for bit
     env = make_env(cfg.env_task, seed=seed, render_mode="rgb_array", **cfg.env_overrides)
-    if cfg.action_space == "laser":  # online runs decode inside their policy: no wrapper
+    if cfg.action_space == "laser":  # the actor acts in the latent space: the wrapper decodes
         from laser_lib.wrappers import wrap_with_laser
 
         env = wrap_with_laser(env, cfg.laser_path)
-    model = _sac_class(cfg).load(run_dir / "model_final.zip", device="cpu")
     obs, _ = env.reset(seed=seed)
     frames = [env.render()]
     for _ in range(n_steps):

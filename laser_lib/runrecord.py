@@ -35,7 +35,7 @@ STATUS = "status.json"  # written last, when it ends
 # Artefacts git keeps out of results/ (.gitignore; tests/test_analysis.py checks this against it): a
 # fresh clone of a finished run lacks them, and the next sweep makes them again where a later run
 # reads them; their absence damages no record (every other recorded artefact must be there).
-NOT_IN_GIT = ("expert.npz", "model_final.zip")
+NOT_IN_GIT = ("expert.npz", "model_final.zip", "actor.pt")
 
 
 def run_name(*values: Any, seed: int) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -77,6 +78,26 @@ def test_expert_data_laser_and_transfer(tmp_path, experts, base, transfer):
     curve = train(cfg)
     check_curve(curve, cfg.total_steps)
     assert (curve["variant"] == "CDVAE").all() and (curve["task"] == transfer).all()
+    check_actor_acts_as_the_zip(Path(cfg.run_dir))
+
+
+def check_actor_acts_as_the_zip(run_dir: Path) -> None:
+    """A finished run's actor.pt (what Exp4's clip runs commit instead of a SAC zip) gives the
+    deterministic actions of its model_final.zip, bit for bit, on observations the policy never saw."""
+    from stable_baselines3 import SAC
+
+    full, actor = SAC.load(run_dir / "model_final.zip", device="cpu"), agents.load_actor(run_dir / "actor.pt")
+    obs = np.random.default_rng(0).normal(size=(64, *full.observation_space.shape)).astype(np.float32)
+    expected, got = full.predict(obs, deterministic=True)[0], actor.predict(obs, deterministic=True)[0]
+    assert expected.shape == got.shape == (64, *full.action_space.shape)
+    np.testing.assert_array_equal(got, expected)
+    assert (run_dir / "actor.pt").stat().st_size < (run_dir / "model_final.zip").stat().st_size / 2
+
+
+def test_an_expert_writes_its_actor_beside_its_zip(experts, tmp_path):
+    check_actor_acts_as_the_zip(experts["door"].parent)
+    with pytest.raises(FileNotFoundError, match="actor file not found"):
+        agents.load_actor(tmp_path / "actor.pt")
 
 
 class Interrupt(Exception):
@@ -451,7 +472,7 @@ def test_rollout_clips_of_runs_without_their_final_policy_are_refused_before_any
 
     cfg = configs.QualitativeConfig(run_dir=str(tmp_path / "qual"), laser_path=str(tmp_path / "none.pt"),
                                     clip_runs=[str(tmp_path / "offline/door-CDVAE-s0")])
-    with pytest.raises(FileNotFoundError, match="door-CDVAE-s0/model_final.zip"):
+    with pytest.raises(FileNotFoundError, match="door-CDVAE-s0/actor.pt"):
         experiments.run_qualitative(cfg)
     assert not (tmp_path / "qual").exists()  # refused before anything was computed or written
 

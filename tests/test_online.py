@@ -368,6 +368,7 @@ def test_online_run_resume_and_transfer(tmp_path, monkeypatch, base, transfer):
     np.testing.assert_allclose(curve["laser_rec_weight_max"][1:], 1 / curve["laser_action_std_min"][1:] ** 2)
     print(f"{base}: laser_rec per evaluation {np.round(rec, 3).tolist()}")
     laser = Laser.load(tmp_path / "online" / "laser_final.pt", expected_task=base)
+    assert not (tmp_path / "online" / "actor.pt").exists()  # its actor holds its LASER: SB3's Actor.load cannot rebuild it
     # Eq. 1 in standardised units: predicting the mean action scores d_a (an untrained tanh decoder
     # about that); the warm-up (laser_warmup_steps) has LASER below it before the policy acts.
     assert (rec[1:] < laser.action_dim).all(), f"LASER reconstruction not better than the mean: {rec}"

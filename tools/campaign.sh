@@ -17,7 +17,7 @@
 #   tools/campaign.sh commit     # each finished run committed on its own, then the report rebuilt
 #                                # and committed (a run with an unexplained large file is left out)
 #   tools/campaign.sh watch      # `commit` every WATCH_S s (300) while a lane runs (`start` starts it);
-#                                # its report rebuilds at most every REPORT_EVERY_S s (3 h)
+#                                # its report rebuilds at most every REPORT_EVERY_S s (6 h)
 #   tools/campaign.sh prune      # delete the SAC checkpoints of done runs whose files are committed
 #                                # (0.6-1.2 GB a run; `start` prunes first: ~90 runs would fill the disk)
 #
@@ -227,8 +227,8 @@ commit_finished() {  # each finished run its own commit, then the report rebuilt
   done
   [ -n "$committed" ] && echo "$committed" >> "$LOGS/report_pending"
   [ -s "$LOGS/report_pending" ] || return 0
-  # the watcher's rebuilds at most every REPORT_EVERY_S s: each commits the figures anew (~1.5 MB
-  # of PNGs), and ~150 rebuilds would outgrow issue 42's ~60 MB; `commit` by hand rebuilds now
+  # the watcher's rebuilds at most every REPORT_EVERY_S s: each commits the figures anew (~0.8 MB
+  # of palette PNGs), and ~150 rebuilds would outgrow issue 42's ~60 MB; `commit` by hand rebuilds now
   local last
   last=$(git log -1 --format=%ct --grep '^report: rebuilt' 2>/dev/null)
   if [ -n "${REPORT_EVERY_S:-}" ] && [ -n "$last" ] && [ $(( $(date +%s) - last )) -lt "$REPORT_EVERY_S" ]; then
@@ -279,7 +279,7 @@ case "${1:-}" in
   lane_b) lane_b ;;
   lane_watch|watch)  # while a lane runs, and once more after both have ended
     while lane_running a || lane_running b; do
-      echo "=== $(date -u +%FT%TZ)"; REPORT_EVERY_S=${REPORT_EVERY_S:-10800} commit_finished; sleep "${WATCH_S:-300}"
+      echo "=== $(date -u +%FT%TZ)"; REPORT_EVERY_S=${REPORT_EVERY_S:-21600} commit_finished; sleep "${WATCH_S:-300}"
     done
     echo "=== $(date -u +%FT%TZ) both lanes have ended"; commit_finished ;;
   commit) mkdir -p "$LOGS"; commit_finished ;;
