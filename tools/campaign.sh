@@ -286,7 +286,9 @@ case "${1:-}" in
   stop)
     # the lanes, their sweeps, and each sweep's kernel with its env workers (papermill starts a
     # kernel in a process group of its own, so the group is stopped, not only the kernel)
-    sweeps=$(pgrep -f "laser_lib.sweep .*--profile study")
+    # every sweep of a params file, whatever its profile (issue 38's validation runs are profile
+    # `validation`: matching `--profile study` alone left lane b's sweep running, 2026-12-23)
+    sweeps=$(pgrep -f "laser_lib.sweep params/")
     kernels=$(for s in $sweeps; do pgrep -P "$s" -f ipykernel_launcher; done)
     pkill -TERM -f "campaign.sh lane_[ab]|lane_[ab].sh lane_[ab]|lane_watch.sh lane_watch"
     for s in $sweeps; do kill -TERM "$s"; done
