@@ -22,8 +22,8 @@
 #                                # (0.6-1.2 GB a run; `start` prunes first: ~90 runs would fill the disk)
 #
 # The order is the second study's (issue 42): the experts, Door's then Wipe's, with what reads no
-# LASER beside them (OSC, the damped door's original space, issue 38's validation runs of the online
-# LASER); then issue 41's selection of the LASER space's settings (laser_fits, laser_space),
+# LASER beside them (issue 38's validation runs of the online LASER, OSC, the damped door's original
+# space); then issue 41's selection of the LASER space's settings (laser_fits, laser_space),
 # once both tasks' experts are chosen. Both lanes run the same list, `rest`: a run one lane is
 # executing, the other leaves alone (laser_lib.sweep: run.lock) and moves on. A sweep refuses a LASER
 # run while its task's expert choice is pending (or names another seed than its params file), so a
@@ -124,7 +124,11 @@ rest() {  # the study's runs that can run now, in order
   # run cut off starts again from 0; the shorter runs after them fill the sessions' ends (FITTING)
   sweep params/experts.yaml --only task=door
   sweep params/experts.yaml --only task=wipe
+  # issue 38's validation of the online LASER (door 200k, wipe 300k a seed) before the baselines
+  # that read no LASER: the issue closes on them and Exp3's online runs wait for it, while the
+  # baselines' claims wait for their LASER runs (issue 41's choice) anyway
   validate door
+  validate wipe
   sweep params/offline.yaml --only task=door --only variant=osc
   sweep params/transfer.yaml --only task=door_damped --only variant=original
   # the experts' choice, once every seed of a task has finished (a sweep refuses a LASER run while
@@ -132,7 +136,6 @@ rest() {  # the study's runs that can run now, in order
   choice_complete || .venv/bin/python -m laser_lib.experts --results results
   sweep params/laser_fits.yaml
   sweep params/laser_space.yaml
-  validate wipe
   sweep params/offline.yaml --only task=wipe --only variant=osc
   sweep params/transfer.yaml --only task=wipe_circles --only variant=original
 }
