@@ -56,8 +56,14 @@ LOGS=campaign-logs
 # what lane a leaves. Then lane a finishes a 1.5M-step Wipe run within a session (~2.5 h) when it
 # starts it at the session's start, which two equal lanes (~2.7-3 h) would not: on a new machine a
 # run cut off starts again from 0. Lane b's RATE keeps such runs out of its passes that must finish.
-RATE_A=170  # env steps/s of a run on lane a (normal priority), below the ~190-200 of a run alone
-RATE_B=60  # env steps/s of a run on lane b (nice 19): lane a's leftover of the two cores
+# Measured 2026-12-23 (curves' wall column, nothing else running): lane a 133 env steps/s on a Door
+# expert (door-s2, 250k-270k) while lane b trained an online-LASER Door run at 89. So nice 19 buys
+# lane a little: each lane holds about a core. A Wipe expert (1.5M, ~3.1 h at that rate) then fits
+# in no session; the FITTING passes start it only when nothing else fits, so most of it runs in
+# the next session, where what is left of it fits and it is taken first (on a new machine only the
+# part before the cut is lost).
+RATE_A=130  # env steps/s of a run on lane a (normal priority): the measured 133, rounded down
+RATE_B=80  # env steps/s of a run on lane b (nice 19): the measured 89 of an online run, rounded down
 RATE=$RATE_A  # the lane's own: set by lane_a / lane_b
 FIT_S=600  # s before a run's first step, the longest measured rounded up
 
