@@ -152,8 +152,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--profile", default="study", help="the profile of params/experts.yaml whose seeds "
                         "must all have finished before a task's expert is chosen")
+    parser.add_argument("--when-complete", action="store_true", help="evaluate nothing while any seed the "
+                        "profile asks for has not finished (the campaign's passes: each fresh evaluation of "
+                        "every finished expert costs minutes, and a choice is only made once all are in)")
     args = parser.parse_args(argv)
-    table = choose(args.results, args.episodes, pending_seeds(args.results, args.profile))
+    pending = pending_seeds(args.results, args.profile)
+    if args.when_complete and any(pending.values()):
+        print("expert choice: seeds not finished yet: " + "; ".join(
+            f"{task} {', '.join(map(str, seeds))}" for task, seeds in sorted(pending.items()) if seeds))
+        return
+    table = choose(args.results, args.episodes, pending)
     if table.empty:
         raise SystemExit(f"no finished expert run under {args.results}/experts")
     print(write_choice(table, args.results).read_text())

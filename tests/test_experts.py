@@ -139,3 +139,12 @@ def test_a_task_with_seeds_still_training_gets_no_expert_yet(tmp_path, monkeypat
 def test_pending_seeds_are_the_profiles_seeds_without_a_finished_run(tmp_path):
     pending = experts.pending_seeds(tmp_path, "study")  # nothing run under tmp_path
     assert pending == {"door": [0, 1, 2, 3, 4], "wipe": [0, 1, 2, 3, 4]}  # params/experts.yaml's study seeds (the second study)
+
+
+def test_the_campaigns_choice_evaluates_nothing_while_seeds_are_missing(tmp_path, capsys):
+    """`--when-complete` (tools/campaign.sh's passes): with the study's seeds not finished, no fresh
+    evaluation runs and no choice is written; the missing seeds are named."""
+    experts.main(["--results", str(tmp_path), "--when-complete"])
+    out = capsys.readouterr().out
+    assert "seeds not finished yet: door 0, 1, 2, 3, 4; wipe 0, 1, 2, 3, 4" in out
+    assert not (tmp_path / "experts" / "choice.csv").exists()

@@ -139,7 +139,7 @@ rest() {  # the study's runs that can run now, in order
   sweep params/transfer.yaml --only task=door_damped --only variant=original
   # the experts' choice, once every seed of a task has finished (a sweep refuses a LASER run while
   # its task's choice is pending, or names another seed than its params file)
-  choice_complete || .venv/bin/python -m laser_lib.experts --results results
+  choice_complete || .venv/bin/python -m laser_lib.experts --results results --when-complete
   sweep params/laser_fits.yaml
   sweep params/laser_space.yaml
   sweep params/offline.yaml --only task=wipe --only variant=osc
