@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from laser_lib.captions import save_png
+
 
 def kl_per_dim(curve: pd.DataFrame) -> pd.DataFrame:
     """The ";"-joined ``laser_kl_dims`` column as a frame: env_steps plus one column per latent
@@ -32,8 +34,6 @@ def plot_laser_space(curve: pd.DataFrame, path: str | Path | None = None):
     """Four panels: KL per latent dim, action-edge share, latent box half-width (+ refit shift),
     the normalisers' smallest std."""
     import matplotlib.pyplot as plt
-
-    from laser_lib.captions import save_png
 
     fig, axes = plt.subplots(1, 4, figsize=(17, 3.2))
     kl = kl_per_dim(curve)

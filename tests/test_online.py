@@ -404,7 +404,7 @@ def test_kl_per_dim_reads_the_curve_column():
     assert kl_per_dim(pd.DataFrame({"env_steps": [0]})).columns.tolist() == ["env_steps"]  # no LASER
 
 
-def test_plot_laser_space_draws_the_normalisers_when_the_curve_has_them():
+def test_plot_laser_space_draws_the_normalisers_when_the_curve_has_them(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -419,3 +419,7 @@ def test_plot_laser_space_draws_the_normalisers_when_the_curve_has_them():
     assert len(old.axes) == len(new.axes) == 4 and not old.axes[3].lines
     np.testing.assert_array_equal(new.axes[3].lines[0].get_ydata()[1:], [0.5, 0.02])
     assert len(new.axes[3].lines) == 2
+    from PIL import Image
+
+    plot_laser_space(curve, tmp_path / "laser_space.png")  # saved as the study's figures are (captions.save_png)
+    assert Image.open(tmp_path / "laser_space.png").mode == "P"
