@@ -311,10 +311,12 @@ class OnlineConfig(RunConfig):
     laser_warmup_steps: int = 500  # LASER steps on the warm-up data before the latent box is first fitted
     laser_refit_every: int = 10_000  # env steps between refits of LASER's normalisers and latent box (0: once)
     laser_refit_rows: str = "buffer"  # normalisers refitted on the whole replay "buffer" or its "newest" rows (online.OnlineConfig.refit_rows)
+    laser_action_std_floor: float = 0.1  # each action normaliser std at least this x the box's half-width (online.OnlineConfig.action_std_floor)
 
     # The first study's runs (params/online.yaml, study) were made before laser_refit_rows existed,
-    # with what is now "newest"; their profile names it, and they keep their identity.
-    ADDED_FIELDS: ClassVar[dict[str, Any]] = {"laser_refit_rows": "newest"}
+    # with what is now "newest"; their profile names it, and they keep their identity. Runs made
+    # before laser_action_std_floor (the first study's, issue 38's validation) had no floor (0.0).
+    ADDED_FIELDS: ClassVar[dict[str, Any]] = {"laser_refit_rows": "newest", "laser_action_std_floor": 0.0}
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -332,7 +334,7 @@ class OnlineConfig(RunConfig):
         return {"latent_dim": self.latent_dim, "laser_starts": self.laser_starts, "laser_every": self.laser_every,
                 "laser_steps": self.laser_steps, "decoder_grad": self.variant == "online",
                 "laser_warmup_steps": self.laser_warmup_steps, "refit_every": self.laser_refit_every,
-                "refit_rows": self.laser_refit_rows}
+                "refit_rows": self.laser_refit_rows, "action_std_floor": self.laser_action_std_floor}
 
     def artefacts(self) -> list[str]:
         return super().artefacts() + (["laser_final.pt"] if self.variant != "original" else [])

@@ -339,17 +339,27 @@ class Laser(nn.Module):
         return tuple(torch.as_tensor(x, device=dev)
                      for x in (ds.robot_state, ds.action, ds.next_robot_state))
 
-    def fit_normalisers(self, dataset: TransitionDataset | Mapping[str, Any]) -> None:
-        """Set the a / s_r mean and std (floored at STD_FLOOR) from the given data."""
+    def fit_normalisers(self, dataset: TransitionDataset | Mapping[str, Any], action_std_floor: float = 0.0) -> None:
+        """Set the a / s_r mean and std (floored at STD_FLOOR) from the given data.
+
+        ``action_std_floor`` (a fraction of the action box's half-width, 0 <= f < 1) floors each
+        action entry's std at f x its half-width as well: Eq. 1 weighs an entry by 1/std^2, so f
+        caps that weight at 1/f^2 for an entry the data holds near one value (the online LASER's
+        refits, ``online.OnlineConfig.action_std_floor``; issue 38). 0: STD_FLOOR alone, as before.
+        """
+        if not 0.0 <= action_std_floor < 1.0:
+            raise ValueError(f"action_std_floor must be in [0, 1), got {action_std_floor}")
         ds = self._as_dataset(dataset)
+        half = ((self.action_high - self.action_low) / 2).double().cpu().numpy()
         for name, x in (("action", ds.action), ("state", ds.robot_state)):
             x64 = x.astype(np.float64)
+            floor = np.maximum(STD_FLOOR, action_std_floor * half) if name == "action" and action_std_floor else STD_FLOOR
             getattr(self, f"{name}_mean").copy_(torch.as_tensor(x64.mean(0)))
-            getattr(self, f"{name}_std").copy_(torch.as_tensor(np.maximum(x64.std(0), STD_FLOOR)))
+            getattr(self, f"{name}_std").copy_(torch.as_tensor(np.maximum(x64.std(0), floor)))
         self.normalisers_fitted.fill_(True)
 
     @torch.no_grad()
-    def refit_normalisers(self, dataset: TransitionDataset | Mapping[str, Any]) -> None:
+    def refit_normalisers(self, dataset: TransitionDataset | Mapping[str, Any], action_std_floor: float = 0.0) -> None:
         """Refresh the a / s_r normalisers from new data WITHOUT changing what the model computes.
 
         The new mean/std (as ``fit_normalisers``) replace the old ones and the layers that read or
@@ -362,10 +372,10 @@ class Laser(nn.Module):
         data's spread (the online LASER refreshes them on a schedule, laser_lib/online.py).
         """
         if not bool(self.normalisers_fitted):
-            return self.fit_normalisers(dataset)
+            return self.fit_normalisers(dataset, action_std_floor)
         old = {n: (getattr(self, f"{n}_mean").clone(), getattr(self, f"{n}_std").clone())
                for n in ("action", "state")}
-        self.fit_normalisers(dataset)
+        self.fit_normalisers(dataset, action_std_floor)
         new = {n: (getattr(self, f"{n}_mean"), getattr(self, f"{n}_std")) for n in ("action", "state")}
         cond = self.variant.conditioned
         enc_in = ["action"] + (["state"] if cond else [])

@@ -42,6 +42,18 @@ Fitted once on the warm-up rows (``refit_every=0``) the robot-state normaliser w
 warm-up's spread, which uniform actions barely give the arm (Wipe: largest robot-state std 0.027,
 smallest at the 1e-3 floor): later states sit a 99th percentile of 22-49 stds from 0 under it.
 
+The action std floor (``action_std_floor``, 0.1 of the action box's half-width; added 2026-12-23,
+before any Exp3 run, after issue 38's validation run wipe-online-s1 was seen): the whole-buffer
+refit keeps the normaliser on the rows LASER trains on until the replay buffer is full (1M rows).
+After that the buffer is its newest 1M rows, and an entry the policy holds at one edge for long
+stretches (wipe-online-s1's buffer at 300k: entry 5 has std 0.015 over the rows of 96k-160k, mean
+1.00) can again get a std far below the 0.58 of the uniform warm-up; Exp3's Wipe runs pass 1M. The
+floor caps Eq. 1's weight of an entry at 1/0.1^2 = 100, within what LASER took without blowing up
+when its normaliser alone was shrunk (results/measurements/online_refit.md, "dose-response": weight
+21 and 234 against 3,390, from which it degraded most). It binds in none of issue 38's validation
+runs finished by then (smallest action std 0.18 and up), which ran without it, so their numbers
+are the floored model's (``laser_lib.validation`` checks each run for it).
+
 Why the box is not refitted on the newest replay rows, as the offline box is on its data
 (``box_data="replay"``, measured in results/measurements/online_space_wipe_s0_replaybox, quick
 settings on wipe): the policy's own actions sit at the box's corners (its u saturates: 72-98% of
@@ -151,6 +163,15 @@ class OnlineConfig:
     refit_rows: str = "buffer"  # rows the normalisers are refitted on: "buffer" = the whole replay
     #   buffer, the rows LASER's batches are drawn from; "newest" = the newest box_window rows (the
     #   first study's rule; measured: it shrank a saturated action entry's std and diverged, module doc)
+    action_std_floor: float = 0.1  # each action entry's normaliser std >= this x the action box's
+    #   half-width, so Eq. 1 weighs no entry over 1/0.1^2 = 100 (module doc; 0 = only laser.STD_FLOOR)
+
+    # Fields added after checkpoints were pickled with this config -> the value those runs had, so a
+    # resumed checkpoint keeps its own (pickle restores __dict__; the class default would fill the gap)
+    ADDED_FIELDS: ClassVar[dict[str, Any]] = {"action_std_floor": 0.0}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update({**self.ADDED_FIELDS, **state})
 
     def __post_init__(self) -> None:
         self.hidden_sizes = tuple(int(h) for h in self.hidden_sizes)
@@ -166,6 +187,8 @@ class OnlineConfig:
             raise ValueError(f"box_data must be 'warmup' or 'replay', got {self.box_data!r}")
         if self.refit_rows not in REFIT_ROWS:
             raise ValueError(f"refit_rows must be one of {REFIT_ROWS}, got {self.refit_rows!r}")
+        if not 0.0 <= self.action_std_floor < 1.0:
+            raise ValueError(f"action_std_floor must be in [0, 1), got {self.action_std_floor}")
         self.laser_config(seed=0)  # validates variant, sizes, learning rate and decoder_output
 
     def laser_config(self, seed: int) -> LaserConfig:
@@ -399,7 +422,7 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         steps, then the latent box from the encoder's means (module docstring)."""
         rows = self._replay_rows(self.online.box_window)
         self._warmup_rows = rows if self.online.box_data == "warmup" else None
-        self.laser.fit_normalisers(rows)
+        self.laser.fit_normalisers(rows, self.online.action_std_floor)
         for _ in range(self.online.laser_warmup_steps):
             self._laser_step()  # not logged: the curve's LASER terms are those of the online phase
         if self.online.fit_latent_box:
@@ -412,7 +435,8 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         """Refit normalisers (function-preserving) on the ``refit_rows`` rows and the latent box on
         the ``box_data`` rows; log how far the box refit moved the policy's actions."""
         window = self.online.box_window
-        self.laser.refit_normalisers(self._replay_rows(None if self.online.refit_rows == "buffer" else window))
+        self.laser.refit_normalisers(self._replay_rows(None if self.online.refit_rows == "buffer" else window),
+                                     self.online.action_std_floor)
         if self.online.fit_latent_box:
             obs = self.replay_buffer.sample(self.online.batch_size, env=self._vec_normalize_env).observations
             before = self.actor(obs, deterministic=True)

@@ -10,6 +10,12 @@ train the online LASER of every later run on the base tasks. A finished run **pa
   at ``laser_starts`` env steps, before the first evaluation after step 0);
 - its curve holds the normaliser columns (``NORMALISER_COLUMNS``) at each of those evaluations.
 
+And whether the action std floor the Exp3 runs have (``online.OnlineConfig.action_std_floor``, 0.1 of
+the action box's half-width, 1 on these tasks; added after these runs began, which ran without it)
+would have bound anywhere in the run: ``floor_binds``, the smallest action std logged below it. A refit
+every 10k env steps and an evaluation every 10k log each refit's normaliser; where it never binds, the
+run's numbers are those of the floored LASER.
+
 Beside it, descriptive (issue 38 decides no claim): the run's return at each 100k env steps (the
 mean of its last 3 evaluations up to then, ``report_rules.STUDY.window``) and the original space's
 at the same steps, the same task's experts (``results/experts``): their mean and range over the
@@ -29,6 +35,7 @@ import pandas as pd
 
 from laser_lib.analysis import _return_at
 from laser_lib.curves import load_curves, read_curve
+from laser_lib.online import OnlineConfig
 from laser_lib.report_rules import STUDY
 from laser_lib.report_tables import DIVERGED_REC_RATIO
 
@@ -36,6 +43,8 @@ REC_LIMIT = 10.0  # issue 38: every evaluation's reconstruction loss after warm-
 NORMALISER_COLUMNS = ("laser_action_std_min", "laser_action_std_max", "laser_state_std_min",
                       "laser_state_std_max", "laser_rec_weight_max")  # issue 38's item 1 (online.py)
 STEP = 100_000  # returns are compared every STEP env steps
+ACTION_HALF_WIDTH = 1.0  # the action box of door and wipe is [-1, 1] per entry (envs)
+FLOOR = OnlineConfig().action_std_floor * ACTION_HALF_WIDTH  # the Exp3 runs' smallest action std
 
 
 def check_run(run: pd.DataFrame) -> dict:
@@ -57,6 +66,7 @@ def check_run(run: pd.DataFrame) -> dict:
             "action_std_min": float(after["laser_action_std_min"].min()) if not missing else np.nan,
             "rec_weight_max": float(after["laser_rec_weight_max"].max()) if not missing else np.nan,
             "normaliser_columns": not missing,
+            "floor_binds": bool(after["laser_action_std_min"].min() < FLOOR) if not missing else True,
             "passes": not diverged and rec_max < REC_LIMIT and not missing}
 
 
@@ -100,11 +110,13 @@ def markdown(table: pd.DataFrame) -> str:
              f"{int(runs['passes'].sum())} pass)", "",
              f"Passes: not diverged (final rec loss <= {DIVERGED_REC_RATIO:g}x the run's lowest), every "
              f"evaluation's rec loss after warm-up < {REC_LIMIT:g}, and the normaliser columns on the curve.", "",
+             f"The floor of {FLOOR:g} (Exp3's `laser_action_std_floor` x the half-width 1) binds where the smallest "
+             "action std fell below it; these runs ran without it.", "",
              "| run | env steps | rec: end / lowest / largest after warm-up | end / lowest | smallest action std "
-             "| largest Eq. 1 weight | passes |", "|---|---|---|---|---|---|---|"]
+             "| largest Eq. 1 weight | floor binds | passes |", "|---|---|---|---|---|---|---|---|"]
     lines += [f"| {r.run_id} | {r.env_steps:,} | {r.rec_end:.3g} / {r.rec_min:.3g} / {r.rec_max_after_warmup:.3g} "
               f"| {r.end_over_lowest:.2f} | {r.action_std_min:.2g} | {r.rec_weight_max:.3g} | "
-              f"{'yes' if r.passes else 'no'} |" for r in runs.itertuples()]
+              f"{'yes' if r.floor_binds else 'no'} | {'yes' if r.passes else 'no'} |" for r in runs.itertuples()]
     lines += ["", f"Returns (mean of the last {STUDY.window} evaluations up to each step) beside the original "
               "space's, the same task's experts (mean [min, max] over the seeds whose curves reach the step; "
               "descriptive, no claim):", "",

@@ -47,12 +47,17 @@ profiles:
     # buffer (issue 38's fix; its validation: the profile 'validation' below, before these runs).
     # Evaluation: Door 1 episode every 10k (2.5%); Wipe 3 episodes every 25k (12%).
     # Cost: door 1.8M, wipe 4.5M env steps (the LASER updates add ~20% to a run's wall time).
+    # laser_action_std_floor (the default, 0.1 of the action box's half-width: Eq. 1 weighs no
+    # action entry over 100) was added on 2026-12-23, before any of these runs, after the
+    # validation's wipe-online-s1 was seen: once the replay buffer is full (1M rows; Wipe runs to
+    # 1.5M) the whole-buffer refit is a refit on the newest 1M rows (laser_lib/online.py, module doc).
     seeds: [0, 1, 2]
     total_steps: 1500000
     eval_every: 25000
     eval_episodes: 3
     checkpoint_every: 25000
     laser_refit_rows: buffer
+    laser_action_std_floor: 0.1
     overrides:
       - match: {task: door}
         total_steps: 600000
@@ -67,12 +72,17 @@ profiles:
     # reconstruction loss under 10 after the warm-up. Descriptive: these runs decide no claim and are
     # not the study's Exp3 runs. Evaluation: door 1 episode every 10k (2.5%); wipe 1 episode every 10k
     # (10%), fine-grained for the loss columns. Results root: results/validation (Makefile).
+    # laser_action_std_floor 0.0: these runs began before the floor existed (their identity keeps
+    # it out); the floor would bind only where an action std falls below 0.1, which
+    # `python -m laser_lib.validation` checks run by run (it did in none: their numbers are then
+    # those of the floored LASER, the Exp3 runs' above).
     seeds: [0, 1, 2]
     total_steps: 300000
     eval_every: 10000
     eval_episodes: 1
     checkpoint_every: 25000
     laser_refit_rows: buffer
+    laser_action_std_floor: 0.0
     overrides:
       - match: {task: door}
         total_steps: 200000

@@ -328,6 +328,28 @@ def test_tanh_decoder_cannot_leave_the_action_box(data):
     assert outside["linear"] > 0.5  # the same weights without the squash leave the box
 
 
+def test_the_action_std_floor_is_a_fraction_of_each_entrys_half_width(data):
+    """fit_normalisers(action_std_floor=f): an action entry whose data is near-constant gets std f x
+    its half-width (Eq. 1's weight at most 1/f^2); the spread entries and the state normaliser keep the
+    data's; f = 0 is the plain fit, bit for bit; f outside [0, 1) is refused."""
+    rows = {k: v.copy() for k, v in data["train"].subset(np.arange(2000)).arrays().items()}
+    rows["action"][:, 1] = BOX["high"][1] - 1e-6 * np.arange(len(rows["action"])) / len(rows["action"])
+    plain, floored, zero = model(), model(), model()
+    plain.fit_normalisers(rows)
+    zero.fit_normalisers(rows, action_std_floor=0.0)
+    floored.fit_normalisers(rows, action_std_floor=0.1)
+    half = (BOX["high"] - BOX["low"]) / 2
+    assert plain.action_std[1].item() == pytest.approx(1e-3)  # laser.STD_FLOOR
+    assert floored.action_std[1].item() == pytest.approx(0.1 * half[1], rel=1e-6)
+    others = [j for j in range(D_A) if j != 1]
+    assert torch.equal(floored.action_std[others], plain.action_std[others])
+    assert torch.equal(floored.state_std, plain.state_std)
+    assert all(torch.equal(getattr(zero, b), getattr(plain, b)) for b in ("action_std", "action_mean", "state_std"))
+    for bad in (1.0, -0.01):
+        with pytest.raises(ValueError, match="action_std_floor"):
+            plain.fit_normalisers(rows, action_std_floor=bad)
+
+
 def test_refit_normalisers_keeps_what_the_model_computes(fitted, data):
     """New data with other mean/std: the buffers change, mu / sigma / a_hat / s_r' do not."""
     test = data["test"].subset(np.arange(500))

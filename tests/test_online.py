@@ -300,7 +300,8 @@ def test_a_refit_after_the_policy_saturates_an_action_entry(refit_rows):
     buffer, where the entry still spreads: predicting the buffer's mean action then scores far
     above d_a. Refitted on the whole buffer (the default), the weight is that of the rows LASER
     trains on, and the mean action scores d_a exactly."""
-    model = toy_model(laser_starts=0, laser_every=1, refit_every=100, refit_rows=refit_rows, box_window=64)
+    model = toy_model(laser_starts=0, laser_every=1, refit_every=100, refit_rows=refit_rows, box_window=64,
+                      action_std_floor=0.0)  # no floor: the mechanism alone
     model.train(gradient_steps=1, batch_size=16)  # first fit: the 64 uniform warm-up rows
     weight_before = model.normaliser_log()["laser_rec_weight_max"]
     rng = np.random.default_rng(1)
@@ -325,9 +326,49 @@ def test_a_refit_after_the_policy_saturates_an_action_entry(refit_rows):
         assert mean_score > 1e4 * ACT_DIM
 
 
+def test_the_std_floor_caps_eq1s_weight_once_the_buffer_holds_only_a_pinned_entry():
+    """After the replay buffer is full, the whole-buffer refit reads only the policy's rows (issue 38:
+    Exp3's Wipe runs pass 1M): an entry it holds at the box's edge there is near-constant. Without the
+    floor that entry's std falls to laser.STD_FLOOR and Eq. 1 weighs it ~10^6; with the default floor
+    (0.1 of the half-width 1) its std is 0.1 and its weight 100. The other entries keep the data's std."""
+    rng = np.random.default_rng(2)
+    weights, stds = {}, {}
+    for floor in (0.0, OnlineConfig().action_std_floor):
+        model = toy_model(laser_starts=0, laser_every=1, refit_every=100, action_std_floor=floor)
+        model.train(gradient_steps=1, batch_size=16)  # first fit: the 64 uniform warm-up rows
+        model.replay_buffer.reset()  # the buffer has turned over: only the policy's rows are left
+        for _ in range(64):
+            obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
+            action = rng.uniform(-1, 1, (1, ACT_DIM)).astype(np.float32)
+            action[0, 2] = -1.0 + 1e-4 * rng.uniform()
+            model.replay_buffer.add(obs, obs + 0.1, action, rng.normal(size=1), np.zeros(1), [{}])
+        model.num_timesteps = 100
+        model.train(gradient_steps=1, batch_size=16)
+        assert model._n_refits == 1
+        stds[floor] = model.laser.action_std.double().numpy()
+        weights[floor] = model.normaliser_log()["laser_rec_weight_max"]
+        a = model._replay_rows()["action"].astype(np.float64)
+        others = [j for j in range(ACT_DIM) if j != 2]
+        np.testing.assert_allclose(stds[floor][others], a.std(0)[others], rtol=1e-5)
+    assert stds[0.0][2] == pytest.approx(1e-3) and weights[0.0] > 1e5
+    assert stds[0.1][2] == pytest.approx(0.1) and weights[0.1] == pytest.approx(100.0, rel=1e-5)
+
+
+def test_a_checkpoint_pickled_before_the_floor_resumes_without_it():
+    """OnlineConfig pickled before action_std_floor existed (issue 38's validation runs, the first
+    study's) unpickles with the value those runs had, 0.0, not today's default."""
+    import pickle
+
+    cfg = OnlineConfig()
+    del cfg.__dict__["action_std_floor"]  # what such a pickle holds
+    assert pickle.loads(pickle.dumps(cfg)).action_std_floor == 0.0
+    assert pickle.loads(pickle.dumps(OnlineConfig(action_std_floor=0.2))).action_std_floor == 0.2
+
+
 def test_online_config_refuses_bad_schedules():
     for bad in ({"refit_every": -1}, {"laser_warmup_steps": -5}, {"latent_half_width": 0.0},
-                {"decoder_output": "clip"}, {"box_data": "expert"}, {"refit_rows": "window"}):
+                {"decoder_output": "clip"}, {"box_data": "expert"}, {"refit_rows": "window"},
+                {"action_std_floor": 1.0}, {"action_std_floor": -0.1}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             OnlineConfig(**bad)
 

@@ -785,17 +785,35 @@ def test_a_field_at_its_legacy_value_stays_out_of_the_identity_so_recorded_runs_
     is the second study's now.)"""
     import json
 
-    legacy = configs.OnlineConfig(task="wipe", laser_refit_rows="newest").request_config()
+    legacy = configs.OnlineConfig(task="wipe", laser_refit_rows="newest", laser_action_std_floor=0.0).request_config()
     new = configs.OnlineConfig(task="wipe").request_config()
     assert "laser_refit_rows" not in legacy and new.pop("laser_refit_rows") == "buffer"
+    assert "laser_action_std_floor" not in legacy and new.pop("laser_action_std_floor") == 0.1
     assert legacy == new  # nothing else differs
     recorded = [json.loads(p.read_text()) for p in sorted((REPO / "results/literal/online").glob("*/request.json"))]
     assert recorded, "no committed run of the first study's online experiment found"
     for request in recorded:
-        config = configs.OnlineConfig(**request["config"], laser_refit_rows="newest").request_config()
+        config = configs.OnlineConfig(**request["config"], laser_refit_rows="newest",
+                                      laser_action_std_floor=0.0).request_config()
         assert config == request["config"], request["config"]["run_dir"]
         asked = {**{k: v for k, v in request.items() if k != "identity"}, "config": config}
         assert rr.identity(asked) == request["identity"], request["config"]["run_dir"]
+
+
+def test_the_validation_profile_plans_the_committed_validation_runs_as_they_were_recorded():
+    """Issue 38's validation runs began before laser_action_std_floor existed: the validation profile
+    sets it to 0.0, so each committed run is planned with the config and identity it recorded (a
+    mismatch would stop every sweep of the profile: sweep_plan.ChangedRunError)."""
+    import json
+
+    sweep = sweep_plan.load_sweep(REPO / "params/online.yaml", "validation", REPO / "results/validation")
+    planned = {run.run_id: run for run in sweep.runs}
+    recorded = [json.loads(p.read_text()) for p in sorted((REPO / "results/validation/online").glob("*/request.json"))]
+    assert len(recorded) >= 5, "the committed validation runs are missing"
+    for request in recorded:
+        run = planned[Path(request["config"]["run_dir"]).name]
+        assert run.config == request["config"], run.run_id
+        assert rr.identity(run.request()) == request["identity"], run.run_id
 
 
 @pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])

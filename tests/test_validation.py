@@ -22,7 +22,7 @@ def _online_curve(rec, run_id="wipe-online-s0", task="wipe", step=50_000, return
 
 def test_a_healthy_run_passes():
     out = v.check_run(_online_curve([5.0, 1.0, 0.8, 1.2]))
-    assert out["passes"] and not out["diverged"]
+    assert out["passes"] and not out["diverged"] and not out["floor_binds"]  # smallest action std 0.5
     assert out["rec_min"] == 0.8 and out["rec_end"] == 1.2 and out["rec_max_after_warmup"] == 5.0
     assert out["end_over_lowest"] == pytest.approx(1.5)
 
@@ -43,6 +43,16 @@ def test_missing_normaliser_columns_fail():
     curve = _online_curve([2.0, 1.0])
     curve.loc[2, "laser_rec_weight_max"] = np.nan  # one evaluation without it
     assert not v.check_run(curve)["passes"]
+
+
+def test_the_floor_binds_where_the_smallest_action_std_fell_below_it():
+    assert v.FLOOR == pytest.approx(0.1)
+    curve = _online_curve([2.0, 1.0, 1.0])
+    curve.loc[2, "laser_action_std_min"] = 0.099
+    out = v.check_run(curve)
+    assert out["floor_binds"] and out["passes"]  # descriptive: it does not fail the run
+    curve.loc[2, "laser_action_std_min"] = 0.1
+    assert not v.check_run(curve)["floor_binds"]
 
 
 def test_a_curve_without_reconstruction_loss_is_refused():
