@@ -806,7 +806,7 @@ def test_the_validation_profile_plans_the_committed_validation_runs_as_they_were
     mismatch would stop every sweep of the profile: sweep_plan.ChangedRunError)."""
     import json
 
-    sweep = sweep_plan.load_sweep(REPO / "params/online.yaml", "validation", REPO / "results/validation")
+    sweep = sweep_plan.load_sweep(REPO / "params/online.yaml", "validation", "results/validation")  # as the Makefile
     planned = {run.run_id: run for run in sweep.runs}
     recorded = [json.loads(p.read_text()) for p in sorted((REPO / "results/validation/online").glob("*/request.json"))]
     assert len(recorded) >= 5, "the committed validation runs are missing"
