@@ -70,10 +70,6 @@ def check_run(run: pd.DataFrame) -> dict:
             "passes": not diverged and rec_max < REC_LIMIT and not missing}
 
 
-def _returns_at(curve: pd.DataFrame, steps: list[int]) -> dict[int, float]:
-    return {s: _return_at(curve, s, window=STUDY.window) for s in steps}
-
-
 def expert_curves(results: Path, task: str) -> list[pd.DataFrame]:
     """The curves of ``task``'s experts (``<results>/experts/<task>-s*``), finished or still training."""
     return [read_curve(p) for p in sorted(Path(results, "experts").glob(f"{task}-s*/curve.csv"))]
@@ -91,7 +87,9 @@ def check(results: str | Path) -> pd.DataFrame:
         verdict = check_run(run)
         steps = list(range(STEP, verdict["env_steps"] + 1, STEP))
         experts = expert_curves(results, verdict["task"])
-        for step, value in _returns_at(run.sort_values("env_steps"), steps).items():
+        run = run.sort_values("env_steps")
+        for step in steps:
+            value = _return_at(run, step, window=STUDY.window)
             there = [r for r in (_return_at(c, step, window=STUDY.window) for c in experts) if np.isfinite(r)]
             rows.append({**verdict, "at_steps": step, "return_at": value,
                          "original_mean": float(np.mean(there)) if there else np.nan,

@@ -292,6 +292,19 @@ def test_normaliser_log_reads_the_normalisers_and_eq1_weight():
     np.testing.assert_allclose(log["laser_rec_weight_max"], 1 / a_std[2] ** 2, rtol=1e-4)
 
 
+def refit_after_pinned_rows(model: OnlineLaserSAC, rng: np.random.Generator, jitter: float) -> None:
+    """Add 64 policy rows whose action entry 2 sits at the box's edge (-1 + jitter x U(0, 1)), then
+    train once at env step 100, where the refit (refit_every=100) is due; exactly one refit ran."""
+    for _ in range(64):
+        obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
+        action = rng.uniform(-1, 1, (1, ACT_DIM)).astype(np.float32)
+        action[0, 2] = -1.0 + jitter * rng.uniform()
+        model.replay_buffer.add(obs, obs + 0.1, action, rng.normal(size=1), np.zeros(1), [{}])
+    model.num_timesteps = 100
+    model.train(gradient_steps=1, batch_size=16)
+    assert model._n_refits == 1
+
+
 @pytest.mark.parametrize("refit_rows", ["buffer", "newest"])
 def test_a_refit_after_the_policy_saturates_an_action_entry(refit_rows):
     """The first study's Wipe divergence (issue 38): the policy holds an action entry at the box's
@@ -304,15 +317,7 @@ def test_a_refit_after_the_policy_saturates_an_action_entry(refit_rows):
                       action_std_floor=0.0)  # no floor: the mechanism alone
     model.train(gradient_steps=1, batch_size=16)  # first fit: the 64 uniform warm-up rows
     weight_before = model.normaliser_log()["laser_rec_weight_max"]
-    rng = np.random.default_rng(1)
-    for _ in range(64):  # the policy's rows: entry 2 saturated at the box's edge
-        obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
-        action = rng.uniform(-1, 1, (1, ACT_DIM)).astype(np.float32)
-        action[0, 2] = -1.0 + 1e-3 * rng.uniform()
-        model.replay_buffer.add(obs, obs + 0.1, action, rng.normal(size=1), np.zeros(1), [{}])
-    model.num_timesteps = 100
-    model.train(gradient_steps=1, batch_size=16)
-    assert model._n_refits == 1
+    refit_after_pinned_rows(model, np.random.default_rng(1), jitter=1e-3)
     a = model._replay_rows()["action"].astype(np.float64)  # the 128 rows LASER's batches come from
     std = model.laser.action_std.double().numpy()
     mean_score = (((a - a.mean(0)) / std) ** 2).mean(0).sum()  # Eq. 1 of the buffer's mean action
@@ -337,14 +342,7 @@ def test_the_std_floor_caps_eq1s_weight_once_the_buffer_holds_only_a_pinned_entr
         model = toy_model(laser_starts=0, laser_every=1, refit_every=100, action_std_floor=floor)
         model.train(gradient_steps=1, batch_size=16)  # first fit: the 64 uniform warm-up rows
         model.replay_buffer.reset()  # the buffer has turned over: only the policy's rows are left
-        for _ in range(64):
-            obs = rng.normal(size=(1, OBS_DIM)).astype(np.float32)
-            action = rng.uniform(-1, 1, (1, ACT_DIM)).astype(np.float32)
-            action[0, 2] = -1.0 + 1e-4 * rng.uniform()
-            model.replay_buffer.add(obs, obs + 0.1, action, rng.normal(size=1), np.zeros(1), [{}])
-        model.num_timesteps = 100
-        model.train(gradient_steps=1, batch_size=16)
-        assert model._n_refits == 1
+        refit_after_pinned_rows(model, rng, jitter=1e-4)
         stds[floor] = model.laser.action_std.double().numpy()
         weights[floor] = model.normaliser_log()["laser_rec_weight_max"]
         a = model._replay_rows()["action"].astype(np.float64)
