@@ -138,7 +138,7 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
     for values in itertools.product(*(params[k] for k in swept), seeds):
         point = dict(zip(swept, values[:-1]))
         run_params = {**params, **point, "seed": int(values[-1])}
-        matching = [entry for entry in overrides if all(point[k] == v for k, v in entry["match"].items())]
+        matching = [entry for entry in overrides if _matches(point, entry["match"])]
         point_seeds = next((e["seeds"] for e in reversed(matching) if "seeds" in e), seeds)
         if int(values[-1]) not in point_seeds:  # an override's seeds: the runs it matches get only these
             continue
@@ -157,9 +157,15 @@ def load_sweep(path: str | Path, profile: str, results: str | Path = "results") 
     return sweep
 
 
+def _matches(point: dict[str, Any], match: dict[str, Any]) -> bool:
+    """Whether a run's swept values fit an override's ``match``: each key's value equal, or one of
+    the list's (``variant: [CDVAE, CDAE]``: the LASER variants, not the original or OSC)."""
+    return all(point[k] in v if isinstance(v, list) else point[k] == v for k, v in match.items())
+
+
 def _check_overrides(overrides: Any, swept: list[str], valid: set[str], where: str) -> list[dict[str, Any]]:
-    """Validate a profile's ``overrides``: a list of mappings, each with ``match`` (swept keys only)
-    and notebook parameters to set (not swept keys), and/or ``seeds``: the seeds of the runs it
+    """Validate a profile's ``overrides``: a list of mappings, each with ``match`` (swept keys only,
+    each a value or a non-empty list of values) and notebook parameters to set (not swept keys), and/or ``seeds``: the seeds of the runs it
     matches (a subset of the profile's, e.g. 3 seeds for an ablation, 5 for the claim's variant)."""
     if not isinstance(overrides, list):
         raise ValueError(f"{where}: overrides must be a list of mappings, got {overrides!r}")
@@ -169,6 +175,9 @@ def _check_overrides(overrides: Any, swept: list[str], valid: set[str], where: s
         bad_match = sorted(set(entry["match"]) - set(swept))
         if bad_match:
             raise ValueError(f"{where}: overrides[{i}]: match key(s) {bad_match} are not swept; swept: {swept}")
+        empty = sorted(k for k, v in entry["match"].items() if isinstance(v, list) and not v)
+        if empty:
+            raise ValueError(f"{where}: overrides[{i}]: match {empty} lists no value (a list matches any of its values)")
         sets = set(entry) - {"match", "seeds"}
         bad = sorted((sets - valid) | (sets & (set(swept) | RESERVED)))
         if bad or not (sets or "seeds" in entry):

@@ -260,6 +260,17 @@ def test_profile_overrides_set_parameters_per_matching_run(tmp_path):
     assert runs["door-CDVAE-s0"]["total_steps"] == 200 and runs["door-CDVAE-s0"]["eval_every"] == 100
 
 
+def test_an_override_matching_a_list_sets_each_run_with_one_of_its_values(tmp_path):
+    """The chosen expert's seed goes to a task's LASER variants only: OSC and the original space
+    read no expert, and a setting they were recorded without would change their identity."""
+    path = write_params(tmp_path, "offline", variant=["original", "osc", "CDVAE", "CDAE"], task=["door", "wipe"],
+                        overrides=[{"match": {"task": "door", "variant": ["CDVAE", "CDAE"]}, "expert_seed": 3}])
+    runs = {r.run_id: r.params for r in sweep_plan.load_sweep(path, "smoke", tmp_path / "results").runs}
+    assert {k: v.get("expert_seed", 0) for k, v in runs.items()} == {
+        "door-original-s0": 0, "door-osc-s0": 0, "door-CDVAE-s0": 3, "door-CDAE-s0": 3,
+        "wipe-original-s0": 0, "wipe-osc-s0": 0, "wipe-CDVAE-s0": 0, "wipe-CDAE-s0": 0}
+
+
 def test_an_override_narrows_the_seeds_of_the_runs_it_matches(tmp_path):
     """The second study's offline profile: 5 seeds for the claim's CDVAE, 3 for OSC (params/offline.yaml)."""
     path = write_params(tmp_path, "offline", variant=["osc", "CDVAE"], seeds=[0, 1, 2],
@@ -275,6 +286,7 @@ def test_an_override_narrows_the_seeds_of_the_runs_it_matches(tmp_path):
     ([{"match": {"variant": "original"}, "seeds": [0, 7]}], r"seeds \[0, 7\] are not all among"),
     ([{"match": {"variant": "original"}, "seeds": []}], "seeds must be a non-empty list"),
     ([{"total_steps": 5}], "needs a non-empty 'match'"),
+    ([{"match": {"variant": []}, "total_steps": 5}], r"match \['variant'\] lists no value"),
     ([{"match": {"seed": 0}, "total_steps": 5}], r"match key\(s\) \['seed'\] are not swept"),
     ([{"match": {"variant": "original"}, "totl_steps": 5}], r"sets \['totl_steps'\]"),
     ([{"match": {"variant": "original"}, "variant": "CDVAE"}], r"sets \['variant'\]"),
