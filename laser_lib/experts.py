@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from laser_lib import runrecord as rr
+from laser_lib.expert_choice import chosen_seed, read_choice
 from laser_lib.envs import PROGRESS_UNITS, family
 from laser_lib.thresholds import PAPER_THRESHOLDS
 
@@ -91,25 +92,30 @@ def expert_summary(curves: pd.DataFrame) -> pd.DataFrame:
 
 
 def pending_seeds(results: str | Path, profile: str) -> dict[str, list[int]]:
-    """Task -> the seeds ``params/experts.yaml``'s ``profile`` asks for whose run has not finished."""
+    """Task -> the seeds ``params/experts.yaml``'s ``profile`` asks for whose run has not finished
+    (every task of the profile, ``[]`` once all of its seeds have)."""
     from laser_lib.sweep_plan import REPO, load_sweep, unfinished
 
-    pending: dict[str, list[int]] = {}
-    for run in unfinished(load_sweep(REPO / "params" / "experts.yaml", profile, results)):
+    sweep = load_sweep(REPO / "params" / "experts.yaml", profile, results)
+    pending: dict[str, list[int]] = {run.config["task"]: [] for run in sweep.runs}
+    for run in unfinished(sweep):
         pending.setdefault(run.config["task"], []).append(int(run.config["seed"]))
     return pending
 
 
 def choose(results: str | Path = "results", episodes: int = 20,
-           pending: dict[str, list[int]] | None = None) -> pd.DataFrame:
+           pending: dict[str, list[int]] | None = None, tasks: list[str] | None = None) -> pd.DataFrame:
     """One row per finished expert run with its policy: ``expert_summary``'s columns (final
     and best evaluation, flattened and its deviation), the fresh evaluation (return mean/std, success
     rate), ``expert`` (True on the task's best seed by fresh return, the lowest seed on a tie) and
     ``seeds_pending``: a task with seeds in ``pending`` (task -> seeds not finished) gets no expert
-    yet, since the best of its seeds is not known (issue 19: the best of its seeds)."""
+    yet, since the best of its seeds is not known (issue 19: the best of its seeds). ``tasks``: only
+    these tasks' runs (default: all)."""
     from laser_lib.curves import load_curves
 
     curves = load_curves(results, "experts")  # finished runs only
+    if tasks is not None and not curves.empty:
+        curves = curves[curves["task"].isin(tasks)]
     if curves.empty:
         return pd.DataFrame()
     table = expert_summary(curves)
@@ -152,18 +158,28 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--profile", default="study", help="the profile of params/experts.yaml whose seeds "
                         "must all have finished before a task's expert is chosen")
-    parser.add_argument("--when-complete", action="store_true", help="evaluate nothing while any seed the "
-                        "profile asks for has not finished (the campaign's passes: each fresh evaluation of "
-                        "every finished expert costs minutes, and a choice is only made once all are in)")
+    parser.add_argument("--when-complete", action="store_true", help="choose only for the tasks whose seeds "
+                        "have all finished and that choice.csv names no expert for, keeping its rows of the "
+                        "others (the campaign's passes: a fresh evaluation of a task's experts costs minutes; "
+                        "Door's LASER runs need not wait for Wipe's experts)")
     args = parser.parse_args(argv)
     pending = pending_seeds(args.results, args.profile)
-    if args.when_complete and any(pending.values()):
-        print("expert choice: seeds not finished yet: " + "; ".join(
-            f"{task} {', '.join(map(str, seeds))}" for task, seeds in sorted(pending.items()) if seeds))
-        return
-    table = choose(args.results, args.episodes, pending)
+    tasks = None
+    if args.when_complete:
+        tasks = [task for task, seeds in sorted(pending.items())
+                 if not seeds and chosen_seed(Path(args.results, "experts"), task) is None]
+        if not tasks:
+            print("expert choice: nothing to choose now: " + "; ".join(
+                f"{task}: seeds {', '.join(map(str, seeds))} not finished" if seeds else f"{task}: chosen"
+                for task, seeds in sorted(pending.items())))
+            return
+    table = choose(args.results, args.episodes, pending, tasks)
     if table.empty:
         raise SystemExit(f"no finished expert run under {args.results}/experts")
+    kept = read_choice(Path(args.results, "experts")) if tasks is not None else None
+    if kept is not None:  # the tasks chosen before keep their rows (their choice is what their LASERs read)
+        table = pd.concat([kept[~kept["task"].isin(tasks)], table], ignore_index=True).sort_values(
+            ["task", "seed"], ignore_index=True)
     print(write_choice(table, args.results).read_text())
 
 

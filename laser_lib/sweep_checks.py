@@ -78,10 +78,11 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
     """Before any run: a LASER fitted on a base task's expert data uses the expert seed that
     ``<experts_root>/choice.csv`` chose for that task (``python -m laser_lib.experts``), when that
     choice exists; a params file still naming another seed is refused, naming the value to set, and
-    so is a task whose choice is still waiting for seeds to finish. Exp4's ``expert_dir`` (the expert
-    it rolls out, ``<experts_root>/<task>-s<seed>``) is held to the same choice."""
+    so is a task whose choice is still waiting for seeds to finish, or that an existing choice file
+    names no expert for. Exp4's ``expert_dir`` (the expert it rolls out,
+    ``<experts_root>/<task>-s<seed>``) is held to the same choice."""
     from laser_lib.configs import base_task
-    from laser_lib.expert_choice import task_choice
+    from laser_lib.expert_choice import read_choice, task_choice
 
     problems = []
     for sw in sweeps:
@@ -101,6 +102,11 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
                 problems.append(f"  {sw.experiment}/{run.run_id}: {cfg['experts_root']}/choice.csv has no expert for "
                                 f"{task} yet (seeds {pending} not finished; rerun `python -m laser_lib.experts` "
                                 "once they have)")
+            elif chosen is None and read_choice(repo_path(cfg["experts_root"])) is not None:
+                # choice.csv is written a task at a time (`--when-complete`): a task it does not name
+                # has no expert yet, not a free choice of seed
+                problems.append(f"  {sw.experiment}/{run.run_id}: {cfg['experts_root']}/choice.csv has no expert for "
+                                f"{task} yet (rerun `python -m laser_lib.experts` once its seeds have finished)")
             elif chosen is not None and chosen != cfg["expert_seed"]:
                 what = f"expert_dir {run.config['expert_dir']}" if "expert_dir" in run.config else \
                     f"expert_seed {cfg['expert_seed']}"

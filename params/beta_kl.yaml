@@ -60,6 +60,11 @@ profiles:
     eval_every: 10000
     eval_episodes: 1
     checkpoint_every: 25000
+    overrides:
+      # Door's expert: seed 3 (results/experts/choice.md, 2026-12-23: fresh return 3,172 against
+      # 2,930 / 2,581 / 2,280 / 903 for seeds 1 / 0 / 2 / 4)
+      - match: {task: door}
+        expert_seed: 3
   paper:
     seeds: [0, 1, 2]
     total_steps: 600000  # Wipe's LASER reaches 300 at 600k in the paper

@@ -37,6 +37,11 @@ profiles:
     eval_every: 2000
     eval_episodes: 1
     checkpoint_every: 2000
+    overrides:
+      # Door's expert: seed 3 (results/experts/choice.md, 2026-12-23: fresh return 3,172 against
+      # 2,930 / 2,581 / 2,280 / 903 for seeds 1 / 0 / 2 / 4)
+      - match: {task: door}
+        expert_seed: 3
   quick:  # one seed, the LASER of the quick profile (params/offline.yaml: 30 epochs)
     seeds: [0]
     total_steps: 2000

@@ -56,6 +56,11 @@ profiles:
     eval_every: 10000
     eval_episodes: 1
     checkpoint_every: 25000
+    overrides:
+      # Door's expert: seed 3 (results/experts/choice.md, 2026-12-23: fresh return 3,172 against
+      # 2,930 / 2,581 / 2,280 / 903 for seeds 1 / 0 / 2 / 4)
+      - match: {task: door}
+        expert_seed: 3
   quick:  # one seed, 10k env steps a candidate: 12 runs, 120k env steps (a pipeline check, not a choice)
     seeds: [0]
     total_steps: 10000

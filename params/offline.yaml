@@ -98,6 +98,11 @@ profiles:
         total_steps: 500000
         eval_every: 25000
         eval_episodes: 3
+      # Door's expert: seed 3 (results/experts/choice.md, 2026-12-23: fresh return 3,172 against
+      # 2,930 / 2,581 / 2,280 / 903 for seeds 1 / 0 / 2 / 4), for the LASER variants only: OSC reads
+      # no expert, and its runs keep expert_seed 0 in their record
+      - match: {task: door, variant: [CDVAE, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]}
+        expert_seed: 3
   paper:
     seeds: [0, 1, 2, 3, 4]
     variant: [original, osc, CDVAE, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]

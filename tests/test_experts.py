@@ -146,5 +146,37 @@ def test_the_campaigns_choice_evaluates_nothing_while_seeds_are_missing(tmp_path
     evaluation runs and no choice is written; the missing seeds are named."""
     experts.main(["--results", str(tmp_path), "--when-complete"])
     out = capsys.readouterr().out
-    assert "seeds not finished yet: door 0, 1, 2, 3, 4; wipe 0, 1, 2, 3, 4" in out
+    assert "nothing to choose now: door: seeds 0, 1, 2, 3, 4 not finished; wipe: seeds 0, 1, 2, 3, 4 not finished" in out
     assert not (tmp_path / "experts" / "choice.csv").exists()
+
+
+def test_the_campaigns_choice_chooses_a_complete_task_and_keeps_the_chosen_ones(tmp_path, monkeypatch, capsys):
+    """`--when-complete` chooses each task once all its seeds have finished (Door's LASER runs need
+    not wait for Wipe's experts), evaluates only that task's runs, and keeps the rows of a task chosen
+    before (its LASERs read that choice); with nothing new to choose it evaluates nothing."""
+    for seed in (0, 1):
+        _fake_expert_run(tmp_path, seed, [1.0, 2.0, 3.0])
+    evaluated = []
+
+    def fake_fresh(run_dir, episodes):
+        evaluated.append(run_dir.name)
+        return {"return_mean": float(run_dir.name[-1]), "return_std": 0.0, "success_rate": 0.0, "episodes": episodes}
+
+    monkeypatch.setattr(experts, "fresh_evaluation", fake_fresh)
+    pending = {"door": [], "wipe": [0, 1]}
+    monkeypatch.setattr(experts, "pending_seeds", lambda results, profile: pending)
+    experts.main(["--results", str(tmp_path), "--when-complete", "--episodes", "1"])
+    assert evaluated == ["door-s0", "door-s1"] and expert_choice.chosen_seed(tmp_path / "experts", "door") == 1
+    evaluated.clear()
+    experts.main(["--results", str(tmp_path), "--when-complete"])  # door chosen, wipe still training
+    assert evaluated == [] and "door: chosen; wipe: seeds 0, 1 not finished" in capsys.readouterr().out
+    wipe = tmp_path / "experts" / "wipe-s0"  # wipe's one seed finishes, door's rows stay as chosen
+    (tmp_path / "experts" / "door-s1").rename(wipe)
+    curve = pd.read_csv(wipe / "curve.csv").assign(run_id="wipe-s0", task="wipe", seed=0)
+    curve.to_csv(wipe / "curve.csv", index=False)
+    (wipe / "params.json").write_text(json.dumps({"task": "wipe", "seed": 0}))
+    pending["wipe"] = []
+    experts.main(["--results", str(tmp_path), "--when-complete", "--episodes", "1"])
+    assert evaluated == ["wipe-s0"]
+    table = expert_choice.read_choice(tmp_path / "experts")
+    assert table[["task", "seed", "expert"]].values.tolist() == [["door", 0, False], ["door", 1, True], ["wipe", 0, True]]

@@ -479,8 +479,14 @@ def test_a_laser_run_on_another_expert_than_the_chosen_one_is_refused_before_any
     assert snapshot(results) == before and fake_papermill == ["door-s0"]  # nothing run, nothing touched
     chosen = write_params(tmp_path, "offline", "chosen", variant=["CDVAE"], expert_seed=1)
     sweep_checks.check_expert_choice([sweep_plan.load_sweep(chosen, "smoke", results)])  # the chosen seed passes
-    (results / "experts/choice.csv").write_text(choice.replace("door,1,12.0,True", "door,1,12.0,False"))
-    sweep_checks.check_expert_choice([sweep_plan.load_sweep(offline, "smoke", results)])  # no choice for door: not checked
+    no_expert = choice.replace("door,1,12.0,True", "door,1,12.0,False")
+    no_row = "task,seed,fresh_return_mean,expert\nwipe,0,5.0,True\n"  # choice.csv is written a task at a time
+    for text in (no_expert, no_row):
+        (results / "experts/choice.csv").write_text(text)
+        with pytest.raises(ValueError, match=r"offline/door-CDVAE-s0: .*choice.csv has no expert for door yet \(rerun"):
+            sweep_checks.check_expert_choice([sweep_plan.load_sweep(offline, "smoke", results)])
+    (results / "experts/choice.csv").unlink()  # no choice file (the quick profile's): not checked
+    sweep_checks.check_expert_choice([sweep_plan.load_sweep(offline, "smoke", results)])
 
 
 def test_a_laser_run_whose_task_still_waits_for_its_expert_choice_is_refused(tmp_path, fake_papermill):
@@ -598,7 +604,7 @@ def test_a_campaign_lane_passes_over_the_rest_again_while_a_pass_finishes_a_run(
     fake.parent.mkdir(parents=True)
     fake.write_text('''#!/bin/bash
 echo "$*" >> calls.log
-if [[ "$*" == *"laser_space.yaml --profile study --results results" ]] \\
+if [[ "$*" == *"laser_space.yaml --profile study --results results --only task=door" ]] \\
    && [ ! -e results/laser_space/door-CDVAE-0.0-uniform-s0 ]; then
   mkdir -p results/laser_space/door-CDVAE-0.0-uniform-s0 &&
     echo '{"status": "done"}' > results/laser_space/door-CDVAE-0.0-uniform-s0/status.json

@@ -23,8 +23,9 @@
 #
 # The order is the second study's (issue 42): the experts, Door's then Wipe's, with what reads no
 # LASER beside them (issue 38's validation runs of the online LASER, OSC, the damped door's original
-# space); then issue 41's selection of the LASER space's settings (laser_fits, laser_space),
-# once both tasks' experts are chosen. Both lanes run the same list, `rest`: a run one lane is
+# space); then issue 41's selection of the LASER space's settings (laser_fits, laser_space), each
+# task's runs once its expert is chosen (each task's choice is made when its own seeds have
+# finished: Door's selection runs need not wait the ~16 h of Wipe's experts). Both lanes run the same list, `rest`: a run one lane is
 # executing, the other leaves alone (laser_lib.sweep: run.lock) and moves on. A sweep refuses a LASER
 # run while its task's expert choice is pending (or names another seed than its params file), so a
 # lane that reaches one too early skips that sweep with that message; the lane passes over the rest
@@ -96,13 +97,6 @@ validate() {  # issue 38's validation runs of the online LASER's fix on task $1 
 lane_a() { RATE=$RATE_A; settle b; }
 lane_b() { RATE=$RATE_B; settle a; }  # started under nice -n 19 (`start`)
 
-choice_complete() {  # does results/experts/choice.csv name every task's expert, none pending?
-  .venv/bin/python -c "import sys; from laser_lib.expert_choice import read_choice, task_choice
-table, root = read_choice('results/experts'), 'results/experts'
-chosen = [task_choice(root, task) for task in ([] if table is None else set(table['task']))]
-sys.exit(0 if chosen and all(seed is not None and not pending for seed, pending in chosen) else 1)"
-}
-
 # Not in the lanes yet, each for the reason given: the LASER runs wait for issue 41's choice of the
 # LASER space's settings (params/laser_space.yaml's rule, on its runs below), which is written into
 # their params files before any of them starts (tests/test_sweep.py reads this list).
@@ -137,11 +131,15 @@ rest() {  # the study's runs that can run now, in order
   validate wipe
   sweep params/offline.yaml --only task=door --only variant=osc
   sweep params/transfer.yaml --only task=door_damped --only variant=original
-  # the experts' choice, once every seed of a task has finished (a sweep refuses a LASER run while
-  # its task's choice is pending, or names another seed than its params file)
-  choice_complete || .venv/bin/python -m laser_lib.experts --results results --when-complete
-  sweep params/laser_fits.yaml
-  sweep params/laser_space.yaml
+  # each task's expert choice, once every seed of that task has finished (a sweep refuses a LASER
+  # run while its task's choice is pending, or names another seed than its params file); a task
+  # chosen before keeps its choice, and with nothing new to choose this evaluates nothing
+  .venv/bin/python -m laser_lib.experts --results results --when-complete
+  # a task at a time: a sweep refuses all its runs when one of them waits for its task's expert
+  sweep params/laser_fits.yaml --only task=door
+  sweep params/laser_space.yaml --only task=door
+  sweep params/laser_fits.yaml --only task=wipe
+  sweep params/laser_space.yaml --only task=wipe
   sweep params/offline.yaml --only task=wipe --only variant=osc
   sweep params/transfer.yaml --only task=wipe_circles --only variant=original
 }
