@@ -165,8 +165,9 @@ def _matches(point: dict[str, Any], match: dict[str, Any]) -> bool:
 
 def _check_overrides(overrides: Any, swept: list[str], valid: set[str], where: str) -> list[dict[str, Any]]:
     """Validate a profile's ``overrides``: a list of mappings, each with ``match`` (swept keys only,
-    each a value or a non-empty list of values) and notebook parameters to set (not swept keys), and/or ``seeds``: the seeds of the runs it
-    matches (a subset of the profile's, e.g. 3 seeds for an ablation, 5 for the claim's variant)."""
+    each a value or a non-empty list of values) and notebook parameters to set (not swept keys),
+    and/or ``seeds``: the seeds of the runs it matches (a subset of the profile's, e.g. 3 seeds for an
+    ablation, 5 for the claim's variant)."""
     if not isinstance(overrides, list):
         raise ValueError(f"{where}: overrides must be a list of mappings, got {overrides!r}")
     for i, entry in enumerate(overrides):
