@@ -25,9 +25,9 @@
 # LASER beside them (issue 38's validation runs of the online LASER, OSC, the damped door's original
 # space); then issue 41's selection of the LASER space's settings (laser_fits, laser_space), each
 # task's runs once its expert is chosen (each task's choice is made when its own seeds have
-# finished: Door's selection runs need not wait the ~16 h of Wipe's experts). Both lanes run the same list, `rest`: a run one lane is
-# executing, the other leaves alone (laser_lib.sweep: run.lock) and moves on. A sweep refuses a LASER
-# run while its task's expert choice is pending (or names another seed than its params file), so a
+# finished: Door's selection runs need not wait the ~16 h of Wipe's experts). Both lanes run the
+# same list, `rest`: a run one lane is executing, the other leaves alone (laser_lib.sweep:
+# run.lock) and moves on. A sweep refuses a LASER run while its task's expert choice is pending (or names another seed than its params file), so a
 # lane that reaches one too early skips that sweep with that message; the lane passes over the rest
 # again while passes finish runs or the other lane runs (`settle`). The LASER runs of the claims
 # (WAITING below) join the lanes once issue 41's choice is written into their params files.
