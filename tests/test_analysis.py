@@ -173,8 +173,13 @@ def test_the_first_study_lives_under_results_literal_alone():
     if "results/literal/REPORT.md" not in tracked:
         pytest.skip("no committed first study")
     # a file at results/ that is byte for byte its results/literal/ namesake is a first-study file left
-    # behind (the second study's runs have the same paths, but other records and curves)
+    # behind (the second study's runs have the same paths, but other records and curves). A run's
+    # params.json is not evidence: a second-study run planned with the first's arguments writes the
+    # same one (transfer/door_damped-original-s0: the same task name and budget; the task's revision
+    # and the run's identity differ in its request.json), while its outputs (curve, status) cannot.
+    inputs = {"params.json"}
     left = [name for name in tracked if Path(name).parts[1] in experiments | {"figures", "REPORT.md", "05_figures.ipynb"}
+            and Path(name).name not in inputs
             and (repo / "results/literal" / Path(name).relative_to("results")).is_file()
             and (repo / name).read_bytes() == (repo / "results/literal" / Path(name).relative_to("results")).read_bytes()]
     assert left == [], f"first-study files left at results/: {left[:5]}"
