@@ -16,10 +16,21 @@ BOOTSTRAP_REPS = 2000  # stratified-bootstrap resamples for the CIs
 BOOTSTRAP_SEED = 0  # fixed random state: the same curves give the same table
 
 
+def iqm(scores: np.ndarray) -> float:
+    """The interquartile mean of all entries of ``scores`` (any shape, finite): rliable's
+    ``metrics.aggregate_iqm``, i.e. ``scipy.stats.trim_mean(scores, 0.25, axis=None)``, by the same
+    NumPy calls (partition, then the mean of the middle slice), so bit for bit its value. Without
+    scipy's NaN-policy and array-API wrapping (~0.5 ms a call): the bootstrap calls it once a
+    resample, and that wrapping was ~80% of rebuilding a report (tests/test_stats.py checks equality)."""
+    a = np.ravel(scores)
+    lowercut = int(0.25 * a.shape[0])
+    uppercut = a.shape[0] - lowercut
+    return np.mean(np.partition(a, (lowercut, uppercut - 1))[lowercut:uppercut])
+
+
 def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, float, float]:
     """IQM of per-seed values and its 95% bootstrap CI: (iqm, low, high). NaN when empty."""
     from rliable import library as rly
-    from rliable import metrics
 
     x = np.asarray(list(values), dtype=float)
     x = x[np.isfinite(x)]
@@ -34,7 +45,7 @@ def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FutureWarning)  # arch's random_state deprecation
-            point, ci = rly.get_interval_estimates({"x": x[:, None]}, lambda s: np.array([metrics.aggregate_iqm(s)]),
+            point, ci = rly.get_interval_estimates({"x": x[:, None]}, lambda s: np.array([iqm(s)]),
                                                    reps=reps, random_state=np.random.RandomState(BOOTSTRAP_SEED))
     finally:
         np.random.set_state(saved)

@@ -9,7 +9,7 @@ import pytest
 from laser_lib import analysis, report, report_tables
 from laser_lib.curves import load_curves, read_curve
 from laser_lib.runrecord import finished_run
-from laser_lib.stats import iqm_ci
+from laser_lib.stats import iqm, iqm_ci
 
 
 def synthetic_curves() -> pd.DataFrame:
@@ -31,6 +31,31 @@ def test_iqm_ci_is_the_interquartile_mean_with_a_fixed_random_state():
     assert lo <= iqm <= hi
     assert iqm_ci(values, reps=300) == (iqm, lo, hi)  # same table twice
     assert np.isnan(iqm_ci([])[0])
+
+
+def test_fast_iqm_is_rliables_bit_for_bit():
+    """stats.iqm replaces rliable's aggregate_iqm inside the bootstrap (speed); the tables must not
+    move: on resamples of every size the study uses, with ties and a (runs x 1) shape as the
+    bootstrap passes them, the two are equal exactly, and so is a whole interval."""
+    from rliable import metrics
+
+    rng = np.random.default_rng(0)
+    for n in range(1, 13):
+        for _ in range(300):
+            x = rng.normal(size=(n, 1)) * 10.0 ** rng.integers(-3, 4)
+            if n > 2:  # bootstrap resamples repeat seeds
+                x[rng.integers(n)] = x[rng.integers(n)]
+            assert iqm(x) == metrics.aggregate_iqm(x), x
+    values = rng.normal(size=5) * 1000
+    # the interval as rliable computes it with its own IQM, by the same seeding as iqm_ci
+    from rliable import library as rly
+
+    saved = np.random.get_state()
+    np.random.seed(0)
+    _, ci = rly.get_interval_estimates({"x": values[:, None]}, lambda s: np.array([metrics.aggregate_iqm(s)]),
+                                       reps=300, random_state=np.random.RandomState(0))
+    np.random.set_state(saved)
+    assert iqm_ci(values, reps=300)[1:] == (ci["x"][0, 0], ci["x"][1, 0])
 
 
 def test_summary_returns_at_budgets_and_censored_steps_to_threshold():
