@@ -183,6 +183,41 @@ def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(t
             assert rebuilt.read_text() == committed.read_text(), f"{table} differs"
 
 
+def test_make_figures_rebuilds_the_second_studys_committed_tables_from_its_committed_results(tmp_path):
+    """Issue 42: what `make figures` (tools/campaign.sh report) does on a fresh clone: from the
+    committed run files under results/ alone (the first study's under results/literal/ beside them,
+    for the both-readings table), build_study by the second study's rules (profile `study`)
+    regenerates tables and report equal to the committed ones. It fails while runs are committed
+    and the report not yet rebuilt with them: `tools/campaign.sh commit` rebuilds it."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    tracked = subprocess.run(["git", "ls-files", "results"], cwd=repo, capture_output=True, text=True,
+                             check=True).stdout.split()
+    committed = [t for t in TABLES if f"results/{t}" in tracked]
+    if "REPORT.md" not in committed:
+        pytest.skip("no committed second-study report")
+    copy = tmp_path / "results"
+    for name in tracked:
+        rel = Path(name).relative_to("results")
+        if name.endswith((".ipynb", ".zip")) or str(rel) in TABLES:  # not read; the tables are what it rebuilds
+            continue
+        (copy / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(repo / name, copy / rel)
+    analysis.build_study(copy, profile="study")  # as `make figures` builds results/
+    assert [t for t in TABLES if (copy / t).is_file()] == committed, "rebuilt or committed only"
+    for table in committed:
+        rebuilt, kept = copy / table, repo / "results" / table
+        if table.endswith(".csv"):
+            pd.testing.assert_frame_equal(pd.read_csv(rebuilt), pd.read_csv(kept), check_exact=True)
+        elif table.endswith(".parquet"):
+            pd.testing.assert_frame_equal(pd.read_parquet(rebuilt), pd.read_parquet(kept), check_exact=True)
+        else:
+            assert rebuilt.read_text() == kept.read_text(), f"{table} differs"
+
+
 def test_the_first_study_lives_under_results_literal_alone():
     """Issue 42: the first study is kept whole as the literal reading (results/literal/, with a README
     that records the move); none of its files is left where the second study writes (results/)."""
