@@ -7,7 +7,7 @@ mean and the seeds' range); and the curve figures' line and band per evaluation 
 from __future__ import annotations
 
 import warnings
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 import pandas as pd
@@ -21,15 +21,18 @@ def iqm(scores: np.ndarray) -> float:
     ``metrics.aggregate_iqm``, i.e. ``scipy.stats.trim_mean(scores, 0.25, axis=None)``, by the same
     NumPy calls (partition, then the mean of the middle slice), so bit for bit its value. Without
     scipy's NaN-policy and array-API wrapping (~0.5 ms a call): the bootstrap calls it once a
-    resample, and that wrapping was ~80% of rebuilding a report (tests/test_stats.py checks equality)."""
+    resample, and that wrapping was ~80% of rebuilding a report (tests/test_analysis.py: equal)."""
     a = np.ravel(scores)
     lowercut = int(0.25 * a.shape[0])
     uppercut = a.shape[0] - lowercut
     return np.mean(np.partition(a, (lowercut, uppercut - 1))[lowercut:uppercut])
 
 
-def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, float, float]:
-    """IQM of per-seed values and its 95% bootstrap CI: (iqm, low, high). NaN when empty."""
+def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS,
+           aggregate: Callable[[np.ndarray], float] = iqm) -> tuple[float, float, float]:
+    """IQM of per-seed values and its 95% bootstrap CI: (iqm, low, high). NaN when empty.
+    ``aggregate``: the IQM the bootstrap calls a resample (rliable's ``metrics.aggregate_iqm`` gives
+    the same numbers, slower: the test and tools/bench_iqm.py compare the two)."""
     from rliable import library as rly
 
     x = np.asarray(list(values), dtype=float)
@@ -45,7 +48,7 @@ def iqm_ci(values: Iterable[float], reps: int = BOOTSTRAP_REPS) -> tuple[float, 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FutureWarning)  # arch's random_state deprecation
-            point, ci = rly.get_interval_estimates({"x": x[:, None]}, lambda s: np.array([iqm(s)]),
+            point, ci = rly.get_interval_estimates({"x": x[:, None]}, lambda s: np.array([aggregate(s)]),
                                                    reps=reps, random_state=np.random.RandomState(BOOTSTRAP_SEED))
     finally:
         np.random.set_state(saved)
