@@ -312,11 +312,14 @@ class OnlineConfig(RunConfig):
     laser_refit_every: int = 10_000  # env steps between refits of LASER's normalisers and latent box (0: once)
     laser_refit_rows: str = "buffer"  # normalisers refitted on the whole replay "buffer" or its "newest" rows (online.OnlineConfig.refit_rows)
     laser_action_std_floor: float = 0.1  # each action normaliser std at least this x the box's half-width (online.OnlineConfig.action_std_floor)
+    latent_box_sds: float = 0.0  # the latent box: 0 the fitted quantile box (the first study's), s > 0 the encoder means' mean +- s stds per dim at each box fit (issue 41; online.OnlineConfig.latent_box_sds); online variants only
 
     # The first study's runs (params/online.yaml, study) were made before laser_refit_rows existed,
     # with what is now "newest"; their profile names it, and they keep their identity. Runs made
-    # before laser_action_std_floor (the first study's, issue 38's validation) had no floor (0.0).
-    ADDED_FIELDS: ClassVar[dict[str, Any]] = {"laser_refit_rows": "newest", "laser_action_std_floor": 0.0}
+    # before laser_action_std_floor (the first study's, issue 38's validation) had no floor (0.0),
+    # and before latent_box_sds the quantile box (0.0).
+    ADDED_FIELDS: ClassVar[dict[str, Any]] = {"laser_refit_rows": "newest", "laser_action_std_floor": 0.0,
+                                              "latent_box_sds": 0.0}
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -324,6 +327,8 @@ class OnlineConfig(RunConfig):
             raise ValueError(f"unknown variant {self.variant!r}; valid: original, online, online_nograd")
         if self.laser_refit_rows not in REFIT_ROWS:
             raise ValueError(f"laser_refit_rows must be one of {REFIT_ROWS}, got {self.laser_refit_rows!r}")
+        if self.variant == "original" and self.latent_box_sds != 0:
+            raise ValueError("latent_box_sds sets the online LASER's latent box; the original space has none (leave it 0)")
         if self.variant != "original":
             from laser_lib.online import OnlineConfig as OnlineLaserConfig
 
@@ -334,7 +339,8 @@ class OnlineConfig(RunConfig):
         return {"latent_dim": self.latent_dim, "laser_starts": self.laser_starts, "laser_every": self.laser_every,
                 "laser_steps": self.laser_steps, "decoder_grad": self.variant == "online",
                 "laser_warmup_steps": self.laser_warmup_steps, "refit_every": self.laser_refit_every,
-                "refit_rows": self.laser_refit_rows, "action_std_floor": self.laser_action_std_floor}
+                "refit_rows": self.laser_refit_rows, "action_std_floor": self.laser_action_std_floor,
+                "latent_box_sds": self.latent_box_sds}
 
     def artefacts(self) -> list[str]:
         return super().artefacts() + (["laser_final.pt"] if self.variant != "original" else [])

@@ -54,6 +54,12 @@ when its normaliser alone was shrunk (results/measurements/online_refit.md, "dos
 runs finished by then (smallest action std 0.18 and up), which ran without it, so their numbers
 are the floored model's (``laser_lib.validation`` checks each run for it).
 
+The latent box's width (``latent_box_sds``, issue 41's knob of the LASER space, default 0: the
+widened-quantile box above): s > 0 sets each fitted box to the encoder means' mean +- s of their
+stds per dim, as the offline spaces' ``latent_box_sds`` does once. Issue 41's other knob, SAC's
+warm-up in latent space (``sac_warmup``), has no counterpart here: the online warm-up acts in the
+original space, before any LASER exists.
+
 Why the box is not refitted on the newest replay rows, as the offline box is on its data
 (``box_data="replay"``, measured in results/measurements/online_space_wipe_s0_replaybox, quick
 settings on wipe): the policy's own actions sit at the box's corners (its u saturates: 72-98% of
@@ -165,10 +171,13 @@ class OnlineConfig:
     #   first study's rule; measured: it shrank a saturated action entry's std and diverged, module doc)
     action_std_floor: float = 0.1  # each action entry's normaliser std >= this x the action box's
     #   half-width, so Eq. 1 weighs no entry over 1/0.1^2 = 100 (module doc; 0 = only laser.STD_FLOOR)
+    latent_box_sds: float = 0.0  # issue 41's latent box: 0 = the widened-quantile box of each fit;
+    #   s > 0 = after each box (re)fit, the encoder means' mean +- s of their stds per dim
+    #   (Laser.set_latent_box_sds), as the offline spaces' latent_box_sds (module doc)
 
     # Fields added after checkpoints were pickled with this config -> the value those runs had, so a
     # resumed checkpoint keeps its own (pickle restores __dict__; the class default would fill the gap)
-    ADDED_FIELDS: ClassVar[dict[str, Any]] = {"action_std_floor": 0.0}
+    ADDED_FIELDS: ClassVar[dict[str, Any]] = {"action_std_floor": 0.0, "latent_box_sds": 0.0}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update({**self.ADDED_FIELDS, **state})
@@ -189,6 +198,10 @@ class OnlineConfig:
             raise ValueError(f"refit_rows must be one of {REFIT_ROWS}, got {self.refit_rows!r}")
         if not 0.0 <= self.action_std_floor < 1.0:
             raise ValueError(f"action_std_floor must be in [0, 1), got {self.action_std_floor}")
+        if not (np.isfinite(self.latent_box_sds) and self.latent_box_sds >= 0):
+            raise ValueError(f"latent_box_sds must be finite and >= 0 (0: the quantile box), got {self.latent_box_sds}")
+        if self.latent_box_sds and not self.fit_latent_box:
+            raise ValueError("latent_box_sds sets the width of a fitted box; with fit_latent_box=False there is none")
         self.laser_config(seed=0)  # validates variant, sizes, learning rate and decoder_output
 
     def laser_config(self, seed: int) -> LaserConfig:
@@ -426,7 +439,7 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         for _ in range(self.online.laser_warmup_steps):
             self._laser_step()  # not logged: the curve's LASER terms are those of the online phase
         if self.online.fit_latent_box:
-            self.laser.fit_latent_box(rows)
+            self._fit_box(rows)
         every = self.online.refit_every
         self._next_refit = self.num_timesteps + every if every else None
 
@@ -440,12 +453,19 @@ class OnlineLaserSAC(OverlappedUpdates, SAC):
         if self.online.fit_latent_box:
             obs = self.replay_buffer.sample(self.online.batch_size, env=self._vec_normalize_env).observations
             before = self.actor(obs, deterministic=True)
-            self.laser.fit_latent_box(self._replay_rows(window) if self._warmup_rows is None else self._warmup_rows)
+            self._fit_box(self._replay_rows(window) if self._warmup_rows is None else self._warmup_rows)
             shift = (self.actor(obs, deterministic=True) - before).abs().mean().item()
             self._laser_sums["refit_shift"] += shift
             self._laser_sums["n_refits"] += 1
         self._n_refits += 1
         self._next_refit = self.num_timesteps + self.online.refit_every
+
+    def _fit_box(self, rows: dict[str, np.ndarray]) -> None:
+        """The latent box from the encoder's means on ``rows`` (``Laser.fit_latent_box``), then, with
+        ``latent_box_sds`` > 0, its width set to that many of their stds (issue 41's choice)."""
+        self.laser.fit_latent_box(rows)
+        if self.online.latent_box_sds:
+            self.laser.set_latent_box_sds(self.online.latent_box_sds)
 
     def pop_laser_log(self) -> dict[str, Any]:
         """The LASER terms since the last call (NaN if none; module docstring); resets them."""

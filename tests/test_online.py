@@ -275,6 +275,38 @@ def test_space_is_refitted_on_schedule(fit_box, box_data, monkeypatch):
         assert np.isnan(log["laser_refit_shift"])
 
 
+def test_latent_box_sds_sets_every_fitted_box_to_that_many_encoder_mean_stds():
+    """Issue 41's box knob in the online LASER: at the first fit and at each refit the box is the
+    encoder means' mean +- latent_box_sds of their stds (Laser.set_latent_box_sds), narrower than
+    the quantile box of the same fit; 0 keeps the quantile box."""
+    quantile = toy_model(laser_starts=0, laser_every=1, refit_every=100)
+    narrow = toy_model(laser_starts=0, laser_every=1, refit_every=100, latent_box_sds=1.5)
+    for model in (quantile, narrow):
+        model.train(gradient_steps=1, batch_size=16)  # first fit
+    for refit in (False, True):
+        if refit:
+            for model in (quantile, narrow):
+                model.num_timesteps = 100
+                model.train(gradient_steps=1, batch_size=16)
+                assert model._n_refits == 1
+        mean, std = narrow.laser.latent_mu_stats()
+        low, high = narrow.laser.latent_box()
+        np.testing.assert_allclose(low, mean - 1.5 * std, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(high, mean + 1.5 * std, rtol=1e-5, atol=1e-6)
+        q_low, q_high = quantile.laser.latent_box()
+        assert ((q_high - q_low) > (high - low)).all()  # the quantile box spans ~+-3.3 stds
+    with pytest.raises(ValueError, match="fit_latent_box"):
+        OnlineConfig(latent_box_sds=2.0, fit_latent_box=False)
+    # the notebook's config passes it on, keeps the identity of runs made before it at 0, and
+    # refuses it on the original space (no latent box there)
+    from laser_lib import configs
+
+    assert configs.OnlineConfig(latent_box_sds=2.0).online_settings()["latent_box_sds"] == 2.0
+    assert "latent_box_sds" not in configs.OnlineConfig().request_config()
+    with pytest.raises(ValueError, match="original space has none"):
+        configs.OnlineConfig(variant="original", latent_box_sds=2.0)
+
+
 def test_normaliser_log_reads_the_normalisers_and_eq1_weight():
     """The curve's normaliser columns are the fitted std's extremes and b_rec / min(action std)^2,
     the weight Eq. 1 (Laser.loss_terms) gives the narrowest action entry; NaN before any fit."""
@@ -352,21 +384,24 @@ def test_the_std_floor_caps_eq1s_weight_once_the_buffer_holds_only_a_pinned_entr
     assert stds[0.1][2] == pytest.approx(0.1) and weights[0.1] == pytest.approx(100.0, rel=1e-5)
 
 
-def test_a_checkpoint_pickled_before_the_floor_resumes_without_it():
-    """OnlineConfig pickled before action_std_floor existed (issue 38's validation runs, the first
-    study's) unpickles with the value those runs had, 0.0, not today's default."""
+@pytest.mark.parametrize("name,then,now", [("action_std_floor", 0.0, 0.2), ("latent_box_sds", 0.0, 2.0)])
+def test_a_checkpoint_pickled_before_a_field_resumes_with_the_value_it_had(name, then, now):
+    """OnlineConfig pickled before a field existed (action_std_floor: issue 38's validation runs,
+    the first study's; latent_box_sds: every run before issue 41's choice) unpickles with the value
+    those runs had, not today's default."""
     import pickle
 
     cfg = OnlineConfig()
-    del cfg.__dict__["action_std_floor"]  # what such a pickle holds
-    assert pickle.loads(pickle.dumps(cfg)).action_std_floor == 0.0
-    assert pickle.loads(pickle.dumps(OnlineConfig(action_std_floor=0.2))).action_std_floor == 0.2
+    del cfg.__dict__[name]  # what such a pickle holds
+    assert getattr(pickle.loads(pickle.dumps(cfg)), name) == then
+    assert getattr(pickle.loads(pickle.dumps(OnlineConfig(**{name: now}))), name) == now
 
 
 def test_online_config_refuses_bad_schedules():
     for bad in ({"refit_every": -1}, {"laser_warmup_steps": -5}, {"latent_half_width": 0.0},
                 {"decoder_output": "clip"}, {"box_data": "expert"}, {"refit_rows": "window"},
-                {"action_std_floor": 1.0}, {"action_std_floor": -0.1}):
+                {"action_std_floor": 1.0}, {"action_std_floor": -0.1}, {"latent_box_sds": -1.0},
+                {"latent_box_sds": float("nan")}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             OnlineConfig(**bad)
 

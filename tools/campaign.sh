@@ -112,8 +112,8 @@ WAITING=(
   "params/transfer.yaml --only variant=CDVAE"  # issue 41's choice
   "params/beta_kl.yaml"  # issue 41's choice
   "params/qualitative.yaml"  # reads offline/wipe-CDVAE-s0
-  # the online LASER is a LASER variant too: its latent box and warm-up follow issue 41's choice (if
-  # the choice is not the first study's setting, online's config gains the knob before these start)
+  # the online LASER is a LASER variant too: its latent box follows issue 41's choice (latent_box_sds
+  # in params/online.yaml; its warm-up acts in the original space, so sac_warmup has no counterpart)
   "params/online.yaml --only task=door"  # issue 41's choice
   "params/online.yaml --only task=wipe"  # issue 41's choice
 )
