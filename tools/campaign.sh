@@ -17,7 +17,8 @@
 #   tools/campaign.sh commit     # each finished run committed on its own, then the report rebuilt
 #                                # and committed (a run with an unexplained large file is left out)
 #   tools/campaign.sh watch      # `commit` every WATCH_S s (300) while a lane runs (`start` starts it);
-#                                # its report rebuilds at most every REPORT_EVERY_S s (6 h)
+#                                # its report rebuilds at most every REPORT_EVERY_S s (6 h), and
+#                                # with each commit in the last REPORT_FINAL_S s (30 min) of a session
 #   tools/campaign.sh prune      # delete the SAC checkpoints of done runs whose files are committed
 #                                # (0.6-1.2 GB a run; `start` prunes first: ~90 runs would fill the disk)
 #
@@ -285,8 +286,14 @@ case "${1:-}" in
   lane_a) lane_a ;;
   lane_b) lane_b ;;
   lane_watch|watch)  # while a lane runs, and once more after both have ended
+    # Near the session's end (from REPORT_FINAL_S before `start UNTIL` to an hour after it) the
+    # report is rebuilt with every committed run: a session's hard end must not leave HEAD with
+    # runs its committed report lacks (tests/test_analysis.py rebuilds that report from them)
     while lane_running a || lane_running b; do
-      echo "=== $(date -u +%FT%TZ)"; REPORT_EVERY_S=${REPORT_EVERY_S:-21600} commit_finished; sleep "${WATCH_S:-300}"
+      every=${REPORT_EVERY_S:-21600}
+      until=$(cat "$LOGS/until" 2>/dev/null) && now=$(date +%s) &&
+        [ "$now" -ge $(( until - ${REPORT_FINAL_S:-1800} )) ] 2>/dev/null && [ "$now" -le $(( until + 3600 )) ] && every=0
+      echo "=== $(date -u +%FT%TZ)"; REPORT_EVERY_S=$every commit_finished; sleep "${WATCH_S:-300}"
     done
     echo "=== $(date -u +%FT%TZ) both lanes have ended"; commit_finished ;;
   commit) mkdir -p "$LOGS"; commit_finished ;;
