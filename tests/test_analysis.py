@@ -140,11 +140,37 @@ TABLES = ["offline/summary.csv", "transfer/summary.csv", "online/summary.csv", "
           "REPORT.md"]
 
 
+def copy_committed_run_files(repo, tracked: list[str], root: str, copy):
+    """The committed files under ``root`` copied to ``copy``, less what the aggregation does not read
+    (executed notebooks, policies) and the tables it must rebuild. The clips are copied: the
+    qualitative run recorded their checksums, and a recorded file that is missing damages its record
+    (the policies are not: git keeps most out, runrecord.NOT_IN_GIT)."""
+    import shutil
+    from pathlib import Path
+
+    for name in tracked:
+        rel = Path(name).relative_to(root)
+        if name.endswith((".ipynb", ".zip")) or str(rel) in TABLES:
+            continue
+        (copy / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(repo / name, copy / rel)
+    return copy
+
+
+def assert_same_table(rebuilt, committed) -> None:
+    """A rebuilt table equals its committed namesake exactly (csv, parquet, or text)."""
+    if rebuilt.suffix == ".csv":
+        pd.testing.assert_frame_equal(pd.read_csv(rebuilt), pd.read_csv(committed), check_exact=True)
+    elif rebuilt.suffix == ".parquet":
+        pd.testing.assert_frame_equal(pd.read_parquet(rebuilt), pd.read_parquet(committed), check_exact=True)
+    else:
+        assert rebuilt.read_text() == committed.read_text(), f"{rebuilt.name} differs"
+
+
 def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(tmp_path):
     """What `make figures FIGURES_FROM=results/literal` does on a fresh clone: from the committed run
     files of the first study alone (no notebook, no model), build_study regenerates tables and report
     equal to the committed ones, by the literal reading's rules (profile `literal`)."""
-    import shutil
     import subprocess
     from pathlib import Path
 
@@ -153,26 +179,12 @@ def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(t
                              check=True).stdout.split()
     if "results/literal/REPORT.md" not in tracked:
         pytest.skip("no committed first study")
-    copy = tmp_path / "literal"
-    for name in tracked:
-        rel = Path(name).relative_to("results/literal")
-        # not read by the aggregation; the tables are what it must rebuild. The clips are copied: the
-        # qualitative run recorded their checksums, and a recorded file that is missing damages its record
-        # (the policies are not: git keeps most out, runrecord.NOT_IN_GIT)
-        if name.endswith((".ipynb", ".zip")) or str(rel) in TABLES:
-            continue
-        (copy / rel).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(repo / name, copy / rel)
+    copy = copy_committed_run_files(repo, tracked, "results/literal", tmp_path / "literal")
     analysis.build_study(copy, profile="literal")  # as make figures FIGURES_FROM=results/literal builds it
     for table in TABLES:
         committed, rebuilt = repo / "results/literal" / table, copy / table
         assert rebuilt.is_file() and f"results/literal/{table}" in tracked, f"{table}: rebuilt or committed only"
-        if table.endswith(".csv"):
-            pd.testing.assert_frame_equal(pd.read_csv(rebuilt), pd.read_csv(committed), check_exact=True)
-        elif table.endswith(".parquet"):
-            pd.testing.assert_frame_equal(pd.read_parquet(rebuilt), pd.read_parquet(committed), check_exact=True)
-        else:
-            assert rebuilt.read_text() == committed.read_text(), f"{table} differs"
+        assert_same_table(rebuilt, committed)
 
 
 def test_make_figures_rebuilds_the_second_studys_committed_tables_from_its_committed_results(tmp_path):
@@ -181,7 +193,6 @@ def test_make_figures_rebuilds_the_second_studys_committed_tables_from_its_commi
     for the both-readings table), build_study by the second study's rules (profile `study`)
     regenerates tables and report equal to the committed ones. It fails while runs are committed
     and the report not yet rebuilt with them: `tools/campaign.sh commit` rebuilds it."""
-    import shutil
     import subprocess
     from pathlib import Path
 
@@ -191,23 +202,12 @@ def test_make_figures_rebuilds_the_second_studys_committed_tables_from_its_commi
     committed = [t for t in TABLES if f"results/{t}" in tracked]
     if "REPORT.md" not in committed:
         pytest.skip("no committed second-study report")
-    copy = tmp_path / "results"
-    for name in tracked:
-        rel = Path(name).relative_to("results")
-        if name.endswith((".ipynb", ".zip")) or str(rel) in TABLES:  # not read; the tables are what it rebuilds
-            continue
-        (copy / rel).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(repo / name, copy / rel)
+    copy = copy_committed_run_files(repo, tracked, "results", tmp_path / "results")
     analysis.build_study(copy, profile="study")  # as `make figures` builds results/
     assert [t for t in TABLES if (copy / t).is_file()] == committed, "rebuilt or committed only"
     for table in committed:
         rebuilt, kept = copy / table, repo / "results" / table
-        if table.endswith(".csv"):
-            pd.testing.assert_frame_equal(pd.read_csv(rebuilt), pd.read_csv(kept), check_exact=True)
-        elif table.endswith(".parquet"):
-            pd.testing.assert_frame_equal(pd.read_parquet(rebuilt), pd.read_parquet(kept), check_exact=True)
-        else:
-            assert rebuilt.read_text() == kept.read_text(), f"{table} differs"
+        assert_same_table(rebuilt, kept)
 
 
 def test_the_first_study_lives_under_results_literal_alone():
