@@ -76,7 +76,7 @@ def verdict_lines(results: Path, rules: ReportRules, expert_returns: dict[str, f
             beside = f"{beside}. Against the paper's threshold: {judge_absolute(claim, summary)}"
         notes.append(f"{n}. **{claim.name}** (`{stat}`): LASER ({claim.laser}) {ours}; baseline ({claim.baseline}) "
                      f"{theirs}. Why *{verdict}*: {reason}. {what[0].upper() + what[1:]}: {beside}."
-                     + (f" {claim.context}." if claim.context else "")
+                     + (f" {claim.context_for(rules.name)}." if claim.context_for(rules.name) else "")
                      + (" The LASER space's settings were selected on the base tasks (issue 41, `params/laser_space.yaml`);"
                         " the baseline's were not." if rules.name == "study" else ""))
     return ["", *table, "", "Notes, by the number after each verdict:", "", *notes]

@@ -58,6 +58,11 @@ class Claim:
     kind: str  # zero_shot | steps | final
     paper: str  # what the paper reports
     context: str = ""  # said in the claim's note, beside the verdict
+    study_context: str | None = None  # the second study's note where its tasks differ (else ``context``)
+
+    def context_for(self, rules_name: str) -> str:
+        """The note said beside the verdict in the study whose rules are named ``rules_name``."""
+        return self.study_context if rules_name == "study" and self.study_context is not None else self.context
 
 
 CLAIMS = [
@@ -74,9 +79,12 @@ CLAIMS = [
     Claim("Exp3 online Wipe", "online", "wipe", "online", "original", "final",
           "online LASER converges faster than the original space"),
     # OSC's joint torques are bounded by the Panda's actuator limits (80/12 Nm, robosuite's OSC_POSE), the
-    # torque spaces' by the suite's +-1 Nm on the literal Door, which cannot open the door: said beside it
+    # torque spaces' by the suite's +-1 Nm on the literal Door (which cannot open the door) and by 10 Nm per
+    # unit action on the calibrated one (envs.DOOR_TORQUE_LIMIT): said beside it
     Claim("LASER vs OSC, Door", "offline", "door", "CDVAE", "osc", "final", "not compared in the paper",
-          "OSC's torques reach the Panda's limits (80/12 Nm), the torque spaces' +-1 Nm"),
+          "OSC's torques reach the Panda's limits (80/12 Nm), the torque spaces' +-1 Nm",
+          "OSC's torques reach the Panda's limits (80/12 Nm), the torque spaces' +-10 Nm (10 Nm per unit action, "
+          "`envs.DOOR_TORQUE_LIMIT`)"),
     Claim("LASER vs OSC, Wipe", "offline", "wipe", "CDVAE", "osc", "final", "not compared in the paper"),
 ]
 

@@ -181,3 +181,14 @@ def test_a_second_study_report_names_its_intervals_and_thresholds(tmp_path):
     assert "3/3 seeds at or above the threshold at step 0" not in note and "LASER 0/3 and the baseline 0/3" in note
     summary = pd.read_csv(results / "offline/summary.csv")
     assert {"estimate", "interval", "point"} <= set(summary.columns) and "iqm" not in summary.columns
+
+
+def test_the_osc_door_note_names_each_studys_torque_scale():
+    from laser_lib.envs import DOOR_TORQUE_LIMIT
+
+    claim = next(c for c in report.CLAIMS if c.name == "LASER vs OSC, Door")
+    assert "+-1 Nm" in claim.context_for(LITERAL.name)  # the suite read literally
+    study = claim.context_for(STUDY.name)
+    assert f"+-{DOOR_TORQUE_LIMIT:g} Nm" in study and "+-1 Nm" not in study  # the calibrated Door
+    other = next(c for c in report.CLAIMS if c.name == "Exp1 Door")
+    assert other.context_for(STUDY.name) == other.context  # no study note: the claim's own
