@@ -677,6 +677,14 @@ def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that
     assert [c.split(" --max-steps-left")[0] for c in capped] == calls[n_rest:]  # same sweeps, same order
     assert not any("--max-steps-left" in c for c in rest_calls(time.time() - 60))  # an end that has passed
 
+    # the end passes during a FITTING pass (here: at its first sweep): the pass's later sweeps are
+    # capped at 0, and the next pass, uncapped, starts again from the rest's first sweep
+    fake.write_text('#!/bin/bash\necho "$*" >> calls.log\n[ -e moved ] || { touch moved; echo 1 > campaign-logs/until; }\n')
+    calls = rest_calls(time.time() + 3600)
+    assert int(calls[0].split("--max-steps-left ")[1]) > 0, calls[0]
+    assert all(c.endswith("--max-steps-left 0") for c in calls[1:n_rest]), calls[1:n_rest]
+    assert calls[n_rest:] == [c.split(" --max-steps-left")[0] for c in capped]  # then from the top, uncapped
+
 
 def test_campaign_finished_lists_done_runs_not_committed_and_flags_a_large_file_without_a_reason(tmp_path):
     """`tools/campaign.sh finished`: the done run folders git does not track yet, and under each a

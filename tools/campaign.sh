@@ -77,9 +77,13 @@ until_s() {  # the session's end (epoch s) from campaign-logs/until while it lie
 run_sweep() {  # profile $1, results root $2: params file $3's sweep (--only ... after it); with
   # FITTING set, its first run that finishes before until_s (one run a call: the cap is recomputed
   # from the time left before each, so runs that each fit alone are not run back to back past the end)
-  local cap=() until left
-  if [ -n "${FITTING:-}" ] && until=$(until_s); then
-    left=$(( until - $(date +%s) - FIT_S ))  # s of training before the end
+  # An end that passes during a FITTING pass caps the pass's remaining sweeps at 0 steps: uncapped,
+  # they would run the rest's later runs before its first ones (2026-12-24: an end moved earlier by
+  # hand had a pass start a 1.5M-step transfer run ahead of the Wipe experts); the next pass,
+  # without FITTING, starts from the top.
+  local cap=() until left=0
+  if [ -n "${FITTING:-}" ]; then
+    until=$(until_s) && left=$(( until - $(date +%s) - FIT_S ))  # s of training before the end
     cap=(--max-steps-left $(( left > 0 ? left * RATE : 0 )))
   fi
   .venv/bin/python -m laser_lib.sweep "$3" --profile "$1" --results "$2" "${@:4}" "${cap[@]}"
