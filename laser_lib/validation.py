@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from laser_lib import runrecord as rr
 from laser_lib.analysis import _return_at
 from laser_lib.curves import load_curves, read_curve
 from laser_lib.online import OnlineConfig
@@ -75,6 +76,20 @@ def expert_curves(results: Path, task: str) -> list[pd.DataFrame]:
     return [read_curve(p) for p in sorted(Path(results, "experts").glob(f"{task}-s*/curve.csv"))]
 
 
+def expert_sources(results: str | Path, tasks: list[str]) -> list[str]:
+    """One line per expert curve ``check`` reads for ``tasks``: its run, whether it has finished, its
+    last evaluation (a run still training has its curve committed only when it finishes, so a check
+    that reads it says so)."""
+    lines = []
+    for task in tasks:
+        for path in sorted(Path(results, "experts").glob(f"{task}-s*/curve.csv")):
+            done = rr.finished_run(path.parent)
+            last = int(read_curve(path)["env_steps"].max())
+            lines.append(f"`experts/{path.parent.name}`: {'finished' if done else 'still training'}, last "
+                         f"evaluation at {last:,} env steps" + ("" if done else " (its curve is not committed yet)"))
+    return lines
+
+
 def check(results: str | Path) -> pd.DataFrame:
     """Every finished validation run's check (``check_run``) with its returns and the original space's
     (``<results>/experts``) every ``STEP`` env steps: one row per run and step."""
@@ -99,8 +114,9 @@ def check(results: str | Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def markdown(table: pd.DataFrame) -> str:
-    """The check as markdown: one line per run (its verdict), then its returns beside the original's."""
+def markdown(table: pd.DataFrame, sources: list[str] = ()) -> str:
+    """The check as markdown: one line per run (its verdict), then its returns beside the original's,
+    then the expert curves read (``expert_sources``)."""
     if table.empty:
         return "No validation run has finished.\n"
     runs = table.drop_duplicates("run_id")
@@ -122,6 +138,8 @@ def markdown(table: pd.DataFrame) -> str:
     lines += [f"| {r.run_id} | {r.at_steps // 1000}k | {r.return_at:.1f} | "
               + (f"{r.original_mean:.1f} [{r.original_min:.1f}, {r.original_max:.1f}]" if r.original_seeds else "-")
               + f" | {r.original_seeds} |" for r in table.itertuples()]
+    if sources:
+        lines += ["", "The original space's curves read:", "", *[f"- {line}" for line in sources]]
     return "\n".join(lines) + "\n"
 
 
@@ -131,7 +149,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     table = check(args.results)
     out = Path(args.results, "validation", "online")
-    text = markdown(table)
+    text = markdown(table, expert_sources(args.results, sorted(table["task"].unique())) if not table.empty else [])
     if not table.empty:
         table.to_csv(out / "check.csv", index=False)
         (out / "check.md").write_text(text)

@@ -86,3 +86,19 @@ def test_check_puts_the_experts_returns_beside_at_the_same_steps(tmp_path):
     assert table.iloc[1]["original_seeds"] == 2 and table.iloc[1]["original_max"] == pytest.approx(9.0)
     text = v.markdown(table)
     assert "1 finished, 1 pass" in text and "| wipe-online-s0 | 200k | 30.0 |" in text
+
+
+def test_the_check_names_the_expert_curves_it_read_and_which_are_still_training(tmp_path):
+    for name, done in (("wipe-s0", True), ("wipe-s1", False)):
+        run = tmp_path / "experts" / name
+        run.mkdir(parents=True)
+        pd.DataFrame({"run_id": name, "task": "wipe", "action_space": "original", "variant": "original", "seed": 0,
+                      "env_steps": [0, 25_000, 50_000], "return_mean": 1.0}).to_csv(
+            run / "curve.csv", index=False)
+        (run / "status.json").write_text('{"status": "done"}' if done else '{"status": "running"}')
+    lines = v.expert_sources(tmp_path, ["wipe"])
+    assert lines[0] == "`experts/wipe-s0`: finished, last evaluation at 50,000 env steps"
+    assert lines[1].startswith("`experts/wipe-s1`: still training, last evaluation at 50,000") and "not committed" in lines[1]
+    table = pd.DataFrame([{**v.check_run(_online_curve([2.0, 1.0])), "at_steps": 100_000, "return_at": 1.0,
+                           "original_mean": 1.0, "original_min": 1.0, "original_max": 1.0, "original_seeds": 2}])
+    assert lines[1] in v.markdown(table, lines)
