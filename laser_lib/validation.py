@@ -114,7 +114,7 @@ def check(results: str | Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def markdown(table: pd.DataFrame, sources: list[str] = ()) -> str:
+def markdown(table: pd.DataFrame, sources: tuple[str, ...] | list[str] = ()) -> str:
     """The check as markdown: one line per run (its verdict), then its returns beside the original's,
     then the expert curves read (``expert_sources``)."""
     if table.empty:
