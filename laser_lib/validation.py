@@ -97,11 +97,13 @@ def check(results: str | Path) -> pd.DataFrame:
     curves = load_curves(results / "validation", "online")
     if curves.empty:
         return pd.DataFrame()
-    rows = []
+    rows, experts_of = [], {}  # experts_of: task -> its experts' curves, read once for all its runs
     for run_id, run in curves[curves["action_space"] == "online"].groupby("run_id"):
         verdict = check_run(run)
         steps = list(range(STEP, verdict["env_steps"] + 1, STEP))
-        experts = expert_curves(results, verdict["task"])
+        if verdict["task"] not in experts_of:
+            experts_of[verdict["task"]] = expert_curves(results, verdict["task"])
+        experts = experts_of[verdict["task"]]
         run = run.sort_values("env_steps")
         for step in steps:
             value = _return_at(run, step, window=STUDY.window)
