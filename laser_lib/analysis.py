@@ -511,6 +511,12 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         from laser_lib.both_studies import plot_both_studies
 
         plt_close(plot_both_studies(results / "literal", results, figures / BOTH_STUDIES_FIGURE, reps=reps))
+    if rules is not LITERAL:  # issue 41: which LASER-space runs keep their step-0 return, both readings
+        from laser_lib import head_start
+
+        rows = head_start.both_rows(results, results / "literal")
+        rows.to_csv(results / head_start.TABLE, index=False)
+        plt_close(head_start.plot_head_start(rows, results / "literal", results, figures / head_start.FIGURE))
     usage = latent_usage(results)
     if not usage.empty:
         usage.to_csv(results / "beta_kl" / "summary.csv", index=False)

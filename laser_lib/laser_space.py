@@ -32,6 +32,7 @@ import pandas as pd
 
 from laser_lib import runrecord as rr
 from laser_lib.expert_choice import read_choice
+from laser_lib.report_rules import STUDY as STUDY_RULES
 
 BUDGET = 100_000  # env steps a candidate trains (params/laser_space.yaml, profile study)
 TASKS = ("door", "wipe")  # the base tasks (never the transfer tasks)
@@ -39,6 +40,9 @@ SEEDS = (0, 1)
 FIRST_STUDY = (0.0, "uniform")  # the first study's setting: ties go to it
 KEYS = ["latent_box_sds", "sac_warmup"]
 PARAMS = "params/laser_space.yaml"
+# a run's return at the budget: the mean of its last WINDOW evaluations (report_rules.STUDY.window, issue
+# 42's rule; descriptive here, beside the rule's area: a single 1-episode evaluation is noisy)
+WINDOW = STUDY_RULES.window
 
 
 @dataclass(frozen=True)
@@ -95,7 +99,8 @@ def curve_area(steps: np.ndarray, returns: np.ndarray, budget: int = BUDGET) -> 
 
 def run_rows(results: str | Path, budget: int = BUDGET) -> pd.DataFrame:
     """One row per finished run of ``<results>/laser_space``: task, latent_box_sds, sac_warmup,
-    seed, return at 0, lowest, at the budget (its last evaluation at or before it), area."""
+    seed, return at 0, lowest, at the budget (the mean of its last ``WINDOW`` evaluations at or before
+    it, the second study's rule), whether that is below its step-0 return, area."""
     rows = []
     for run_dir in sorted((Path(results) / "laser_space").glob("*-s*")):
         ok, _ = rr.finished(run_dir)
@@ -103,12 +108,11 @@ def run_rows(results: str | Path, budget: int = BUDGET) -> pd.DataFrame:
         if not ok or params is None or not (run_dir / "curve.csv").is_file():
             continue
         curve = pd.read_csv(run_dir / "curve.csv")
-        at = curve[curve.env_steps <= budget]
+        at = float(curve[curve.env_steps <= budget].return_mean.iloc[-WINDOW:].mean())
         rows.append({"task": params["task"], "latent_box_sds": float(params["latent_box_sds"]),
                      "sac_warmup": params["sac_warmup"], "seed": int(params["seed"]),
                      "return_0": float(curve.return_mean.iloc[0]), "return_lowest": float(curve.return_mean.min()),
-                     "return_at_budget": float(at.return_mean.iloc[-1]),
-                     "ends_below_start": bool(at.return_mean.iloc[-1] < curve.return_mean.iloc[0]),
+                     "return_at_budget": at, "ends_below_start": bool(at < curve.return_mean.iloc[0]),
                      "area": curve_area(curve.env_steps.to_numpy(), curve.return_mean.to_numpy(), budget)})
     return pd.DataFrame(rows, columns=["task", *KEYS, "seed", "return_0", "return_lowest", "return_at_budget",
                                        "ends_below_start", "area"])
@@ -177,7 +181,7 @@ def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[flo
              f"the mean over seeds {list(design.seeds)} of the area under the evaluation curve (0-{design.budget:,} env "
              "steps, as a mean return) divided by the task's expert return. This tuning is the LASER space's "
              "alone: the original and OSC spaces have no such knob.", "",
-             f"| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at {design.budget:,} | ends below "
+             f"| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at {design.budget:,} (last {WINDOW}) | ends below "
              "step 0 | area | expert | score |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():

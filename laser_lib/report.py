@@ -147,7 +147,10 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
     if not literal:  # issue 42: the paper's sentences against both readings, the literal one beside
         from laser_lib.both_studies import sentence_lines
 
+        from laser_lib.head_start import section_lines
+
         lines += sentence_lines(results, results / "literal")
+        lines += section_lines(results, rules)
     lines += ablation_lines(results, rules)
     lines += online_health_lines(results)
     lines += expert_lines(results)

@@ -138,11 +138,12 @@ def test_exp4_verdicts():
 TABLES = ["offline/summary.csv", "transfer/summary.csv", "online/summary.csv", "experts/summary.csv",
           "beta_kl/summary.csv", "offline/curves.parquet", "transfer/curves.parquet", "online/curves.parquet",
           "REPORT.md"]
+STUDY_TABLES = [*TABLES, "head_start.csv"]  # the second study's build adds issue 41's table (laser_lib.head_start)
 
 
-def copy_committed_run_files(repo, tracked: list[str], root: str, copy):
+def copy_committed_run_files(repo, tracked: list[str], root: str, copy, tables: list[str] = TABLES):
     """The committed files under ``root`` copied to ``copy``, less what the aggregation does not read
-    (executed notebooks, policies) and the tables it must rebuild. The clips are copied: the
+    (executed notebooks, policies) and the tables it must rebuild (``tables``). The clips are copied: the
     qualitative run recorded their checksums, and a recorded file that is missing damages its record
     (the policies are not: git keeps most out, runrecord.NOT_IN_GIT)."""
     import shutil
@@ -150,7 +151,7 @@ def copy_committed_run_files(repo, tracked: list[str], root: str, copy):
 
     for name in tracked:
         rel = Path(name).relative_to(root)
-        if name.endswith((".ipynb", ".zip")) or str(rel) in TABLES:
+        if name.endswith((".ipynb", ".zip")) or str(rel) in tables:
             continue
         (copy / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(repo / name, copy / rel)
@@ -199,12 +200,12 @@ def test_make_figures_rebuilds_the_second_studys_committed_tables_from_its_commi
     repo = Path(__file__).resolve().parents[1]
     tracked = subprocess.run(["git", "ls-files", "results"], cwd=repo, capture_output=True, text=True,
                              check=True).stdout.split()
-    committed = [t for t in TABLES if f"results/{t}" in tracked]
+    committed = [t for t in STUDY_TABLES if f"results/{t}" in tracked]
     if "REPORT.md" not in committed:
         pytest.skip("no committed second-study report")
-    copy = copy_committed_run_files(repo, tracked, "results", tmp_path / "results")
+    copy = copy_committed_run_files(repo, tracked, "results", tmp_path / "results", STUDY_TABLES)
     analysis.build_study(copy, profile="study")  # as `make figures` builds results/
-    assert [t for t in TABLES if (copy / t).is_file()] == committed, "rebuilt or committed only"
+    assert [t for t in STUDY_TABLES if (copy / t).is_file()] == committed, "rebuilt or committed only"
     for table in committed:
         rebuilt, kept = copy / table, repo / "results" / table
         assert_same_table(rebuilt, kept)

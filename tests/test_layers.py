@@ -27,7 +27,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("experiments", ("stats", "qualitative", "experiments")),
     ("runs", ("expert_choice", "sweep_checks", "sweep_execute", "sweep_status", "sweep")),
     ("results", ("thresholds", "curves", "experts", "laser_space", "report_rules", "verdicts", "report_tables",
-                 "both_studies", "report", "analysis", "validation")),
+                 "head_start", "both_studies", "report", "analysis", "validation")),
 )
 
 Graph = dict[str, dict[str, int]]  # module -> {module it imports: line of the first such import}

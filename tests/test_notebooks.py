@@ -230,6 +230,14 @@ def test_aggregation_tables_and_figures(smoke_results):
     assert all(len(kl.split(";")) == n for kl, n in zip(usage["kl_per_dim"], usage["latent_dim"]))
     assert (results / "figures" / "beta_kl_latent_usage.png").stat().st_size > 0
     assert "## LASER's KL weight" in (results / "REPORT.md").read_text()
+    # issue 41: every smoke LASER-space run in the head-start table, where it acts at its end filled
+    head = pd.read_csv(results / "head_start.csv")
+    laser_runs = {(exp, p.parent.name) for exp in ("offline", "transfer", "laser_space")
+                  for p in (results / exp).glob("*/curve.csv") if pd.read_csv(p)["action_space"].iloc[0] == "laser"}
+    assert laser_runs and set(zip(head["experiment"], head["run_id"])) == laser_runs and len(head) == len(laser_runs)
+    assert head[["edge_frac_end", "absz_end"]].notna().all().all() and set(head["study"]) == {"second"}
+    assert "## The head start (issue 41)" in (results / "REPORT.md").read_text()
+    assert (results / "figures" / "head_start.png").stat().st_size > 0
     qual = results / "qualitative" / "wipe-s0"
     assert list(qual.glob("clip_*.gif")), "no rollout clip"
     alignment = pd.read_csv(qual / "plane_alignment.csv")
@@ -408,7 +416,7 @@ def test_figures_notebook_renders_every_figure_from_results_alone(smoke_results,
     assert not any("image/png" in o.get("data", {}) for o in outputs), "a figure is embedded"
     text = out.read_text()
     names = [*analysis.FIGURES.values(), "experts.png", "fig6_latent_dims.png", "fig7_traversals.png",
-             "plane_alignment.png", "beta_kl_latent_usage.png"]
+             "plane_alignment.png", "beta_kl_latent_usage.png", "head_start.png"]
     for name in names:
         assert f"](figures/{name})" in text, f"{name} is not shown"
         assert (results / "figures" / name).stat().st_size > 0
