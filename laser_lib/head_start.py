@@ -16,10 +16,11 @@ LASER, whose decoder is untrained at step 0) gives one row:
 - its setting from its ``params.json`` (``latent_box_sds``, ``sac_warmup``; a run recorded before those
   knobs has the first study's: the quantile box, the uniform warm-up).
 
-``run_rows(root)`` gives the rows of one results root, ``counts(rows)`` them counted by experiment,
-task, variant group and setting, ``section_lines(study, literal)`` the report's section (both readings),
-``plot_head_start(literal, study, path)`` the figure: each base task's offline CDVAE curves seed by seed,
-the first study (its setting) left, the second (the chosen setting) right.
+``run_rows(root)`` gives the rows of one results root and ``both_rows(study, literal)`` both readings'
+(``analysis.build_study`` writes them to ``<study>/head_start.csv``); ``counts(rows)`` counts them by
+experiment, task, variant group and setting; ``section_lines(study, rules)`` is the report's section
+from that table; ``plot_head_start(rows, literal, study, path)`` the figure: each base task's offline
+CDVAE curves seed by seed, the first study (its setting) left, the second (the chosen setting) right.
 """
 
 from __future__ import annotations
