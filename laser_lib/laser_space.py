@@ -13,6 +13,10 @@ The rule, fixed before the runs:
 - the highest total wins; totals equal to 3 significant digits go to the first study's setting
   (0, uniform), then to the wider box (0, then 2, then 1.5), then to the uniform warm-up.
 
+Beside the rule, not part of it (issue 41 item 3, fixed in the params file before Wipe's runs): a
+candidate *stops the fall* on a task when its mean over seeds of the return at the budget (each seed's
+last ``WINDOW`` evaluations) is at or above the mean of their step-0 returns.
+
 ``python -m laser_lib.laser_space --results results`` writes ``<results>/laser_space/choice.csv``
 (one row per candidate and task) and ``choice.md`` and prints them. The choice is made only when
 every candidate has every seed finished on both tasks; until then the table says what is pending.
@@ -130,7 +134,9 @@ def expert_returns(results: str | Path) -> dict[str, float]:
 
 def candidates(runs: pd.DataFrame, experts: dict[str, float], design: Design = STUDY) -> pd.DataFrame:
     """Per candidate and task: seeds finished, mean return at 0 / lowest / at the budget / area over
-    seeds, and the score (mean area / expert return); NaN score where seeds or the expert are missing."""
+    seeds, the score (mean area / expert return; NaN where seeds or the expert are missing) and
+    ``stops_fall`` (issue 41 item 3: the mean return at the budget at or above the mean step-0 return;
+    None until every seed has finished)."""
     rows = []
     for box in design.boxes:
         for warmup in design.warmups:
@@ -147,6 +153,8 @@ def candidates(runs: pd.DataFrame, experts: dict[str, float], design: Design = S
                 complete = set(done) >= set(design.seeds)
                 row["expert_return"] = expert
                 row["score"] = row["area"] / expert if complete else np.nan
+                # item 3 (params/laser_space.yaml): the mean return at the budget at or above the mean step-0 return
+                row["stops_fall"] = bool(row["return_at_budget"] >= row["return_0"]) if complete else None
                 rows.append(row)
     return pd.DataFrame(rows)
 
@@ -169,6 +177,18 @@ def choose(table: pd.DataFrame) -> tuple[tuple[float, str] | None, pd.DataFrame]
     return (float(best.latent_box_sds), str(best.sac_warmup)), totals.reset_index(drop=True)
 
 
+def fall_lines(table: pd.DataFrame, design: Design = STUDY) -> list[str]:
+    """Issue 41 item 3 under ``candidates``'s table: what *stops the fall* means, and for each task on
+    which every candidate has been judged and none stops it, a line that says so."""
+    lines = ["", f"A candidate *stops the fall* on a task when its mean return at {design.budget:,} (each seed's last "
+             f"{WINDOW} evaluations) is at or above its mean step-0 return (issue 41 item 3, params/laser_space.yaml)."]
+    for task in design.tasks:
+        judged = table[(table.task == task) & table.stops_fall.notna()]
+        if len(judged) == len(design.boxes) * len(design.warmups) and not judged.stops_fall.astype(bool).any():
+            lines.append(f"**No candidate stops the fall on {task}.**")
+    return lines
+
+
 def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[float, str] | None, Path]:
     """Build the table, choose, and write ``<results>/laser_space/choice.{csv,md,json}``."""
     out = Path(results) / "laser_space"
@@ -182,14 +202,20 @@ def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[flo
              "steps, as a mean return) divided by the task's expert return. This tuning is the LASER space's "
              "alone: the original and OSC spaces have no such knob.", "",
              f"| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at {design.budget:,} (last {WINDOW}) | ends below "
-             "step 0 | area | expert | score |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "step 0 | stops the fall | area | expert | score |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    def num(x: float) -> str:  # "-" where a candidate has no finished seed (or no expert) yet
+        return "-" if pd.isna(x) else f"{x:.4g}"
+
     for r in table.itertuples():
-        lines.append(f"| {r.latent_box_sds:g} | {r.sac_warmup} | {r.task} | {r.seeds or '-'} | {r.return_0:.4g} | "
-                     f"{r.return_lowest:.4g} | {r.return_at_budget:.4g} | {r.below_start} of "
-                     f"{len(r.seeds.split(', ')) if r.seeds else 0} | {r.area:.4g} | {r.expert_return:.4g} | {r.score:.4g} |")
+        stops = "-" if r.stops_fall is None or pd.isna(r.stops_fall) else ("yes" if r.stops_fall else "no")
+        lines.append(f"| {r.latent_box_sds:g} | {r.sac_warmup} | {r.task} | {r.seeds or '-'} | {num(r.return_0)} | "
+                     f"{num(r.return_lowest)} | {num(r.return_at_budget)} | {r.below_start} of "
+                     f"{len(r.seeds.split(', ')) if r.seeds else 0} | {stops} | {num(r.area)} | {num(r.expert_return)} | "
+                     f"{num(r.score)} |")
+    lines += fall_lines(table, design)
     lines += ["", "Totals (best first):", "", "| latent_box_sds | sac_warmup | total |", "|---|---|---|"]
-    lines += [f"| {r.latent_box_sds:g} | {r.sac_warmup} | {r.total:.4g} |" for r in totals.itertuples()]
+    lines += [f"| {r.latent_box_sds:g} | {r.sac_warmup} | {num(r.total)} |" for r in totals.itertuples()]
     lines += ["", f"**Choice: latent_box_sds {choice[0]:g}, sac_warmup {choice[1]}**" if choice else
               "**No choice yet**: some candidate lacks a finished seed or a task's expert is not chosen."]
     if plot_candidates(results, choice, design, out / "candidates.png") is not None:
@@ -235,7 +261,11 @@ def plot_candidates(results: str | Path, choice: tuple[float, str] | None, desig
         ax.set(title=task, xlabel="env steps", ylabel=f"return (mean of seeds {list(design.seeds)})")
         ax.xaxis.set_major_formatter(plt.FuncFormatter(steps_k))
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.lines:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no candidate finished yet", transform=ax.transAxes, ha="center", va="center",
+                    color="grey")
     fig.suptitle("Issue 41: SAC in the CDVAE space under each latent box and warm-up")
     place_caption(fig, "Each line a candidate's mean evaluation return over its seeds (one deterministic episode "
                   "an evaluation); bold: the choice by the rule of params/laser_space.yaml (the highest sum over "
@@ -252,6 +282,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--results", default="results")
     parser.add_argument("--profile", default="study", help=f"the profile of {PARAMS} whose candidates are compared")
     args = parser.parse_args(argv)
+    if not Path(args.results).is_dir():  # a mistyped root would otherwise get a choice table of its own
+        parser.error(f"results folder not found: {args.results}")
     _, path = write_choice(args.results, STUDY if args.profile == "study" else design_of(args.profile))
     print(path.read_text())
 

@@ -17,6 +17,13 @@
 # first study's setting (0, uniform), then to the wider box, then to the uniform warm-up. The table of every candidate (return at 0, lowest, at 100k, area) and the
 # choice: `python -m laser_lib.laser_space` (results/laser_space/choice.md).
 #
+# Item 3's question, fixed here on 2026-12-24, after Door's candidate runs and before any of Wipe's:
+# a candidate *stops the fall* on a task when the mean over its seeds of its return at 100k (each
+# seed's mean of its last 3 evaluations, the second study's rule) is at or above the mean of their
+# step-0 returns. choice.md says it for every candidate and task; if no candidate stops the fall on
+# Wipe, the report says so with the numbers and issue 41 proposes the next mechanism rather than a
+# larger search (more knobs tuned on these runs would make the comparison less fair).
+#
 # Evaluation: door 1 episode every 10k (2.5%); wipe 1 episode every 10k (11%): the area averages 11
 # evaluations and 2 seeds. Cost: 24 runs, 2.4M env steps (no LASER fit: reused).
 notebook: notebooks/01_offline.ipynb

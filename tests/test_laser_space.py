@@ -82,6 +82,10 @@ def test_write_choice_reads_finished_run_folders_and_the_expert_choice(tmp_path)
     below = table.set_index(["latent_box_sds", "sac_warmup", "task"])["below_start"]
     assert below[(0.0, "uniform", "door")] == 1 and below.sum() == 2  # seed 1 of the first study's, each task
     assert "| 1 of 2 |" in md.read_text() and "](candidates.png)" in md.read_text()
+    # item 3: (0, uniform) ends at (100 + (100 + 100 + 60) / 3) / 2 = 93.3 on average, below its step-0 100
+    stops = table.set_index(["latent_box_sds", "sac_warmup", "task"])["stops_fall"]
+    assert not stops[(0.0, "uniform", "door")] and stops[(2.0, "prior", "wipe")] and stops.sum() == 10
+    assert "| 1 of 2 | no |" in md.read_text() and "No candidate stops the fall" not in md.read_text()
     assert (tmp_path / "laser_space/candidates.png").stat().st_size > 0
     (tmp_path / "laser_space/door-CDVAE-2.0-prior-s1/status.json").write_text('{"status": "failed"}')
     assert ls.write_choice(tmp_path)[0] is None  # a seed not finished: no choice
@@ -92,3 +96,19 @@ def test_the_study_profile_of_the_params_file_is_the_design_the_module_states():
     assert ls.design_of("study") == ls.STUDY
     smoke = ls.design_of("smoke")
     assert smoke.boxes == (0.0, 1.5) and smoke.warmups == ("prior",) and smoke.budget == 200
+
+
+def test_the_table_says_when_no_candidate_stops_the_fall_on_a_task(tmp_path):
+    """Issue 41 item 3: every candidate's mean return at the budget below its step-0 return on wipe."""
+    runs = _runs({(b, w, t): 100.0 for b, w in ALL for t in ls.TASKS})
+    runs.loc[runs.task == "wipe", "return_at_budget"] = 0.9  # below return_0 = 1.0 everywhere on wipe
+    table = ls.candidates(runs, {"door": 100.0, "wipe": 100.0})
+    assert table.loc[table.task == "wipe", "stops_fall"].eq(False).all()
+    assert table.loc[table.task == "door", "stops_fall"].eq(True).all()
+    assert ls.fall_lines(table)[-1] == "**No candidate stops the fall on wipe.**"
+    assert "on door" not in "".join(ls.fall_lines(table))
+    partial = ls.candidates(runs.iloc[1:], {})
+    assert partial["stops_fall"].isna().sum() == 1  # a seed missing: that candidate is not judged
+    runs.loc[runs.task == "door", "return_at_budget"] = 0.9
+    partial = ls.candidates(runs.iloc[1:], {})  # door's first candidate lacks a seed: door is not judged yet
+    assert ls.fall_lines(partial)[-1] == "**No candidate stops the fall on wipe.**"
