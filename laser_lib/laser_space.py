@@ -204,6 +204,7 @@ def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[flo
              f"| latent_box_sds | sac_warmup | task | seeds | return at 0 | lowest | at {design.budget:,} (last {WINDOW}) | ends below "
              "step 0 | stops the fall | area | expert | score |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
     def num(x: float) -> str:  # "-" where a candidate has no finished seed (or no expert) yet
         return "-" if pd.isna(x) else f"{x:.4g}"
 

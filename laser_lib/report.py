@@ -146,7 +146,6 @@ def write_report(results: str | Path, expert_returns: dict[str, float], profile:
              *verdict_lines(results, rules, expert_returns, zero_returns)]
     if not literal:  # issue 42: the paper's sentences against both readings, the literal one beside
         from laser_lib.both_studies import sentence_lines
-
         from laser_lib.head_start import section_lines
 
         lines += sentence_lines(results, results / "literal")
