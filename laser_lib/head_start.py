@@ -134,7 +134,8 @@ def section_lines(results: str | Path, rules: ReportRules) -> list[str]:
              "params.json's (the second study's offline and transfer runs: `params/laser_space.yaml`'s choice, "
              "`results/laser_space/choice.md`; laser_space: the candidates). Where it acts at its last evaluation: the "
              "share of latent entries beyond 0.9 of the box's half-width, and the mean |z| in encoder-mean stds (the "
-             "first study logged neither). Per run: `head_start.csv`; Door's and Wipe's Exp1 runs seed by seed: "
+             "first study logged neither). The literal reading's tasks are its own (its door, wipe, ... are now "
+             "`door_literal`, `wipe_literal`, ...: `results/literal/README.md`). Per run: `head_start.csv`; Door's and Wipe's Exp1 runs seed by seed: "
              "`figures/head_start.png`.", "",
              "| study | experiment | task | variants | setting | runs | ends below step 0 | peaks at step 0 | env steps "
              "| return at 0 | lowest | at the end | latent beyond 0.9 | mean abs z |",
