@@ -267,6 +267,7 @@ def plot_candidates(results: str | Path, choice: tuple[float, str] | None, desig
         else:
             ax.text(0.5, 0.5, "no candidate finished yet", transform=ax.transAxes, ha="center", va="center",
                     color="grey")
+            ax.set(xticks=[], yticks=[])
     fig.suptitle("Issue 41: SAC in the CDVAE space under each latent box and warm-up")
     place_caption(fig, "Each line a candidate's mean evaluation return over its seeds (one deterministic episode "
                   "an evaluation); bold: the choice by the rule of params/laser_space.yaml (the highest sum over "
