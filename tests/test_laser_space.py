@@ -112,3 +112,26 @@ def test_the_table_says_when_no_candidate_stops_the_fall_on_a_task(tmp_path):
     runs.loc[runs.task == "door", "return_at_budget"] = 0.9
     partial = ls.candidates(runs.iloc[1:], {})  # door's first candidate lacks a seed: door is not judged yet
     assert ls.fall_lines(partial)[-1] == "**No candidate stops the fall on wipe.**"
+
+
+def test_the_committed_choice_table_is_what_the_command_makes_from_the_committed_runs(tmp_path):
+    """Issue 41: `python -m laser_lib.laser_space` reproduces the committed choice.{csv,md,json} from
+    the committed candidate runs and expert choice alone (as on a fresh clone)."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    tracked = subprocess.run(["git", "ls-files", "results/laser_space", "results/experts/choice.csv"], cwd=repo,
+                             capture_output=True, text=True, check=True).stdout.split()
+    outputs = {f"results/laser_space/choice.{ext}" for ext in ("csv", "md", "json")}
+    if not outputs <= set(tracked):
+        pytest.skip("no committed choice table")
+    for name in tracked:
+        if name in outputs or name.endswith((".ipynb", ".png")):
+            continue
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(repo / name, tmp_path / name)
+    ls.main(["--results", str(tmp_path / "results")])
+    for name in sorted(outputs):
+        assert (tmp_path / name).read_text() == (repo / name).read_text(), f"{name} differs: rerun the command"
