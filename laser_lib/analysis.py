@@ -462,7 +462,9 @@ def tabulated_budgets(curves: pd.DataFrame) -> list[int]:
 def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
                 profile: str | None = None) -> dict[str, pd.DataFrame]:
     """Aggregate every experiment found under ``results``: curves.parquet, summary.csv, figures, and
-    REPORT.md (which, given the ``profile`` the runs were made with, lists its runs not finished)."""
+    REPORT.md (which, given the ``profile`` the runs were made with, lists its runs not finished); in
+    the second study also issue 41's tables: the LASER space's candidates and choice (that profile's
+    design, ``laser_space.write_choice``) and the head start (``head_start.csv``)."""
     import shutil
 
     import matplotlib
@@ -511,6 +513,10 @@ def build_study(results: str | Path = "results", reps: int = BOOTSTRAP_REPS,
         from laser_lib.both_studies import plot_both_studies
 
         plt_close(plot_both_studies(results / "literal", results, figures / BOTH_STUDIES_FIGURE, reps=reps))
+    if rules is not LITERAL and (results / "laser_space").is_dir():  # issue 41's table of candidates and its choice
+        from laser_lib import laser_space
+
+        laser_space.write_choice(results, laser_space.STUDY if profile in (None, "study") else laser_space.design_of(profile))
     if rules is not LITERAL:  # issue 41: which LASER-space runs keep their step-0 return, both readings
         from laser_lib import head_start
 

@@ -138,7 +138,8 @@ def test_exp4_verdicts():
 TABLES = ["offline/summary.csv", "transfer/summary.csv", "online/summary.csv", "experts/summary.csv",
           "beta_kl/summary.csv", "offline/curves.parquet", "transfer/curves.parquet", "online/curves.parquet",
           "REPORT.md"]
-STUDY_TABLES = [*TABLES, "head_start.csv"]  # the second study's build adds issue 41's table (laser_lib.head_start)
+# the second study's build adds issue 41's tables (laser_lib.head_start, laser_lib.laser_space)
+STUDY_TABLES = [*TABLES, "head_start.csv", "laser_space/choice.csv", "laser_space/choice.md", "laser_space/choice.json"]
 
 
 def copy_committed_run_files(repo, tracked: list[str], root: str, copy, tables: list[str] = TABLES):

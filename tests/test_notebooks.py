@@ -159,9 +159,7 @@ def smoke_results(tmp_path_factory):
     for exp in ORDER[1:]:
         done = subprocess.run(_sweep_cmd(exp, results), cwd=REPO, env=env, capture_output=True, text=True)
         assert done.returncode == 0, done.stderr[-3000:]
-    analysis.build_study(results, reps=200)
-    subprocess.run([sys.executable, "-m", "laser_lib.laser_space", "--results", str(results), "--profile", "smoke"],
-                   cwd=REPO, env=env, check=True, capture_output=True)  # issue 41's table over the candidates' runs
+    analysis.build_study(results, reps=200, profile="smoke")  # issue 41's choice too, over the smoke candidates
     return results, first
 
 
@@ -201,6 +199,9 @@ def analysis_columns() -> list[str]:
 
 def test_the_laser_space_choice_is_made_from_the_smoke_candidates(smoke_results):
     results, _ = smoke_results
+    made = subprocess.run([sys.executable, "-m", "laser_lib.laser_space", "--results", str(results), "--profile",
+                           "smoke"], cwd=REPO, check=True, capture_output=True, text=True).stdout
+    assert made.strip() == (results / "laser_space" / "choice.md").read_text().strip()  # the command and the build agree
     table = pd.read_csv(results / "laser_space" / "choice.csv")
     assert len(table) == 2 and table["score"].notna().all()  # 2 boxes x the prior warm-up on door, seed 0
     assert "**Choice: latent_box_sds" in (results / "laser_space" / "choice.md").read_text()
