@@ -142,21 +142,29 @@ TABLES = ["offline/summary.csv", "transfer/summary.csv", "online/summary.csv", "
 STUDY_TABLES = [*TABLES, "head_start.csv", "laser_space/choice.csv", "laser_space/choice.md", "laser_space/choice.json"]
 
 
-def copy_committed_run_files(repo, tracked: list[str], root: str, copy, tables: list[str] = TABLES):
-    """The committed files under ``root`` copied to ``copy``, less what the aggregation does not read
-    (executed notebooks, policies) and the tables it must rebuild (``tables``). The clips are copied: the
-    qualitative run recorded their checksums, and a recorded file that is missing damages its record
-    (the policies are not: git keeps most out, runrecord.NOT_IN_GIT)."""
-    import shutil
+def copy_committed_run_files(root: str, copy, tables: list[str] = TABLES):
+    """HEAD's files under ``root`` written to ``copy`` (paths relative to ``root``), less what the
+    aggregation does not read (executed notebooks, policies) and the tables it must rebuild
+    (``tables``). The clips are copied: the qualitative run recorded their checksums, and a recorded
+    file that is missing damages its record (the policies are not: git keeps most out,
+    runrecord.NOT_IN_GIT)."""
     from pathlib import Path
 
-    for name in tracked:
-        rel = Path(name).relative_to(root)
-        if name.endswith((".ipynb", ".zip")) or str(rel) in tables:
-            continue
-        (copy / rel).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(repo / name, copy / rel)
+    from conftest import export_committed
+
+    def wanted(name: str) -> bool:
+        return not name.endswith((".ipynb", ".zip")) and str(Path(name).relative_to(root)) not in tables
+
+    export_committed([root], copy, root=root, keep=wanted)
     return copy
+
+
+def committed_tables(root: str, tables: list[str], dest):
+    """HEAD's versions of ``tables`` (paths relative to ``root``) written below ``dest``."""
+    from conftest import export_committed
+
+    export_committed([f"{root}/{t}" for t in tables], dest, root=root)
+    return dest
 
 
 def assert_same_table(rebuilt, committed) -> None:
@@ -173,18 +181,16 @@ def test_make_figures_rebuilds_the_committed_tables_from_the_committed_results(t
     """What `make figures FIGURES_FROM=results/literal` does on a fresh clone: from the committed run
     files of the first study alone (no notebook, no model), build_study regenerates tables and report
     equal to the committed ones, by the literal reading's rules (profile `literal`)."""
-    import subprocess
-    from pathlib import Path
+    from conftest import committed_names
 
-    repo = Path(__file__).resolve().parents[1]
-    tracked = subprocess.run(["git", "ls-files", "results/literal"], cwd=repo, capture_output=True, text=True,
-                             check=True).stdout.split()
+    tracked = committed_names("results/literal")
     if "results/literal/REPORT.md" not in tracked:
         pytest.skip("no committed first study")
-    copy = copy_committed_run_files(repo, tracked, "results/literal", tmp_path / "literal")
+    copy = copy_committed_run_files("results/literal", tmp_path / "literal")
     analysis.build_study(copy, profile="literal")  # as make figures FIGURES_FROM=results/literal builds it
+    kept = committed_tables("results/literal", TABLES, tmp_path / "committed")
     for table in TABLES:
-        committed, rebuilt = repo / "results/literal" / table, copy / table
+        committed, rebuilt = kept / table, copy / table
         assert rebuilt.is_file() and f"results/literal/{table}" in tracked, f"{table}: rebuilt or committed only"
         assert_same_table(rebuilt, committed)
 
@@ -195,21 +201,18 @@ def test_make_figures_rebuilds_the_second_studys_committed_tables_from_its_commi
     for the both-readings table), build_study by the second study's rules (profile `study`)
     regenerates tables and report equal to the committed ones. It fails while runs are committed
     and the report not yet rebuilt with them: `tools/campaign.sh commit` rebuilds it."""
-    import subprocess
-    from pathlib import Path
+    from conftest import committed_names
 
-    repo = Path(__file__).resolve().parents[1]
-    tracked = subprocess.run(["git", "ls-files", "results"], cwd=repo, capture_output=True, text=True,
-                             check=True).stdout.split()
+    tracked = committed_names("results")
     committed = [t for t in STUDY_TABLES if f"results/{t}" in tracked]
     if "REPORT.md" not in committed:
         pytest.skip("no committed second-study report")
-    copy = copy_committed_run_files(repo, tracked, "results", tmp_path / "results", STUDY_TABLES)
+    copy = copy_committed_run_files("results", tmp_path / "results", STUDY_TABLES)
     analysis.build_study(copy, profile="study")  # as `make figures` builds results/
     assert [t for t in STUDY_TABLES if (copy / t).is_file()] == committed, "rebuilt or committed only"
+    kept = committed_tables("results", committed, tmp_path / "committed")
     for table in committed:
-        rebuilt, kept = copy / table, repo / "results" / table
-        assert_same_table(rebuilt, kept)
+        assert_same_table(copy / table, kept / table)
 
 
 def test_the_first_study_lives_under_results_literal_alone():
@@ -222,9 +225,15 @@ def test_the_first_study_lives_under_results_literal_alone():
 
     repo = Path(__file__).resolve().parents[1]
     experiments = {yaml.safe_load(p.read_text())["experiment"] for p in (repo / "params").glob("*.yaml")}
-    tracked = subprocess.run(["git", "ls-files", "results"], cwd=repo, capture_output=True, text=True,
-                             check=True).stdout.split()
-    if "results/literal/REPORT.md" not in tracked:
+    # HEAD's blob of each committed file (git's, not the work tree's: a running campaign rewrites some)
+    listing = subprocess.run(["git", "ls-tree", "-r", "HEAD", "--", "results"], cwd=repo, capture_output=True,
+                             text=True, check=True).stdout
+    blobs = {}  # path -> blob id (a line: "<mode> <type> <blob>\t<path>")
+    for line in listing.splitlines():
+        meta, name = line.split("\t", 1)
+        blobs[name] = meta.split()[2]
+    tracked = sorted(blobs)
+    if "results/literal/REPORT.md" not in blobs:
         pytest.skip("no committed first study")
     # a file at results/ that is byte for byte its results/literal/ namesake is a first-study file left
     # behind (the second study's runs have the same paths, but other records and curves). A run's
@@ -234,8 +243,7 @@ def test_the_first_study_lives_under_results_literal_alone():
     inputs = {"params.json"}
     left = [name for name in tracked if Path(name).parts[1] in experiments | {"figures", "REPORT.md", "05_figures.ipynb"}
             and Path(name).name not in inputs
-            and (repo / "results/literal" / Path(name).relative_to("results")).is_file()
-            and (repo / name).read_bytes() == (repo / "results/literal" / Path(name).relative_to("results")).read_bytes()]
+            and blobs.get("results/literal/" + str(Path(name).relative_to("results"))) == blobs[name]]
     assert left == [], f"first-study files left at results/: {left[:5]}"
     assert len([n for n in tracked if n.startswith("results/literal/") and n.endswith("/status.json")]) == 85
     readme = (repo / "results/literal/README.md").read_text()

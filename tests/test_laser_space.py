@@ -117,21 +117,16 @@ def test_the_table_says_when_no_candidate_stops_the_fall_on_a_task(tmp_path):
 def test_the_committed_choice_table_is_what_the_command_makes_from_the_committed_runs(tmp_path):
     """Issue 41: `python -m laser_lib.laser_space` reproduces the committed choice.{csv,md,json} from
     the committed candidate runs and expert choice alone (as on a fresh clone)."""
-    import shutil
-    import subprocess
-    from pathlib import Path
+    from conftest import committed_names, export_committed
 
-    repo = Path(__file__).resolve().parents[1]
-    tracked = subprocess.run(["git", "ls-files", "results/laser_space", "results/experts/choice.csv"], cwd=repo,
-                             capture_output=True, text=True, check=True).stdout.split()
+    tracked = committed_names("results/laser_space") + committed_names("results/experts/choice.csv")
     outputs = {f"results/laser_space/choice.{ext}" for ext in ("csv", "md", "json")}
     if not outputs <= set(tracked):
         pytest.skip("no committed choice table")
-    for name in tracked:
-        if name in outputs or name.endswith((".ipynb", ".png")):
-            continue
-        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(repo / name, tmp_path / name)
-    ls.main(["--results", str(tmp_path / "results")])
+    export_committed(["results/laser_space", "results/experts/choice.csv"], tmp_path / "clone",
+                     keep=lambda name: name not in outputs and not name.endswith((".ipynb", ".png")))
+    export_committed(sorted(outputs), tmp_path / "committed")
+    ls.main(["--results", str(tmp_path / "clone" / "results")])
     for name in sorted(outputs):
-        assert (tmp_path / name).read_text() == (repo / name).read_text(), f"{name} differs: rerun the command"
+        assert (tmp_path / "clone" / name).read_text() == (tmp_path / "committed" / name).read_text(), \
+            f"{name} differs: rerun the command"
