@@ -55,17 +55,21 @@ LOGS=campaign-logs
 # near the rate of a run alone (two lanes do 1.59x one: results/measurements/concurrency.md; at
 # 149-163 env steps/s a lane for two, tools/bench_lanes.py, one alone would by that ratio be
 # ~190-200, not yet measured on these tasks) and lane b gets
-# what lane a leaves. Then lane a finishes a 1.5M-step Wipe run within a session (~2.5 h) when it
-# starts it at the session's start, which two equal lanes (~2.7-3 h) would not: on a new machine a
-# run cut off starts again from 0. Lane b's RATE keeps such runs out of its passes that must finish.
+# what lane a leaves. So it was planned; measured, nice 19 changes little (below): each lane holds
+# about a core, so the lanes' rates are measured, each on its own lane.
 # Measured 2026-12-23 (curves' wall column, nothing else running): lane a 133 env steps/s on a Door
 # expert (door-s2, 250k-270k) while lane b trained an online-LASER Door run at 89. So nice 19 buys
-# lane a little: each lane holds about a core. A Wipe expert (1.5M, ~3.1 h at that rate) then fits
-# in no session; the FITTING passes start it only when nothing else fits, so most of it runs in
-# the next session, where what is left of it fits and it is taken first (on a new machine only the
-# part before the cut is lost).
-RATE_A=130  # env steps/s of a run on lane a (normal priority): the measured 133, rounded down
-RATE_B=80  # env steps/s of a run on lane b (nice 19): the measured 89 of an online run, rounded down
+# lane a little: each lane holds about a core. A Wipe expert (1.5M, ~3.1 h at that rate) then fitted
+# in no session there.
+# The machine changes between sessions: measured again 2026-12-24 on an AMD EPYC machine (curve.csv's
+# wall_s, 25k-step intervals 0-100k, both lanes on a Wipe expert, nothing else running): lane a 258
+# (experts/wipe-s1), lane b 250 (wipe-s0). A Wipe expert then takes ~1.7 h and fits a session that
+# starts it near its start. The rates below are those, rounded down; on a slower machine a run the
+# FITTING pass takes may not fit after all, which only moves it to where `rest` puts it anyway (the
+# Wipe experts lead the list). A LASER-space or online run trains slower than an original-space one
+# (a decoder or a LASER update a step: 89 vs 133 above): for those runs these rates are optimistic.
+RATE_A=240  # env steps/s of a run on lane a (normal priority): the measured 258, rounded down
+RATE_B=240  # env steps/s of a run on lane b (nice 19): the measured 250, rounded down
 RATE=$RATE_A  # the lane's own: set by lane_a / lane_b
 FIT_S=600  # s before a run's first step, the longest measured rounded up
 
@@ -124,7 +128,8 @@ WAITING=(
 )
 
 rest() {  # the study's runs that can run now, in order
-  # the experts first, Wipe's right after Door's: a Wipe expert (1.5M env steps, ~2.7 h on two lanes)
+  # the experts first, Wipe's right after Door's: a Wipe expert (1.5M env steps, ~1.7-3.1 h a lane by
+  # the machine)
   # finishes within a session only if it starts near the session's start, and on a new machine a
   # run cut off starts again from 0; the shorter runs after them fill the sessions' ends (FITTING)
   sweep params/experts.yaml --only task=door
