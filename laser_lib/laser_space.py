@@ -17,6 +17,11 @@ Beside the rule, not part of it (issue 41 item 3, fixed in the params file befor
 candidate *stops the fall* on a task when its mean over seeds of the return at the budget (each seed's
 last ``WINDOW`` evaluations) is at or above the mean of their step-0 returns.
 
+Beside the candidates, not one of them and no part of the rule (added 2026-12-24, after Door's
+candidate runs were seen and before Wipe's): the original space over the same [0, budget], from the
+experts' curves (``reference_rows``), so a reader sees whether a fall is the LASER space's or the
+task's early training.
+
 ``python -m laser_lib.laser_space --results results`` writes ``<results>/laser_space/choice.csv``
 (one row per candidate and task) and ``choice.md`` and prints them. The choice is made only when
 every candidate has every seed finished on both tasks; until then the table says what is pending.
@@ -112,12 +117,9 @@ def run_rows(results: str | Path, budget: int = BUDGET) -> pd.DataFrame:
         if not ok or params is None or not (run_dir / "curve.csv").is_file():
             continue
         curve = pd.read_csv(run_dir / "curve.csv")
-        at = float(curve[curve.env_steps <= budget].return_mean.iloc[-WINDOW:].mean())
         rows.append({"task": params["task"], "latent_box_sds": float(params["latent_box_sds"]),
                      "sac_warmup": params["sac_warmup"], "seed": int(params["seed"]),
-                     "return_0": float(curve.return_mean.iloc[0]), "return_lowest": float(curve.return_mean.min()),
-                     "return_at_budget": at, "ends_below_start": bool(at < curve.return_mean.iloc[0]),
-                     "area": curve_area(curve.env_steps.to_numpy(), curve.return_mean.to_numpy(), budget)})
+                     **_curve_rows(curve, budget)})
     return pd.DataFrame(rows, columns=["task", *KEYS, "seed", "return_0", "return_lowest", "return_at_budget",
                                        "ends_below_start", "area"])
 
@@ -159,6 +161,48 @@ def candidates(runs: pd.DataFrame, experts: dict[str, float], design: Design = S
     return pd.DataFrame(rows)
 
 
+def _curve_rows(curve: pd.DataFrame, budget: int) -> dict:
+    """A curve's return at 0, lowest, at the budget (its last ``WINDOW`` evaluations at or before
+    it), whether that is below step 0, and its area over [0, budget] (``curve_area``)."""
+    at = float(curve[curve.env_steps <= budget].return_mean.iloc[-WINDOW:].mean())
+    upto = curve[curve.env_steps <= budget]
+    return {"return_0": float(curve.return_mean.iloc[0]), "return_lowest": float(upto.return_mean.min()),
+            "return_at_budget": at, "ends_below_start": bool(at < curve.return_mean.iloc[0]),
+            "area": curve_area(curve.env_steps.to_numpy(), curve.return_mean.to_numpy(), budget)}
+
+
+def reference_rows(results: str | Path, experts: dict[str, float], design: Design = STUDY) -> pd.DataFrame:
+    """The original space beside the candidates (not one of them): per base task, over the finished
+    expert runs (``<results>/experts/<task>-s<seed>``) whose curves reach the budget, the means of
+    ``_curve_rows``'s values over [0, budget], the area over the expert return, and whether the mean
+    return at the budget is at or above the mean step-0 return. The experts evaluate on their own
+    schedule (study profile: door 1 episode every 10k, as the candidates; wipe 3 every 25k, the
+    candidates 1 every 10k), so on wipe the lowest is over fewer evaluations and the return at the
+    budget spans 50k-100k. A task with no such run is left out."""
+    rows = []
+    for task in design.tasks:
+        seeds, values = [], []
+        for run_dir in sorted((Path(results) / "experts").glob(f"{task}-s*")):
+            if not rr.finished(run_dir)[0] or not (run_dir / "curve.csv").is_file():
+                continue
+            curve = pd.read_csv(run_dir / "curve.csv")
+            if curve.env_steps.iloc[-1] < design.budget:
+                continue
+            seeds.append(int(run_dir.name.rsplit("-s", 1)[1]))
+            values.append(_curve_rows(curve, design.budget))
+        if not values:
+            continue
+        mean = pd.DataFrame(values).mean()
+        expert = experts.get(task, np.nan)
+        rows.append({"task": task, "seeds": ", ".join(map(str, sorted(seeds))),
+                     "below_start": int(sum(v["ends_below_start"] for v in values)),
+                     **{c: float(mean[c]) for c in ("return_0", "return_lowest", "return_at_budget", "area")},
+                     "expert_return": expert, "score": float(mean["area"]) / expert,
+                     "stops_fall": bool(mean["return_at_budget"] >= mean["return_0"])})
+    return pd.DataFrame(rows, columns=["task", "seeds", "below_start", "return_0", "return_lowest",
+                                       "return_at_budget", "area", "expert_return", "score", "stops_fall"])
+
+
 def choose(table: pd.DataFrame) -> tuple[tuple[float, str] | None, pd.DataFrame]:
     """(the chosen (latent_box_sds, sac_warmup), or None while any candidate's score is missing;
     the candidates' totals, best first by the rule, ties as the module docstring says). ``table`` is
@@ -189,11 +233,32 @@ def fall_lines(table: pd.DataFrame, design: Design = STUDY) -> list[str]:
     return lines
 
 
+def reference_lines(reference: pd.DataFrame, design: Design, num) -> list[str]:
+    """choice.md's lines for ``reference_rows``'s table ([] when it is empty); ``num`` formats a number."""
+    if reference.empty:
+        return []
+    lines = ["", f"Beside the candidates, not one of them and no part of the rule: the original space over the same "
+             f"0-{design.budget:,} env steps, the experts' first {design.budget:,} (their own evaluations: door 1 "
+             "episode every 10k as the candidates', wipe 3 every 25k, so there its lowest is over 5 evaluations and its "
+             "return at the budget spans 50k-100k). Added after Door's candidate runs were seen, before Wipe's: it "
+             "says whether a fall is the LASER space's or the task's early training.", "",
+             f"| space | task | seeds | return at 0 | lowest | at {design.budget:,} (last {WINDOW}) | ends below step 0 "
+             "| stops the fall | area | expert | area / expert |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in reference.itertuples():
+        n = len(r.seeds.split(", "))
+        lines.append(f"| original (experts) | {r.task} | {r.seeds} | {num(r.return_0)} | {num(r.return_lowest)} | "
+                     f"{num(r.return_at_budget)} | {r.below_start} of {n} | {'yes' if r.stops_fall else 'no'} | "
+                     f"{num(r.area)} | {num(r.expert_return)} | {num(r.score)} |")
+    return lines
+
+
 def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[float, str] | None, Path]:
     """Build the table, choose, and write ``<results>/laser_space/choice.{csv,md,json}``."""
     out = Path(results) / "laser_space"
     out.mkdir(parents=True, exist_ok=True)
-    table = candidates(run_rows(results, design.budget), expert_returns(results), design)
+    experts = expert_returns(results)
+    table = candidates(run_rows(results, design.budget), experts, design)
+    reference = reference_rows(results, experts, design)
     choice, totals = choose(table)
     table.to_csv(out / "choice.csv", index=False)
     lines = ["# Issue 41: the LASER space's settings (`python -m laser_lib.laser_space`)", "",
@@ -215,11 +280,12 @@ def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[flo
                      f"{len(r.seeds.split(', ')) if r.seeds else 0} | {stops} | {num(r.area)} | {num(r.expert_return)} | "
                      f"{num(r.score)} |")
     lines += fall_lines(table, design)
+    lines += reference_lines(reference, design, num)
     lines += ["", "Totals (best first):", "", "| latent_box_sds | sac_warmup | total |", "|---|---|---|"]
     lines += [f"| {r.latent_box_sds:g} | {r.sac_warmup} | {num(r.total)} |" for r in totals.itertuples()]
     lines += ["", f"**Choice: latent_box_sds {choice[0]:g}, sac_warmup {choice[1]}**" if choice else
               "**No choice yet**: some candidate lacks a finished seed or a task's expert is not chosen."]
-    if plot_candidates(results, choice, design, out / "candidates.png") is not None:
+    if plot_candidates(results, choice, design, out / "candidates.png", reference=True) is not None:
         lines += ["", "![each candidate's evaluation curves](candidates.png)"]
     (out / "choice.md").write_text("\n".join(lines) + "\n")
     (out / "choice.json").write_text(json.dumps({"latent_box_sds": choice[0], "sac_warmup": choice[1]}
@@ -227,11 +293,27 @@ def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[flo
     return choice, out / "choice.md"
 
 
+def _expert_band(results: str | Path, task: str, budget: int) -> tuple[pd.DataFrame, int]:
+    """(the mean return over the finished expert runs of ``task`` whose curves reach ``budget``, per
+    evaluation step up to it; how many runs): ``reference_rows``'s runs, for the figure."""
+    curves = []
+    for run_dir in sorted((Path(results) / "experts").glob(f"{task}-s*")):
+        if rr.finished(run_dir)[0] and (run_dir / "curve.csv").is_file():
+            curve = pd.read_csv(run_dir / "curve.csv")
+            if curve.env_steps.iloc[-1] >= budget:
+                curves.append(curve[curve.env_steps <= budget])
+    if not curves:
+        return pd.DataFrame(columns=["env_steps", "return_mean"]), 0
+    return pd.concat(curves).groupby("env_steps", as_index=False)["return_mean"].mean(), len(curves)
+
+
 def plot_candidates(results: str | Path, choice: tuple[float, str] | None, design: Design = STUDY,
-                    path: str | Path | None = None):
+                    path: str | Path | None = None, reference: bool = False):
     """A panel per base task: each candidate's return over its seeds' evaluations (mean; its seeds'
     range shaded for the chosen one and the first study's setting), the chosen bold, the first
-    study's (0, uniform) dashed. Returns the figure, or None before any candidate has finished."""
+    study's (0, uniform) dashed; with ``reference``, the original space's (the experts' mean over
+    [0, budget], ``reference_rows``) in dark grey. Returns the figure, or None before any candidate has
+    finished."""
     import matplotlib
 
     matplotlib.use("Agg") if path is not None else None
@@ -259,6 +341,10 @@ def plot_candidates(results: str | Path, choice: tuple[float, str] | None, desig
                     linestyle="--" if first else "-", label=label + (" (first study's)" if first else ""))
             if chosen or first:
                 ax.fill_between(band.env_steps, band["min"], band["max"], color=f"C{i}", alpha=0.15)
+        expert, n = _expert_band(results, task, design.budget) if reference and ax.lines else (None, 0)
+        if n:
+            ax.plot(expert.env_steps, expert.return_mean, color="0.25", linestyle=":", linewidth=2,
+                    label=f"original space (the experts' first {design.budget // 1000}k, {n} seeds)")
         ax.set(title=task, xlabel="env steps", ylabel=f"return (mean of seeds {list(design.seeds)})")
         ax.xaxis.set_major_formatter(plt.FuncFormatter(steps_k))
         ax.grid(alpha=0.3)
@@ -272,7 +358,9 @@ def plot_candidates(results: str | Path, choice: tuple[float, str] | None, desig
     place_caption(fig, "Each line a candidate's mean evaluation return over its seeds (one deterministic episode "
                   "an evaluation); bold: the choice by the rule of params/laser_space.yaml (the highest sum over "
                   "the base tasks of the expert-normalised area under these curves); dashed: the first study's "
-                  "setting (the quantile box, uniform warm-up); shaded: those two's seeds' range.", top=0.93)
+                  "setting (the quantile box, uniform warm-up); shaded: those two's seeds' range; dark grey dotted, where "
+                  "shown: SAC in the original space (the experts' mean over their seeds, their own evaluations), "
+                  "no candidate.", top=0.93)
     if path is not None:
         save_png(fig, path, dpi=110)
         plt.close(fig)

@@ -91,6 +91,34 @@ def test_write_choice_reads_finished_run_folders_and_the_expert_choice(tmp_path)
     assert ls.write_choice(tmp_path)[0] is None  # a seed not finished: no choice
 
 
+def _expert_run(root, task: str, seed: int, steps: list[int], returns: list[float], status: str = "done"):
+    run = root / "experts" / f"{task}-s{seed}"
+    run.mkdir(parents=True)
+    (run / "status.json").write_text(json.dumps({"status": status}))
+    pd.DataFrame({"run_id": run.name, "task": task, "seed": seed, "env_steps": steps,
+                  "return_mean": returns}).to_csv(run / "curve.csv", index=False)
+
+
+def test_the_original_space_reference_reads_the_experts_first_budget_steps_only(tmp_path):
+    """Beside the candidates (not one of them): the experts' curves cut at the budget, finished runs
+    that reach it only; a later rise past the budget does not count, nor a run still training."""
+    steps = [0, 25_000, 50_000, 75_000, 100_000, 1_500_000]
+    _expert_run(tmp_path, "wipe", 0, steps, [90.0, 30.0, 60.0, 60.0, 60.0, 900.0])  # falls, ends below 90
+    _expert_run(tmp_path, "wipe", 1, steps, [90.0, 50.0, 80.0, 80.0, 80.0, 900.0])
+    _expert_run(tmp_path, "wipe", 2, steps, [0.0] * 6, status="running")  # not finished: left out
+    _expert_run(tmp_path, "door", 0, [0, 50_000], [10.0, 500.0])  # short of the budget: left out
+    ref = ls.reference_rows(tmp_path, {"wipe": 200.0})
+    assert ref.task.tolist() == ["wipe"] and ref.seeds.iloc[0] == "0, 1"
+    r = ref.iloc[0]
+    assert (r.return_0, r.return_lowest, r.return_at_budget) == (90.0, 40.0, 70.0)
+    assert r.below_start == 2 and not r.stops_fall
+    area = (ls.curve_area(steps, [90.0, 30.0, 60.0, 60.0, 60.0, 900.0]) + ls.curve_area(steps, [90.0, 50.0, 80.0, 80.0, 80.0, 900.0])) / 2
+    assert r.area == pytest.approx(area) and r.score == pytest.approx(area / 200.0)
+    lines = "\n".join(ls.reference_lines(ref, ls.STUDY, lambda x: f"{x:.4g}"))
+    assert "| original (experts) | wipe | 0, 1 | 90 | 40 | 70 | 2 of 2 | no |" in lines
+    assert ls.reference_lines(ls.reference_rows(tmp_path / "none", {}), ls.STUDY, str) == []
+
+
 def test_the_study_profile_of_the_params_file_is_the_design_the_module_states():
     # the rule's constants and params/laser_space.yaml's study profile must not drift apart
     assert ls.design_of("study") == ls.STUDY
@@ -123,8 +151,10 @@ def test_the_committed_choice_table_is_what_the_command_makes_from_the_committed
     outputs = {f"results/laser_space/choice.{ext}" for ext in ("csv", "md", "json")}
     if not outputs <= set(tracked):
         pytest.skip("no committed choice table")
-    export_committed(["results/laser_space", "results/experts/choice.csv"], tmp_path / "clone",
-                     keep=lambda name: name not in outputs and not name.endswith((".ipynb", ".png")))
+    # the candidates, the expert choice, and the experts' curves and status (the original-space reference)
+    export_committed(["results/laser_space", "results/experts"], tmp_path / "clone",
+                     keep=lambda name: name not in outputs and (name.startswith("results/laser_space") or name.endswith(
+                         ("/choice.csv", "/curve.csv", "/status.json"))) and not name.endswith((".ipynb", ".png")))
     export_committed(sorted(outputs), tmp_path / "committed")
     ls.main(["--results", str(tmp_path / "clone" / "results")])
     for name in sorted(outputs):
