@@ -616,7 +616,7 @@ fi
     calls = (tmp_path / "calls.log").read_text().splitlines()
     last = "params/transfer.yaml --profile study --results results --only task=wipe_circles --only variant=original"
     assert sum(last in c for c in calls) == 2, calls  # the pass that finished a run, then an idle one
-    assert calls[0].startswith("-m laser_lib.sweep params/experts.yaml --profile study --results results --only task=door")
+    assert calls[0].startswith("-m laser_lib.sweep params/experts.yaml --profile study --results results --only task=wipe")
 
     # the other lane alive and executing a run (`sweep status` shows one running, once): after an
     # idle pass the lane waits (SETTLE_WAIT_S) and passes again; then, nothing running, it ends

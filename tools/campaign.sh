@@ -128,12 +128,14 @@ WAITING=(
 )
 
 rest() {  # the study's runs that can run now, in order
-  # the experts first, Wipe's right after Door's: a Wipe expert (1.5M env steps, ~1.7-3.1 h a lane by
-  # the machine)
-  # finishes within a session only if it starts near the session's start, and on a new machine a
-  # run cut off starts again from 0; the shorter runs after them fill the sessions' ends (FITTING)
-  sweep params/experts.yaml --only task=door
+  # the experts first: a Wipe expert (1.5M env steps, ~1.5-3.1 h a lane by the machine) finishes
+  # within a session only if it starts near the session's start, and on a new machine a run cut off
+  # starts again from 0; the shorter runs after them fill the sessions' ends (FITTING). Wipe's before
+  # Door's (2026-12-24): Door's are trained, and on a new machine only their expert.npz is collected
+  # again (~4 min a seed), which no run before the LASER runs of WAITING reads; first, it delayed
+  # the Wipe experts' start by ~10 min of both lanes each session.
   sweep params/experts.yaml --only task=wipe
+  sweep params/experts.yaml --only task=door
   # issue 38's validation of the online LASER (door 200k, wipe 300k a seed) before the baselines
   # that read no LASER: the issue closes on them and Exp3's online runs wait for it, while the
   # baselines' claims wait for their LASER runs (issue 41's choice) anyway
