@@ -64,7 +64,7 @@ import sys
 from laser_lib import sweep_execute
 from laser_lib.sweep_checks import check_dependencies, check_expert_choice, check_requests, check_writable
 from laser_lib.sweep_plan import ChangedRunError, fitting, load_sweep, only, repo_path
-from laser_lib.sweep_status import describe_runs, profile_progress
+from laser_lib.sweep_status import describe_runs, profile_progress, recent_rate
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,7 +73,13 @@ def main(argv: list[str] | None = None) -> int:
         status = argparse.ArgumentParser(prog="python -m laser_lib.sweep status")
         status.add_argument("results", nargs="?", default="results")
         status.add_argument("--profile", default=None, help="also: how far this profile of every params file is")
+        status.add_argument("--rate", action="store_true",
+                            help="only print the env steps/s runs train at now (recent_rate), or nothing")
         args = status.parse_args(argv[1:])
+        if args.rate:
+            rate = recent_rate(args.results)
+            print("" if rate is None else int(rate))
+            return 0
         table = describe_runs(args.results)
         print(table.to_string(index=False) if len(table) else "no runs")
         if args.profile:

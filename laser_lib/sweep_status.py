@@ -1,12 +1,14 @@
 """How far the runs are, read from the run folders alone: ``describe_runs`` (every run folder's
-state and env steps, ``python -m laser_lib.sweep status``) and ``profile_progress`` (a profile of
-every params file: runs finished, env steps done and left, ``status --profile``).
+state and env steps, ``python -m laser_lib.sweep status``), ``profile_progress`` (a profile of
+every params file: runs finished, env steps done and left, ``status --profile``) and
+``recent_rate`` (how fast runs train on this machine now, ``status --rate``).
 """
 
 from __future__ import annotations
 
 import json
 import platform
+import time
 from pathlib import Path
 
 from laser_lib import runrecord as rr
@@ -83,3 +85,34 @@ def profile_progress(results: str | Path, profile: str, params_dir: str | Path =
     table = pd.DataFrame(rows, columns=["experiment", "runs", "finished", "env_steps_budget", "env_steps_done"])
     table.loc[len(table)] = ["total", *table.drop(columns="experiment").sum()]
     return table.assign(env_steps_left=table["env_steps_budget"] - table["env_steps_done"])
+
+
+RATE_WITHIN_S = 1800.0  # recent_rate's window: curves written in the last 30 min
+
+
+def recent_rate(results: str | Path, within_s: float = RATE_WITHIN_S, now: float | None = None) -> float | None:
+    """Env steps per second a run trains at on this machine now, evaluations and checkpoints
+    included: over the curve.csv files below ``results`` written in the last ``within_s`` seconds
+    (by mtime; ``now``: epoch s, default the clock), the median of each one's last interval (env
+    steps over ``wall_s`` between its last two rows). None when no curve qualifies (a new machine's
+    first minutes). The machine changes between sessions and its rate within one (2026-12-24: ~290,
+    then ~177 a run, two at a time: results/measurements/concurrency.md), so the campaign's session
+    end plans with this rather than a constant alone (tools/campaign.sh)."""
+    import numpy as np
+    import pandas as pd
+
+    now = time.time() if now is None else now
+    rates = []
+    for curve in Path(results).rglob("curve.csv"):
+        try:
+            if now - curve.stat().st_mtime > within_s:
+                continue
+            rows = pd.read_csv(curve, usecols=["env_steps", "wall_s"]).dropna().tail(2)
+        except (OSError, ValueError, pd.errors.ParserError):  # being rewritten, or no such columns
+            continue
+        if len(rows) == 2:
+            steps, wall = rows["env_steps"].diff().iloc[-1], rows["wall_s"].diff().iloc[-1]
+            if steps > 0 and wall > 0:
+                rates.append(steps / wall)
+    return float(np.median(rates)) if rates else None
+

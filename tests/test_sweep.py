@@ -641,6 +641,35 @@ fi
     assert sum(c.startswith("-m laser_lib.sweep status") for c in calls) == 2
 
 
+def test_recent_rate_is_the_median_last_interval_of_the_curves_written_lately(tmp_path, capsys):
+    """`sweep status --rate`: env steps over wall_s between each recent curve's last two rows, the
+    median over curves; an old curve, a one-row curve and one without wall_s do not count."""
+    import time
+
+    import pandas as pd
+
+    from laser_lib.sweep_status import recent_rate
+
+    def curve(name: str, steps: list[int], wall: list[float] | None, age_s: float = 0.0):
+        path = tmp_path / "results" / name / "curve.csv"
+        path.parent.mkdir(parents=True)
+        pd.DataFrame({"env_steps": steps, **({"wall_s": wall} if wall else {})}).to_csv(path, index=False)
+        os.utime(path, (time.time() - age_s, time.time() - age_s))
+
+    assert recent_rate(tmp_path / "results") is None
+    curve("experts/a", [0, 25_000, 50_000], [0.0, 100.0, 200.0])  # 250 a second at its end
+    curve("experts/b", [0, 10_000], [0.0, 100.0])  # 100
+    curve("experts/c", [0, 25_000, 50_000], [0.0, 50.0, 100.0])  # 500
+    curve("experts/old", [0, 10_000], [0.0, 1.0], age_s=3600)  # written an hour ago
+    curve("experts/one", [0], [0.0])
+    curve("experts/nowall", [0, 10_000], None)
+    assert recent_rate(tmp_path / "results") == pytest.approx(250.0)
+    assert recent_rate(tmp_path / "results", within_s=7200) == pytest.approx((250 + 500) / 2)  # 4 curves
+    capsys.readouterr()
+    assert sweep.main(["status", str(tmp_path / "results"), "--rate"]) == 0
+    assert capsys.readouterr().out.strip() == "250"
+
+
 def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that_finish_before_it(tmp_path):
     """`start UNTIL` keeps the session's end in campaign-logs/until. While it lies ahead, each pass of
     `settle` runs the rest's sweeps with --max-steps-left first (the env steps that fit in the time
@@ -662,8 +691,9 @@ def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that
         (tmp_path / "calls.log").unlink(missing_ok=True)
         subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
                        capture_output=True, timeout=60)
-        # the sweeps (the fake logs every python call: the expert choice's too)
-        return [c for c in (tmp_path / "calls.log").read_text().splitlines() if c.startswith("-m laser_lib.sweep")]
+        # the sweeps (the fake logs every python call: the expert choice's and the rate's too)
+        return [c for c in (tmp_path / "calls.log").read_text().splitlines()
+                if c.startswith("-m laser_lib.sweep") and not c.startswith("-m laser_lib.sweep status")]
 
     script = (tmp_path / "tools/campaign.sh").read_text()
     rate, fit_s = (int(re.search(rf"^{k}=(\d+)", script, flags=re.M).group(1)) for k in ("RATE_B", "FIT_S"))  # lane b's
@@ -676,6 +706,12 @@ def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that
     assert (3600 - fit_s - 60) * rate <= left <= (3600 - fit_s) * rate
     assert [c.split(" --max-steps-left")[0] for c in capped] == calls[n_rest:]  # same sweeps, same order
     assert not any("--max-steps-left" in c for c in rest_calls(time.time() - 60))  # an end that has passed
+
+    # a rate measured now (`sweep status --rate` prints one) replaces the lane's RATE
+    fake.write_text('#!/bin/bash\necho "$*" >> calls.log\n[[ "$*" == *"status results --rate"* ]] && echo 7\n')
+    left = int(rest_calls(time.time() + 3600)[0].split("--max-steps-left ")[1])
+    assert (3600 - fit_s - 60) * 7 <= left <= (3600 - fit_s) * 7
+    fake.write_text('#!/bin/bash\necho "$*" >> calls.log\n')
 
     # the end passes during a FITTING pass (here: at its first sweep): the pass's later sweeps are
     # capped at 0, and the next pass, uncapped, starts again from the rest's first sweep

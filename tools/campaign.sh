@@ -68,10 +68,20 @@ LOGS=campaign-logs
 # FITTING pass takes may not fit after all, which only moves it to where `rest` puts it anyway (the
 # Wipe experts lead the list). A LASER-space or online run trains slower than an original-space one
 # (a decoder or a LASER update a step: 89 vs 133 above): for those runs these rates are optimistic.
+# Since 2026-12-24 these are the fallback only: the FITTING cap plans with the rate measured now
+# (lane_rate), since the rate also changes within a session (~290, then ~177 a run, at 10:45 that day).
 RATE_A=240  # env steps/s of a run on lane a (normal priority): the measured 258, rounded down
 RATE_B=240  # env steps/s of a run on lane b (nice 19): the measured 250, rounded down
 RATE=$RATE_A  # the lane's own: set by lane_a / lane_b
 FIT_S=600  # s before a run's first step, the longest measured rounded up
+
+lane_rate() {  # env steps/s the FITTING cap plans with: the rate runs train at on this machine now
+  # (`sweep status --rate`: the median last interval of the curves written in the last 30 min),
+  # else, before any such curve (a new machine's first minutes), the lane's RATE
+  local rate
+  rate=$(.venv/bin/python -m laser_lib.sweep status results --rate 2>/dev/null)
+  [ "${rate:-0}" -gt 0 ] 2>/dev/null && echo "$rate" || echo "$RATE"
+}
 
 until_s() {  # the session's end (epoch s) from campaign-logs/until while it lies ahead; else nothing
   local until
@@ -88,7 +98,7 @@ run_sweep() {  # profile $1, results root $2: params file $3's sweep (--only ...
   local cap=() until left=0
   if [ -n "${FITTING:-}" ]; then
     until=$(until_s) && left=$(( until - $(date +%s) - FIT_S ))  # s of training before the end
-    cap=(--max-steps-left $(( left > 0 ? left * RATE : 0 )))
+    cap=(--max-steps-left $(( left > 0 ? left * $(lane_rate) : 0 )))
   fi
   .venv/bin/python -m laser_lib.sweep "$3" --profile "$1" --results "$2" "${@:4}" "${cap[@]}"
 }
