@@ -164,11 +164,23 @@ def candidates(runs: pd.DataFrame, experts: dict[str, float], design: Design = S
 def _curve_rows(curve: pd.DataFrame, budget: int) -> dict:
     """A curve's return at 0, lowest, at the budget (its last ``WINDOW`` evaluations at or before
     it), whether that is below step 0, and its area over [0, budget] (``curve_area``)."""
-    at = float(curve[curve.env_steps <= budget].return_mean.iloc[-WINDOW:].mean())
     upto = curve[curve.env_steps <= budget]
+    at = float(upto.return_mean.iloc[-WINDOW:].mean())
     return {"return_0": float(curve.return_mean.iloc[0]), "return_lowest": float(upto.return_mean.min()),
             "return_at_budget": at, "ends_below_start": bool(at < curve.return_mean.iloc[0]),
             "area": curve_area(curve.env_steps.to_numpy(), curve.return_mean.to_numpy(), budget)}
+
+
+def _expert_curves(results: str | Path, task: str, budget: int) -> dict[int, pd.DataFrame]:
+    """{seed: curve} of ``task``'s finished expert runs (``<results>/experts/<task>-s<seed>``) whose
+    curves reach ``budget``: the original space's reference (``reference_rows``, the figure)."""
+    curves = {}
+    for run_dir in sorted((Path(results) / "experts").glob(f"{task}-s*")):
+        if rr.finished(run_dir)[0] and (run_dir / "curve.csv").is_file():
+            curve = pd.read_csv(run_dir / "curve.csv")
+            if curve.env_steps.iloc[-1] >= budget:
+                curves[int(run_dir.name.rsplit("-s", 1)[1])] = curve
+    return curves
 
 
 def reference_rows(results: str | Path, experts: dict[str, float], design: Design = STUDY) -> pd.DataFrame:
@@ -181,20 +193,13 @@ def reference_rows(results: str | Path, experts: dict[str, float], design: Desig
     budget spans 50k-100k. A task with no such run is left out."""
     rows = []
     for task in design.tasks:
-        seeds, values = [], []
-        for run_dir in sorted((Path(results) / "experts").glob(f"{task}-s*")):
-            if not rr.finished(run_dir)[0] or not (run_dir / "curve.csv").is_file():
-                continue
-            curve = pd.read_csv(run_dir / "curve.csv")
-            if curve.env_steps.iloc[-1] < design.budget:
-                continue
-            seeds.append(int(run_dir.name.rsplit("-s", 1)[1]))
-            values.append(_curve_rows(curve, design.budget))
+        curves = _expert_curves(results, task, design.budget)
+        values = [_curve_rows(curve, design.budget) for curve in curves.values()]
         if not values:
             continue
         mean = pd.DataFrame(values).mean()
         expert = experts.get(task, np.nan)
-        rows.append({"task": task, "seeds": ", ".join(map(str, sorted(seeds))),
+        rows.append({"task": task, "seeds": ", ".join(map(str, sorted(curves))),
                      "below_start": int(sum(v["ends_below_start"] for v in values)),
                      **{c: float(mean[c]) for c in ("return_0", "return_lowest", "return_at_budget", "area")},
                      "expert_return": expert, "score": float(mean["area"]) / expert,
@@ -293,20 +298,6 @@ def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[flo
     return choice, out / "choice.md"
 
 
-def _expert_band(results: str | Path, task: str, budget: int) -> tuple[pd.DataFrame, int]:
-    """(the mean return over the finished expert runs of ``task`` whose curves reach ``budget``, per
-    evaluation step up to it; how many runs): ``reference_rows``'s runs, for the figure."""
-    curves = []
-    for run_dir in sorted((Path(results) / "experts").glob(f"{task}-s*")):
-        if rr.finished(run_dir)[0] and (run_dir / "curve.csv").is_file():
-            curve = pd.read_csv(run_dir / "curve.csv")
-            if curve.env_steps.iloc[-1] >= budget:
-                curves.append(curve[curve.env_steps <= budget])
-    if not curves:
-        return pd.DataFrame(columns=["env_steps", "return_mean"]), 0
-    return pd.concat(curves).groupby("env_steps", as_index=False)["return_mean"].mean(), len(curves)
-
-
 def plot_candidates(results: str | Path, choice: tuple[float, str] | None, design: Design = STUDY,
                     path: str | Path | None = None, reference: bool = False):
     """A panel per base task: each candidate's return over its seeds' evaluations (mean; its seeds'
@@ -341,10 +332,11 @@ def plot_candidates(results: str | Path, choice: tuple[float, str] | None, desig
                     linestyle="--" if first else "-", label=label + (" (first study's)" if first else ""))
             if chosen or first:
                 ax.fill_between(band.env_steps, band["min"], band["max"], color=f"C{i}", alpha=0.15)
-        expert, n = _expert_band(results, task, design.budget) if reference and ax.lines else (None, 0)
-        if n:
-            ax.plot(expert.env_steps, expert.return_mean, color="0.25", linestyle=":", linewidth=2,
-                    label=f"original space (the experts' first {design.budget // 1000}k, {n} seeds)")
+        experts = _expert_curves(results, task, design.budget) if reference and ax.lines else {}
+        if experts:  # their mean per evaluation step up to the budget
+            mean = pd.concat(c[c.env_steps <= design.budget] for c in experts.values()).groupby("env_steps")["return_mean"].mean()
+            ax.plot(mean.index, mean.to_numpy(), color="0.25", linestyle=":", linewidth=2,
+                    label=f"original space (the experts' first {design.budget // 1000}k, {len(experts)} seeds)")
         ax.set(title=task, xlabel="env steps", ylabel=f"return (mean of seeds {list(design.seeds)})")
         ax.xaxis.set_major_formatter(plt.FuncFormatter(steps_k))
         ax.grid(alpha=0.3)
