@@ -115,4 +115,3 @@ def recent_rate(results: str | Path, within_s: float = RATE_WITHIN_S, now: float
             if steps > 0 and wall > 0:
                 rates.append(steps / wall)
     return float(np.median(rates)) if rates else None
-
