@@ -65,6 +65,8 @@ profiles:
       # 2,930 / 2,581 / 2,280 / 903 for seeds 1 / 0 / 2 / 4)
       - match: {task: door}
         expert_seed: 3
+      # Wipe's expert: seed 0, the default (results/experts/choice.md, 2026-12-24: fresh return 352
+      # against 323 / 291 / 274 / 148 for seeds 1 / 3 / 2 / 4): no override
   paper:
     seeds: [0, 1, 2]
     total_steps: 600000  # Wipe's LASER reaches 300 at 600k in the paper

@@ -42,6 +42,8 @@ profiles:
       # 2,930 / 2,581 / 2,280 / 903 for seeds 1 / 0 / 2 / 4)
       - match: {task: door}
         expert_seed: 3
+      # Wipe's expert: seed 0, the default (results/experts/choice.md, 2026-12-24: fresh return 352
+      # against 323 / 291 / 274 / 148 for seeds 1 / 3 / 2 / 4): no override
   quick:  # one seed, the LASER of the quick profile (params/offline.yaml: 30 epochs)
     seeds: [0]
     total_steps: 2000

@@ -103,6 +103,8 @@ profiles:
       # no expert, and its runs keep expert_seed 0 in their record
       - match: {task: door, variant: [CDVAE, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]}
         expert_seed: 3
+      # Wipe's expert: seed 0, the default (results/experts/choice.md, 2026-12-24: fresh return 352
+      # against 323 / 291 / 274 / 148 for seeds 1 / 3 / 2 / 4): no override
   paper:
     seeds: [0, 1, 2, 3, 4]
     variant: [original, osc, CDVAE, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]

@@ -22,7 +22,8 @@ profiles:
   study:
     # Exp4 on the study's Wipe LASER (offline wipe-CDVAE-s0, fitted on the Wipe expert's data). The
     # second study (issue 42): expert_dir names the Wipe expert `python -m laser_lib.experts` chooses,
-    # set here when the experts finish (the default is seed 0's).
+    # set here when the experts finish (the default is seed 0's). Chosen 2026-12-24: seed 0
+    # (results/experts/choice.md), so the default stands.
     seeds: [0]
     n_traversals: 200  # paper Fig. 7
     clip_runs: ["{results}/offline/door-CDVAE-s0", "{results}/offline/wipe-CDVAE-s0",
