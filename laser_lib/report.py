@@ -20,8 +20,8 @@ from laser_lib.report_rules import ReportRules, rules_for
 from laser_lib.report_tables import (  # noqa: F401  (the report's names, importable from here as before)
     DIRTY_TRAINING, DIVERGED_REC_RATIO, REPO, _provenance, _run_files, _smallest_action_std, _training_compute,
     ablation_lines, dirty_lines, dirty_runs, evaluation_swing, evaluation_swing_lines, expert_lines,
-    latent_usage_lines, online_health, online_health_lines, runs_not_done, task_scale_path, yardstick_lines,
-    zero_action_returns)
+    latent_usage_lines, online_health, online_health_lines, runs_not_done, task_scale_path, wipe_markers_note,
+    yardstick_lines, zero_action_returns)
 from laser_lib.verdicts import (  # noqa: F401
     ABLATIONS, CLAIMS, MIN_SEEDS, PLANE_SHARE_PARALLEL, RULES_ADDED_LATER, THRESHOLD, Claim, _compare, _fmt,
     _is_steps, _num, _row, claim_budget, claim_statistic, compare, judge, judge_absolute, judge_beside,
@@ -57,6 +57,7 @@ def verdict_lines(results: Path, rules: ReportRules, expert_returns: dict[str, f
     from laser_lib.thresholds import BASE, EXPERT_FRACTION, PAPER_THRESHOLDS
 
     relative = {t: EXPERT_FRACTION * expert_returns[b] for t, b in BASE.items() if b in expert_returns}
+    markers = wipe_markers_note(results) if rules.name == "study" else ""  # the Wipe claims' context
     table = ["| claim | paper | ours: LASER vs baseline | budget (env steps) | verdict |", "|---|---|---|---|---|"]
     notes = []
     for n, claim in enumerate(CLAIMS, 1):
@@ -78,7 +79,8 @@ def verdict_lines(results: Path, rules: ReportRules, expert_returns: dict[str, f
                      f"{theirs}. Why *{verdict}*: {reason}. {what[0].upper() + what[1:]}: {beside}."
                      + (f" {claim.context_for(rules.name)}." if claim.context_for(rules.name) else "")
                      + (" The LASER space's settings were selected on the base tasks (issue 41, `params/laser_space.yaml`);"
-                        " the baseline's were not." if rules.name == "study" else ""))
+                        " the baseline's were not." if rules.name == "study" else "")
+                     + (f" {markers}" if markers and claim.task.startswith("wipe") else ""))
     return ["", *table, "", "Notes, by the number after each verdict:", "", *notes]
 
 

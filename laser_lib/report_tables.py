@@ -415,3 +415,25 @@ def _progress_cells(r) -> str:
         return " - | - |"
     return (f" {r.fresh_success_rate:.0%} | {r.fresh_progress_final:.3g} / {r.fresh_progress_max:.3g} "
             f"{r.progress_unit} |")
+
+
+def wipe_markers_note(results: Path) -> str:
+    """A sentence for the Wipe claims of the second study: the most markers any Wipe expert wiped in
+    its fresh evaluation (``experts/choice.csv``, mean over its episodes of the largest count) beside
+    their best fresh return, since on the calibrated Wipe (horizon 1000) the per-step terms alone can
+    pay the paper's 300 (``results/measurements/wipe_markers.md``, 2026-12-24); "" before the choice
+    has recorded Wipe's markers."""
+    from laser_lib.expert_choice import read_choice
+
+    fresh = read_choice(results / "experts")
+    if fresh is None or "fresh_progress_max" not in fresh:
+        return ""
+    wipe = fresh[(fresh["task"] == "wipe") & fresh["fresh_progress_max"].notna()]
+    if wipe.empty:
+        return ""
+    markers, best = float(wipe["fresh_progress_max"].max()), float(wipe["fresh_return_mean"].max())
+    return (f"Wipe's threshold and markers: the {len(wipe)} Wipe experts wipe at most {markers:.2g} markers an episode "
+            f"in their fresh evaluations (`results/experts/choice.md`) at fresh returns up to {best:.3g}; on this "
+            "Wipe the per-step terms (by the reward's terms, chiefly the force term of pressing the tool on the "
+            "table) pay the paper's 300 without a marker wiped (`results/measurements/wipe_markers.md`), so a "
+            "Wipe return here measures pressing, not wiping.")

@@ -192,3 +192,33 @@ def test_the_osc_door_note_names_each_studys_torque_scale():
     assert f"+-{DOOR_TORQUE_LIMIT:g} Nm" in study and "+-1 Nm" not in study  # the calibrated Door
     other = next(c for c in report.CLAIMS if c.name == "Exp1 Door")
     assert other.context_for(STUDY.name) == other.context  # no study note: the claim's own
+
+
+def test_the_wipe_claims_say_how_many_markers_the_experts_wipe(tmp_path):
+    """The second study's Wipe notes carry the most markers a Wipe expert wiped in its fresh
+    evaluation (experts/choice.csv), read from the file: none before a choice records them, and the
+    Door notes never."""
+    results = tmp_path / "results"
+    (results / "experts").mkdir(parents=True)
+    assert report.wipe_markers_note(results) == ""  # no choice yet
+    pd.DataFrame({"task": ["door", "wipe", "wipe"], "seed": [0, 0, 1], "fresh_return_mean": [3000.0, 351.6, 323.3],
+                  "fresh_return_std": 1.0, "fresh_episodes": 20, "fresh_success_rate": 0.0,
+                  "fresh_progress_final": [0.8, 0.0, 1.0], "fresh_progress_max": [0.9, 0.0, 1.5],
+                  "progress_unit": ["hinge angle (rad)", "markers wiped", "markers wiped"],
+                  "expert": [True, True, False], "seeds_pending": ""}
+                 ).to_csv(results / "experts" / "choice.csv", index=False)
+    note = report.wipe_markers_note(results)
+    assert "the 2 Wipe experts wipe at most 1.5 markers an episode" in note and "up to 352" in note
+    for seed in range(3):  # a second-study root with Exp1 Wipe's two sides, as the test above
+        for exp, variant, name in (("experts", "original", f"wipe-s{seed}"), ("offline", "CDVAE", f"wipe-CDVAE-s{seed}")):
+            run = results / exp / name
+            run.mkdir(parents=True)
+            pd.DataFrame({"run_id": name, "task": "wipe", "action_space": variant, "variant": variant, "seed": seed,
+                          "env_steps": [0, 100, 200, 300], "return_mean": [97.0, 150.0, 310.0, 320.0],
+                          "success_rate": 0.0, "episodes": 1}).to_csv(run / "curve.csv", index=False)
+    analysis.build_study(results, reps=100)
+    lines = (results / "REPORT.md").read_text().splitlines()
+    wipe = next(line for line in lines if line.startswith("2. **Exp1 Wipe**"))
+    door = next(line for line in lines if line.startswith("1. **Exp1 Door**"))
+    assert note in wipe and note not in door
+    assert note not in "".join(report.verdict_lines(results, LITERAL, {}, {}))  # the first study's: none
