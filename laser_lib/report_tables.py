@@ -432,8 +432,8 @@ def wipe_markers_note(results: Path) -> str:
     if wipe.empty:
         return ""
     markers, best = float(wipe["fresh_progress_max"].max()), float(wipe["fresh_return_mean"].max())
-    return (f"Wipe's threshold and markers: the {len(wipe)} Wipe experts wipe at most {markers:.2g} markers an episode "
-            f"in their fresh evaluations (`results/experts/choice.md`) at fresh returns up to {best:.3g}; on this "
-            "Wipe the per-step terms (by the reward's terms, chiefly the force term of pressing the tool on the "
-            "table) pay the paper's 300 without a marker wiped (`results/measurements/wipe_markers.md`), so a "
-            "Wipe return here measures pressing, not wiping.")
+    wiped = "no marker" if markers == 0 else f"at most {markers:.2g} markers an episode"
+    return (f"Wipe's threshold and markers: the {len(wipe)} Wipe experts wipe {wiped} in their fresh evaluations "
+            f"(`results/experts/choice.md`) at fresh returns up to {best:.3g}; on this Wipe the per-step terms "
+            "(chiefly the force term, for pressing the tool on the table) pay the paper's 300 without a marker "
+            "wiped (`results/measurements/wipe_markers.md`), so a Wipe return here measures pressing, not wiping.")
