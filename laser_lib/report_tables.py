@@ -436,4 +436,6 @@ def wipe_markers_note(results: Path) -> str:
     return (f"Wipe's threshold and markers: the {len(wipe)} Wipe experts wipe {wiped} in their fresh evaluations "
             f"(`results/experts/choice.md`) at fresh returns up to {best:.3g}; on this Wipe the per-step terms "
             "(chiefly the force term, for pressing the tool on the table) pay the paper's 300 without a marker "
-            "wiped (`results/measurements/wipe_markers.md`), so a Wipe return here measures pressing, not wiping.")
+            "wiped (`results/measurements/wipe_markers.md`)"
+            # the reading holds while the experts wipe under one marker an episode, as measured
+            + (", so a Wipe return here measures pressing, not wiping." if markers < 1 else "."))

@@ -209,9 +209,11 @@ def test_the_wipe_claims_say_how_many_markers_the_experts_wipe(tmp_path):
                  ).to_csv(results / "experts" / "choice.csv", index=False)
     note = report.wipe_markers_note(results)
     assert "the 2 Wipe experts wipe at most 1.5 markers an episode" in note and "up to 352" in note
+    assert "measures pressing" not in note  # experts that wipe: the count, not the reading
     no_marker = pd.read_csv(results / "experts" / "choice.csv").assign(fresh_progress_max=0.0)
     no_marker.to_csv(results / "experts" / "choice.csv", index=False)
     assert "the 2 Wipe experts wipe no marker in" in report.wipe_markers_note(results)
+    assert "measures pressing, not wiping" in report.wipe_markers_note(results)
     no_marker.assign(fresh_progress_max=[0.9, 0.0, 1.5]).to_csv(results / "experts" / "choice.csv", index=False)
     for seed in range(3):  # a second-study root with Exp1 Wipe's two sides, as the test above
         for exp, variant, name in (("experts", "original", f"wipe-s{seed}"), ("offline", "CDVAE", f"wipe-CDVAE-s{seed}")):
