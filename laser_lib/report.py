@@ -80,7 +80,7 @@ def verdict_lines(results: Path, rules: ReportRules, expert_returns: dict[str, f
                      + (f" {claim.context_for(rules.name)}." if claim.context_for(rules.name) else "")
                      + (" The LASER space's settings were selected on the base tasks (issue 41, `params/laser_space.yaml`);"
                         " the baseline's were not." if rules.name == "study" else "")
-                     + (f" {markers}" if markers and claim.task.startswith("wipe") else ""))
+                     + (f" {markers}" if markers and BASE.get(claim.task) == "wipe" else ""))  # Wipe's experts
     return ["", *table, "", "Notes, by the number after each verdict:", "", *notes]
 
 

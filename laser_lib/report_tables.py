@@ -424,6 +424,7 @@ def wipe_markers_note(results: Path) -> str:
     pay the paper's 300 (``results/measurements/wipe_markers.md``, 2026-12-24); "" before the choice
     has recorded Wipe's markers."""
     from laser_lib.expert_choice import read_choice
+    from laser_lib.thresholds import PAPER_THRESHOLDS
 
     fresh = read_choice(results / "experts")
     if fresh is None or "fresh_progress_max" not in fresh:
@@ -435,7 +436,7 @@ def wipe_markers_note(results: Path) -> str:
     wiped = "no marker" if markers == 0 else f"at most {markers:.2g} markers an episode"
     return (f"Wipe's threshold and markers: the {len(wipe)} Wipe experts wipe {wiped} in their fresh evaluations "
             f"(`results/experts/choice.md`) at fresh returns up to {best:.3g}; on this Wipe the per-step terms "
-            "(chiefly the force term, for pressing the tool on the table) pay the paper's 300 without a marker "
-            "wiped (`results/measurements/wipe_markers.md`)"
+            f"(chiefly the force term, for pressing the tool on the table) pay the paper's {PAPER_THRESHOLDS['wipe']:g} "
+            "without a marker wiped (`results/measurements/wipe_markers.md`)"
             # the reading holds while the experts wipe under one marker an episode, as measured
             + (", so a Wipe return here measures pressing, not wiping." if markers < 1 else "."))
