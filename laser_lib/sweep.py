@@ -62,7 +62,8 @@ import signal
 import sys
 
 from laser_lib import sweep_execute
-from laser_lib.sweep_checks import check_dependencies, check_expert_choice, check_requests, check_writable
+from laser_lib.sweep_checks import (check_dependencies, check_expert_choice, check_requests, check_space_choice,
+                                   check_writable)
 from laser_lib.sweep_plan import ChangedRunError, fitting, load_sweep, only, repo_path
 from laser_lib.sweep_status import describe_runs, profile_progress, recent_rate
 
@@ -122,6 +123,7 @@ def _sweep_command(args: argparse.Namespace) -> int:
     check_requests(sweeps, args.replace)
     check_dependencies(sweeps)
     check_expert_choice(sweeps)
+    check_space_choice(sweeps, args.results)
     statuses = []
     for sweep in sweeps:
         if stop.signame is not None:

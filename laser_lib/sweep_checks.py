@@ -1,7 +1,7 @@
 """The sweep command's checks of every params file before any run starts: the results folder is
 writable, no run folder recorded another request, everything a run reads is there or made by an
-earlier file of the command, and LASER runs use the chosen expert. Each raises naming every run
-it refuses; nothing has run then.
+earlier file of the command, LASER runs use the chosen expert and, on the study profile, issue 41's
+choice of the LASER space's settings. Each raises naming every run it refuses; nothing has run then.
 """
 
 from __future__ import annotations
@@ -116,4 +116,43 @@ def check_expert_choice(sweeps: list[Sweep]) -> None:
         raise ValueError("LASER runs would be fitted on (or Exp4 would roll out) another expert than the chosen "
                          "one, or before one is chosen; set expert_seed (an override matching the task) or "
                          "expert_dir in their params file, or wait for the choice; nothing was run:\n"
+                         + "\n".join(problems))
+
+
+# The profiles whose LASER runs take issue 41's choice of the LASER space's settings (the second
+# study's claims); the quick and smoke profiles check the pipeline and keep the defaults.
+SPACE_CHOICE_PROFILES = ("study",)
+SPACE_KEYS = ("latent_box_sds", "sac_warmup")  # the online LASER has the box only (its warm-up is original-space)
+
+
+def check_space_choice(sweeps: list[Sweep], results: str | Path) -> None:
+    """Before any run: on the study profile, every LASER-space run but the candidates themselves
+    (experiment ``laser_space``) uses the settings ``<results>/laser_space/choice.json`` chose
+    (``python -m laser_lib.laser_space``, issue 41: one choice for every LASER variant and task); a
+    run is refused while that choice is pending or missing, and when its params name other values."""
+    from laser_lib.configs import NOTEBOOK_CONFIGS
+
+    choice_file = repo_path(results) / "laser_space" / "choice.json"
+    problems = []
+    for sw in sweeps:
+        if sw.profile not in SPACE_CHOICE_PROFILES or sw.experiment == "laser_space":
+            continue
+        cls = NOTEBOOK_CONFIGS.get(sw.notebook.name)
+        for run in sw.runs:
+            # the typed config: run.config leaves out a field added later at its old default
+            cfg = vars(cls.from_params(run.config)) if cls else {}
+            if "latent_box_sds" not in cfg or cfg.get("variant") in ("original", "osc"):
+                continue  # no LASER space to set (original / OSC space, or no SAC: Exp4)
+            choice = rr.read_json(choice_file) if choice_file.is_file() else None
+            if not choice or choice.get("pending"):
+                problems.append(f"  {sw.experiment}/{run.run_id}: {choice_file} has no choice yet "
+                                "(run `python -m laser_lib.laser_space --results <results>` once every candidate has finished)")
+                continue
+            wrong = [f"{key} {cfg[key]!r} (chosen: {choice[key]!r})" for key in SPACE_KEYS
+                     if key in cfg and cfg[key] != choice[key]]
+            if wrong:
+                problems.append(f"  {sw.experiment}/{run.run_id}: " + ", ".join(wrong))
+    if problems:
+        raise ValueError("LASER-space runs of the study must use issue 41's choice of the latent box and warm-up "
+                         "(set latent_box_sds and sac_warmup in their params file's profile); nothing was run:\n"
                          + "\n".join(problems))

@@ -507,6 +507,48 @@ def test_a_laser_run_whose_task_still_waits_for_its_expert_choice_is_refused(tmp
     sweep_checks.check_expert_choice([sweep_plan.load_sweep(offline, "smoke", results)])  # chosen: goes
 
 
+def test_the_studys_laser_runs_are_refused_until_they_use_issue_41s_choice(tmp_path, fake_papermill, monkeypatch):
+    """The study's LASER-space runs (not the candidates) wait for laser_space/choice.json and must name
+    its latent box and warm-up; original-space runs and other profiles are not held to it."""
+    results = tmp_path / "results"
+    offline = write_params(tmp_path, "offline", variant=["original", "CDVAE"])
+    online = write_params(tmp_path, "online")
+    sweeps = lambda *files: [sweep_plan.load_sweep(f, "smoke", results) for f in files]
+    sweep_checks.check_space_choice(sweeps(offline, online), results)  # smoke is not the study: not checked
+    monkeypatch.setattr(sweep_checks, "SPACE_CHOICE_PROFILES", ("smoke",))
+    choice = results / "laser_space/choice.json"
+    for text in (None, '{"pending": true}'):
+        if text:
+            choice.parent.mkdir(parents=True, exist_ok=True)
+            choice.write_text(text)
+        with pytest.raises(ValueError, match=r"offline/door-CDVAE-s0: .*choice.json has no choice yet") as err:
+            sweep_checks.check_space_choice(sweeps(offline), results)
+        assert "door-original-s0" not in str(err.value)  # the original space has no such knob
+    choice.write_text('{"latent_box_sds": 1.5, "sac_warmup": "prior"}')
+    with pytest.raises(ValueError, match=r"offline/door-CDVAE-s0: latent_box_sds 0.0 \(chosen: 1.5\), "
+                                         r"sac_warmup 'uniform' \(chosen: 'prior'\)"):
+        main(write_params(tmp_path, "experts"), offline, results=results)
+    assert fake_papermill == []  # refused before any run, the experts' included
+    with pytest.raises(ValueError, match=r"online/door-online-s0: latent_box_sds 0.0 \(chosen: 1.5\)$"):
+        sweep_checks.check_space_choice(sweeps(online), results)  # the online LASER: its box only
+    chosen = write_params(tmp_path, "offline", "chosen", variant=["CDVAE"], latent_box_sds=1.5, sac_warmup="prior")
+    sweep_checks.check_space_choice(sweeps(chosen, write_params(tmp_path, "online", "chosen_online", latent_box_sds=1.5)),
+                                    results)
+    candidates = write_params(tmp_path, "laser_space")  # the candidates are the choice's own runs
+    sweep_checks.check_space_choice(sweeps(candidates), results)
+
+
+def test_the_study_profiles_name_the_committed_choice_of_the_laser_space():
+    """Once issue 41's choice is made (results/laser_space/choice.json), every LASER-space run of the
+    study profile outside the candidates names it: one choice for every LASER variant and task."""
+    choice = rr.read_json(REPO / "results/laser_space/choice.json")
+    if not choice or choice.get("pending"):
+        pytest.skip("issue 41's choice is not made yet")
+    experiments = ("offline", "transfer", "beta_kl", "online")
+    sweep_checks.check_space_choice([sweep_plan.load_sweep(REPO / f"params/{e}.yaml", "study", "results")
+                                     for e in experiments], "results")
+
+
 def test_exp4_on_another_expert_than_the_chosen_one_or_before_the_choice_is_refused(tmp_path):
     results = tmp_path / "results"
     (results / "experts").mkdir(parents=True)
