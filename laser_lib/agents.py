@@ -61,7 +61,13 @@ CURVE_COLUMNS = ["run_id", "task", "action_space", "variant", "seed", "env_steps
                  # online LASER only (NaN otherwise): its normalisers at the evaluation and the largest
                  # weight Eq. 1 gives an action entry (OnlineLaserSAC.normaliser_log)
                  "laser_action_std_min", "laser_action_std_max", "laser_state_std_min",
-                 "laser_state_std_max", "laser_rec_weight_max"]
+                 "laser_state_std_max", "laser_rec_weight_max",
+                 # the task's progress in its own unit (envs.PROGRESS_UNITS: Door the hinge angle in
+                 # rad, Wipe the markers wiped), the mean over this row's evaluation episodes of its
+                 # value at the episode's end and of its largest value (evaluate(progress=True));
+                 # issue 42: whether a return measures the task. Added 2026-12-24 (NaN in the rows
+                 # of curves written before)
+                 "progress_final", "progress_max"]
 # original: the task's own actions; laser: an offline LASER (laser_path) via LatentActionWrapper;
 # osc: the task's OSC_POSE twin; online: LASER learned while the policy learns (laser_lib.online).
 ACTION_SPACES = ("original", "laser", "osc", "online")
@@ -467,7 +473,8 @@ def _curve_callback(cfg: TrainConfig, run_dir: Path, eval_env, curve_rows: list[
             steps = int(self.model.num_timesteps)
             row = {"run_id": cfg.run_id, "task": cfg.task, "action_space": cfg.action_space,
                    "variant": cfg.variant, "seed": cfg.seed, "env_steps": steps,
-                   **evaluate(self.model, eval_env, cfg.eval_episodes, seed=cfg.seed + 20_000, where_it_acts=True)}
+                   **evaluate(self.model, eval_env, cfg.eval_episodes, seed=cfg.seed + 20_000, where_it_acts=True,
+                               progress=True)}
             # Online LASER: mean loss terms since the last evaluation (OnlineLaserSAC.pop_laser_log).
             row.update(getattr(self.model, "pop_laser_log", dict)())
             row["wall_s"] = round(time.perf_counter() - self._t0, 2)

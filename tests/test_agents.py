@@ -36,6 +36,12 @@ def check_curve(curve: pd.DataFrame, budget: int) -> None:
     assert steps[-1] == budget
     assert np.isfinite(curve["return_mean"]).all()
     check_where_it_acts(curve)
+    # the task's progress at every evaluation (Door: hinge angle, rad; Wipe: markers wiped)
+    final, peak = curve["progress_final"].to_numpy(), curve["progress_max"].to_numpy()
+    assert np.isfinite(final).all() and np.all(peak >= final), (final, peak)
+    if curve["task"].str.startswith("wipe").all():
+        episodes = curve["episodes"].to_numpy()
+        assert np.all(final >= 0) and np.allclose(final * episodes, np.round(final * episodes))  # whole markers
 
 
 
