@@ -764,6 +764,42 @@ def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that
     assert calls[n_rest:] == [c.split(" --max-steps-left")[0] for c in capped]  # then from the top, uncapped
 
 
+def test_a_fitting_pass_repeats_a_sweep_while_it_finishes_runs_before_the_next(tmp_path):
+    """A FITTING sweep call runs one run (--max-steps-left), so the lane calls the same params file
+    again while a call finishes a run: all its fitting runs go before the next file's (issue 41's
+    candidates before a 1.5M-step transfer run). Faked: each capped laser_space call on wipe
+    finishes one of 3 candidates."""
+    import time
+
+    (tmp_path / "tools").mkdir()
+    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    fake = tmp_path / ".venv/bin/python"
+    fake.parent.mkdir(parents=True)
+    fake.write_text('''#!/bin/bash
+echo "$*" >> calls.log
+if [[ "$*" == *"laser_space.yaml --profile study --results results --only task=wipe --max-steps-left"* ]]; then
+  for k in 1 2 3; do
+    d=results/laser_space/wipe-$k
+    [ -e $d ] || { mkdir -p $d && echo '{"status": "done"}' > $d/status.json; break; }
+  done
+fi
+''')
+    fake.chmod(0o755)
+    (tmp_path / "campaign-logs").mkdir()
+    (tmp_path / "campaign-logs/until").write_text(f"{int(time.time() + 3600)}\n")
+    subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
+                   capture_output=True, timeout=60)
+    calls = [c.split(" --profile")[0].removeprefix("-m laser_lib.sweep ") + " " + c.split("--results results ")[1]
+             for c in (tmp_path / "calls.log").read_text().splitlines()
+             if c.startswith("-m laser_lib.sweep params/") and "--results results " in c]
+    first_pass = calls[:calls.index(next(c for c in calls if "--max-steps-left" not in c))]
+    wipe = [i for i, c in enumerate(first_pass) if c.startswith("params/laser_space.yaml --only task=wipe")]
+    # 3 finished and 1 idle call in a row, then the next file; the pass finished runs, so `settle`
+    # passes again (FITTING first): one idle call there
+    assert len(wipe) == 5 and wipe[:4] == list(range(wipe[0], wipe[0] + 4)), first_pass
+    assert first_pass[wipe[3] + 1].startswith("params/offline.yaml --only task=wipe --only variant=osc")
+
+
 def test_campaign_finished_lists_done_runs_not_committed_and_flags_a_large_file_without_a_reason(tmp_path):
     """`tools/campaign.sh finished`: the done run folders git does not track yet, and under each a
     file above 2 MB that docs/large_files.md gives no reason for (the test above fails on it)."""

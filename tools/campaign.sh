@@ -95,12 +95,21 @@ run_sweep() {  # profile $1, results root $2: params file $3's sweep (--only ...
   # they would run the rest's later runs before its first ones (2026-12-24: an end moved earlier by
   # hand had a pass start a 1.5M-step transfer run ahead of the Wipe experts); the next pass,
   # without FITTING, starts from the top.
-  local cap=() until left=0
-  if [ -n "${FITTING:-}" ]; then
+  # A FITTING call runs one run, so the call repeats while it finishes one: a params file's fitting
+  # runs all go before the next file's (2026-12-24: one candidate a pass let both lanes move on to
+  # 1.5M-step transfer runs while 8 of issue 41's 100k candidates, which the claims wait for, waited).
+  local cap=() until left=0 before
+  if [ -z "${FITTING:-}" ]; then
+    .venv/bin/python -m laser_lib.sweep "$3" --profile "$1" --results "$2" "${@:4}"
+    return
+  fi
+  while :; do
     until=$(until_s) && left=$(( until - $(date +%s) - FIT_S ))  # s of training before the end
     cap=(--max-steps-left $(( left > 0 ? left * $(lane_rate) : 0 )))
-  fi
-  .venv/bin/python -m laser_lib.sweep "$3" --profile "$1" --results "$2" "${@:4}" "${cap[@]}"
+    before=$(done_runs)
+    .venv/bin/python -m laser_lib.sweep "$3" --profile "$1" --results "$2" "${@:4}" "${cap[@]}"
+    [ "$(done_runs)" -gt "$before" ] || return 0
+  done
 }
 
 sweep() { run_sweep study results "$@"; }  # one params file's study sweep
