@@ -603,35 +603,26 @@ def test_a_recorded_pid_that_another_process_took_over_reads_as_not_alive():
 
 
 def test_the_campaign_lanes_cover_every_run_of_the_study_profile():
-    """tools/campaign.sh splits `make reproduce PROFILE=study` by --only: its lanes' sweeps and its
-    WAITING list (the LASER runs that wait for issue 41's choice) together name every study run of
-    every params file (the Makefile's experiments and issue 41's selection), and a waiting run is in
-    no lane (it must not start before its settings are chosen). Both lanes run the same sweeps
-    (run.lock shares their runs out)."""
+    """tools/campaign.sh splits `make reproduce PROFILE=study` by --only: its lanes' sweeps name every
+    study run of every params file (the Makefile's experiments and issue 41's selection). The claims'
+    LASER runs are among them: the sweep itself refuses them until issue 41's choice is in their
+    params files (test_the_studys_laser_runs_are_refused_until_they_use_issue_41s_choice). Both lanes
+    run the same sweeps (run.lock shares their runs out)."""
     import re
 
     script = (REPO / "tools/campaign.sh").read_text()
     calls = re.findall(r"^\s*sweep (params/\S+\.yaml)((?: --only \S+)*)\s*(?:#.*)?$", script, flags=re.M)
     assert calls, "no sweep lines found in tools/campaign.sh"
     assert len(calls) == len(re.findall(r"^\s*sweep ", script, flags=re.M)), "a sweep line the test cannot read"
-    waiting_block = re.search(r"^WAITING=\((.*?)^\)", script, flags=re.M | re.S).group(1)
-    waiting = re.findall(r'^\s*"(params/\S+\.yaml)((?: --only \S+)*)"', waiting_block, flags=re.M)
-    assert waiting, "no WAITING entries found in tools/campaign.sh"
-
-    def runs_of(entries):
-        named: dict[str, set[str]] = {}
-        for params, only in entries:
-            sw = sweep_plan.only(sweep_plan.load_sweep(REPO / params, "study", "results"), only.split()[1::2])
-            named.setdefault(sw.experiment, set()).update(run.run_id for run in sw.runs)
-        return named
-
-    lanes, held = runs_of(calls), runs_of(waiting)
+    lanes: dict[str, set[str]] = {}
+    for params, only in calls:
+        sw = sweep_plan.only(sweep_plan.load_sweep(REPO / params, "study", "results"), only.split()[1::2])
+        lanes.setdefault(sw.experiment, set()).update(run.run_id for run in sw.runs)
     makefile = (REPO / "Makefile").read_text()
     experiments = re.search(r"^EXPERIMENTS := (.+)$", makefile, flags=re.M).group(1).split()
     for experiment in [*experiments, "laser_fits", "laser_space"]:
         runs = {run.run_id for run in sweep_plan.load_sweep(REPO / f"params/{experiment}.yaml", "study", "results").runs}
-        assert lanes.get(experiment, set()) | held.get(experiment, set()) == runs, experiment
-        assert not lanes.get(experiment, set()) & held.get(experiment, set()), f"{experiment}: waiting runs in a lane"
+        assert lanes.get(experiment, set()) == runs, experiment
 
 
 def test_a_campaign_lane_passes_over_the_rest_again_while_a_pass_finishes_a_run(tmp_path):
@@ -797,7 +788,9 @@ fi
     # 3 finished and 1 idle call in a row, then the next file; the pass finished runs, so `settle`
     # passes again (FITTING first): one idle call there
     assert len(wipe) == 5 and wipe[:4] == list(range(wipe[0], wipe[0] + 4)), first_pass
-    assert first_pass[wipe[3] + 1].startswith("params/offline.yaml --only task=wipe --only variant=osc")
+    script = (tmp_path / "tools/campaign.sh").read_text()
+    after = script.split("sweep params/laser_space.yaml --only task=wipe\n")[1].split("\n  sweep ")[1].split("\n")[0]
+    assert first_pass[wipe[3] + 1].startswith(after.split("  #")[0].strip()), (after, first_pass)  # the next line of `rest`
 
 
 def test_campaign_finished_lists_done_runs_not_committed_and_flags_a_large_file_without_a_reason(tmp_path):

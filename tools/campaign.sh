@@ -31,7 +31,8 @@
 # run.lock) and moves on. A sweep refuses a LASER run while its task's expert choice is pending (or names another seed than its params file), so a
 # lane that reaches one too early skips that sweep with that message; the lane passes over the rest
 # again while passes finish runs or the other lane runs (`settle`). The LASER runs of the claims
-# (WAITING below) join the lanes once issue 41's choice is written into their params files.
+# are in the list too: a sweep refuses them until issue 41's choice is written into their params
+# files (laser_lib.sweep_checks.check_space_choice).
 #
 # A session's hard end kills the lanes, and a new machine has only what git holds: a run cut off
 # there starts again from 0 on it (its checkpoints are git-ignored). So with a session end (`start
@@ -125,33 +126,12 @@ validate() {  # issue 38's validation runs of the online LASER's fix on task $1 
 lane_a() { RATE=$RATE_A; settle b; }
 lane_b() { RATE=$RATE_B; settle a; }  # started under nice -n 19 (`start`)
 
-# Not in the lanes yet, each for the reason given: the LASER runs wait for issue 41's choice of the
-# LASER space's settings (params/laser_space.yaml's rule, on its runs below), which is written into
-# their params files before any of them starts (tests/test_sweep.py reads this list).
-WAITING=(
-  "params/offline.yaml --only variant=CDVAE"  # issue 41's choice
-  "params/offline.yaml --only variant=CDAE"  # issue 41's choice
-  "params/offline.yaml --only variant=CVAE"  # issue 41's choice
-  "params/offline.yaml --only variant=CAE"  # issue 41's choice
-  "params/offline.yaml --only variant=DVAE"  # issue 41's choice
-  "params/offline.yaml --only variant=DAE"  # issue 41's choice
-  "params/offline.yaml --only variant=VAE"  # issue 41's choice
-  "params/offline.yaml --only variant=AE"  # issue 41's choice
-  "params/transfer.yaml --only variant=CDVAE"  # issue 41's choice
-  "params/beta_kl.yaml"  # issue 41's choice
-  "params/qualitative.yaml"  # reads offline/wipe-CDVAE-s0
-  # the online LASER is a LASER variant too: its latent box follows issue 41's choice (latent_box_sds
-  # in params/online.yaml; its warm-up acts in the original space, so sac_warmup has no counterpart)
-  "params/online.yaml --only task=door"  # issue 41's choice
-  "params/online.yaml --only task=wipe"  # issue 41's choice
-)
-
 rest() {  # the study's runs that can run now, in order
   # the experts first: a Wipe expert (1.5M env steps, ~1.5-3.1 h a lane by the machine) finishes
   # within a session only if it starts near the session's start, and on a new machine a run cut off
   # starts again from 0; the shorter runs after them fill the sessions' ends (FITTING). Wipe's before
   # Door's (2026-12-24): Door's are trained, and on a new machine only their expert.npz is collected
-  # again (~4 min a seed), which no run before the LASER runs of WAITING reads; first, it delayed
+  # again (~4 min a seed), which no run before the claims' LASER runs reads; first, it delayed
   # the Wipe experts' start by ~10 min of both lanes each session.
   sweep params/experts.yaml --only task=wipe
   sweep params/experts.yaml --only task=door
@@ -171,8 +151,31 @@ rest() {  # the study's runs that can run now, in order
   sweep params/laser_space.yaml --only task=door
   sweep params/laser_fits.yaml --only task=wipe
   sweep params/laser_space.yaml --only task=wipe
+  # The claims' LASER runs: a sweep refuses each until issue 41's choice (results/laser_space/
+  # choice.json, from the candidates above) is made and written into its params file (latent_box_sds,
+  # sac_warmup: laser_lib.sweep_checks.check_space_choice), so a lane that reaches one early skips it
+  # in seconds. Door's claims before Wipe's (issue 42); Exp1's CDVAE, then Exp2's, then Exp3's.
+  sweep params/offline.yaml --only task=door --only variant=CDVAE
+  sweep params/transfer.yaml --only task=door_damped --only variant=CDVAE
+  # the online LASER is a LASER variant too: its latent box follows issue 41's choice (latent_box_sds;
+  # its warm-up acts in the original space, so sac_warmup has no counterpart there)
+  sweep params/online.yaml --only task=door
   sweep params/offline.yaml --only task=wipe --only variant=osc
   sweep params/transfer.yaml --only task=wipe_circles --only variant=original
+  sweep params/offline.yaml --only task=wipe --only variant=CDVAE
+  sweep params/transfer.yaml --only task=wipe_circles --only variant=CDVAE
+  sweep params/online.yaml --only task=wipe
+  # Fig. 2's ablations (no claim in the text), then the KL weights (ours), then Exp4 (reads
+  # offline/wipe-CDVAE-s0: refused until it is done)
+  sweep params/offline.yaml --only variant=CDAE
+  sweep params/offline.yaml --only variant=CVAE
+  sweep params/offline.yaml --only variant=CAE
+  sweep params/offline.yaml --only variant=DVAE
+  sweep params/offline.yaml --only variant=DAE
+  sweep params/offline.yaml --only variant=VAE
+  sweep params/offline.yaml --only variant=AE
+  sweep params/beta_kl.yaml
+  sweep params/qualitative.yaml
 }
 
 lane_running() {  # is lane $1 of this checkout running? (its pid, as `start` wrote it, still that lane)
