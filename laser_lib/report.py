@@ -20,7 +20,8 @@ from laser_lib.report_rules import ReportRules, rules_for
 from laser_lib.report_tables import (  # noqa: F401  (the report's names, importable from here as before)
     DIRTY_TRAINING, DIVERGED_REC_RATIO, REPO, _provenance, _run_files, _smallest_action_std, _training_compute,
     ablation_lines, dirty_lines, dirty_runs, evaluation_swing, evaluation_swing_lines, expert_lines,
-    latent_usage_lines, online_health, online_health_lines, runs_not_done, task_scale_path, wipe_markers_note,
+    claim_markers_note, latent_usage_lines, online_health, online_health_lines, runs_not_done, task_scale_path,
+    wipe_markers_note,
     yardstick_lines, zero_action_returns)
 from laser_lib.verdicts import (  # noqa: F401
     ABLATIONS, CLAIMS, MIN_SEEDS, PLANE_SHARE_PARALLEL, RULES_ADDED_LATER, THRESHOLD, Claim, _compare, _fmt,
@@ -80,8 +81,18 @@ def verdict_lines(results: Path, rules: ReportRules, expert_returns: dict[str, f
                      + (f" {claim.context_for(rules.name)}." if claim.context_for(rules.name) else "")
                      + (" The LASER space's settings were selected on the base tasks (issue 41, `params/laser_space.yaml`);"
                         " the baseline's were not." if rules.name == "study" else "")
-                     + (f" {markers}" if markers and BASE.get(claim.task) == "wipe" else ""))  # Wipe's experts
+                     + _wipe_notes(results, claim, markers, rules))
     return ["", *table, "", "Notes, by the number after each verdict:", "", *notes]
+
+
+def _wipe_notes(results: Path, claim, markers: str, rules: ReportRules) -> str:
+    """What a Wipe-based claim's note says of markers in the second study: the experts' (``markers``,
+    ``wipe_markers_note``) and each side's runs' at their last evaluation (``claim_markers_note``)."""
+    from laser_lib.thresholds import BASE
+
+    if rules.name != "study" or BASE.get(claim.task) != "wipe":
+        return ""
+    return "".join(f" {s}" for s in (markers, claim_markers_note(results, claim)) if s)
 
 
 def write_report(results: str | Path, expert_returns: dict[str, float], profile: str | None = None) -> Path:

@@ -440,3 +440,25 @@ def wipe_markers_note(results: Path) -> str:
             "without a marker wiped (`results/measurements/wipe_markers.md`)"
             # the reading holds while the experts wipe under one marker an episode, as measured
             + (", so a Wipe return here measures pressing, not wiping." if markers < 1 else "."))
+
+
+def claim_markers_note(results: Path, claim) -> str:
+    """A sentence for a Wipe-based claim of the second study: the markers each side's runs wipe at
+    their last evaluation (``progress_max`` of the curve's last row: the mean over its episodes of the
+    most markers wiped; curves log it since 2026-12-24, agents.CURVE_COLUMNS), the mean and range over
+    the finished runs whose last row has it; a side with none says so. "" when neither side has one."""
+    from laser_lib.curves import study_curves
+
+    curves = study_curves(results, claim.experiment)
+    if curves.empty or "progress_max" not in curves:
+        return ""
+    last = curves[curves["task"] == claim.task].sort_values("env_steps").groupby("run_id").tail(1)
+    parts = []
+    for side, variant in (("LASER", claim.laser), ("baseline", claim.baseline)):
+        logged = last.loc[(last["variant"] == variant), "progress_max"].dropna()
+        parts.append(f"{side} ({variant}) " + (f"{logged.mean():.2g} [{logged.min():.2g}, {logged.max():.2g}] over "
+                                               f"{len(logged)} run{'s' * (len(logged) != 1)}" if len(logged)
+                                               else "not logged (curves written before the column)"))
+    if all(p.endswith("(curves written before the column)") for p in parts):
+        return ""
+    return "Markers wiped at the last evaluation (`progress_max`, mean [range] over runs): " + "; ".join(parts) + "."

@@ -228,3 +228,17 @@ def test_the_wipe_claims_say_how_many_markers_the_experts_wipe(tmp_path):
     door = next(line for line in lines if line.startswith("1. **Exp1 Door**"))
     assert note in wipe and note not in door
     assert note not in "".join(report.verdict_lines(results, LITERAL, {}, {}))  # the first study's: none
+    assert "Markers wiped at the last evaluation" not in wipe  # no curve logs progress_max
+
+    # the LASER runs' curves log the markers (progress_max, since 2026-12-24), the experts' do not
+    for seed, wiped in enumerate((0.0, 2.0, 1.0)):
+        path = results / "offline" / f"wipe-CDVAE-s{seed}" / "curve.csv"
+        pd.read_csv(path).assign(progress_max=[0.0, 0.0, 5.0, wiped]).to_csv(path, index=False)
+    from laser_lib.verdicts import CLAIMS
+
+    exp1_wipe = next(c for c in CLAIMS if c.name == "Exp1 Wipe")
+    assert report.claim_markers_note(results, exp1_wipe) == (
+        "Markers wiped at the last evaluation (`progress_max`, mean [range] over runs): LASER (CDVAE) 1 [0, 2] over "
+        "3 runs; baseline (original) not logged (curves written before the column).")  # the last row's, not the peak 5
+    lines = "\n".join(report.verdict_lines(results, STUDY, {}, {}))
+    assert report.claim_markers_note(results, exp1_wipe) in lines
