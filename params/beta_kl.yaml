@@ -60,6 +60,10 @@ profiles:
     eval_every: 10000
     eval_episodes: 1
     checkpoint_every: 25000
+    # Issue 41's choice (results/laser_space/choice.md, made 2026-12-24 by params/laser_space.yaml's
+    # rule): latent box +-2 encoder-mean stds, warm-up from LASER's prior, as params/offline.yaml.
+    latent_box_sds: 2.0
+    sac_warmup: prior
     overrides:
       # Door's expert: seed 3 (results/experts/choice.md, 2026-12-23: fresh return 3,172 against
       # 2,930 / 2,581 / 2,280 / 903 for seeds 1 / 0 / 2 / 4)

@@ -1,7 +1,8 @@
 # Issue 41: the LASER space's own settings, chosen on the base tasks (door, wipe) by a rule fixed
 # here before any of these runs (2026-12-19), never on the transfer tasks. The choice applies to
 # every LASER variant and every task of the second study (params/offline.yaml, transfer.yaml,
-# beta_kl.yaml). The original and OSC spaces have no such knob: this is tuning that only the LASER
+# beta_kl.yaml; online.yaml its latent box). Made 2026-12-24: latent_box_sds 2, sac_warmup prior
+# (results/laser_space/choice.md). The original and OSC spaces have no such knob: this is tuning that only the LASER
 # side of each comparison gets, and the report says so.
 #
 # Candidates (3 x 2 = 6): the latent box SAC acts in, latent_box_sds 0 (the fitted quantile box,

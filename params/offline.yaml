@@ -76,6 +76,13 @@ profiles:
     eval_episodes: 1
     checkpoint_every: 25000
     overrides:
+      # Issue 41's choice (results/laser_space/choice.md, made 2026-12-24 by params/laser_space.yaml's
+      # rule: total 1.329 against 1.229 for the runner-up, 1.5 / uniform; the first study's 0 / uniform
+      # scored 0.957): latent box +-2 encoder-mean stds, warm-up from LASER's prior. Every LASER
+      # variant; OSC has no such knob (and refuses it).
+      - match: {variant: [CDVAE, CDAE, CVAE, CAE, DVAE, DAE, VAE, AE]}
+        latent_box_sds: 2.0
+        sac_warmup: prior
       # 3 seeds for OSC and the ablations (seeds of an override: the runs it matches get these)
       - match: {variant: osc}
         seeds: [0, 1, 2]

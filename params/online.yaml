@@ -58,6 +58,11 @@ profiles:
     checkpoint_every: 25000
     laser_refit_rows: buffer
     laser_action_std_floor: 0.1
+    # Issue 41's choice (results/laser_space/choice.md, made 2026-12-24): the latent box +-2 of the
+    # encoder means' stds at each box fit; its warm-up acts in the original space (no LASER yet), so
+    # the choice's sac_warmup has no counterpart here. Issue 38's validation runs (below) had the
+    # quantile box (0): these runs' box differs from the validated one.
+    latent_box_sds: 2.0
     overrides:
       - match: {task: door}
         total_steps: 600000

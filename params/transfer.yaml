@@ -55,6 +55,13 @@ profiles:
     eval_episodes: 3
     checkpoint_every: 25000
     overrides:
+      # Issue 41's choice (results/laser_space/choice.md, made 2026-12-24 by params/laser_space.yaml's
+      # rule: total 1.329 against 1.229 for the runner-up, 1.5 / uniform; the first study's 0 / uniform
+      # scored 0.957): latent box +-2 encoder-mean stds, warm-up from LASER's prior. The LASER
+      # side only; the original space has no such knob.
+      - match: {variant: CDVAE}
+        latent_box_sds: 2.0
+        sac_warmup: prior
       - match: {task: door_damped}
         eval_every: 10000
         eval_episodes: 1
