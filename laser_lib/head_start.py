@@ -146,7 +146,9 @@ def section_lines(results: str | Path, rules: ReportRules) -> list[str]:
                          f"{r.ends_below} of {r.runs} | {r.best_at_0} of {r.runs} | {r.env_steps:,} | "
                          f"{_cell(r.return_0)} | {_cell(r.lowest)} | {_cell(r.return_end)} | "
                          f"{_cell(r.edge_frac_end, '.2f')} | {_cell(r.absz_end, '.2f')} |")
-    return lines
+    from laser_lib.laser_space import report_lines  # the choice these runs' settings come from
+
+    return lines + report_lines(results)
 
 
 def plot_head_start(rows: pd.DataFrame, literal: str | Path, study: str | Path, path: str | Path | None = None):

@@ -257,6 +257,34 @@ def reference_lines(reference: pd.DataFrame, design: Design, num) -> list[str]:
     return lines
 
 
+def report_lines(results: str | Path, design: Design = STUDY) -> list[str]:
+    """REPORT.md's lines on issue 41's choice, from ``<results>/laser_space/choice.{json,csv}`` as
+    ``write_choice`` wrote them: the choice, the chosen candidate on each task (return at 0, lowest,
+    at the budget, seeds ending below step 0, whether it stops the fall), and for a task where no
+    candidate stops the fall, what issue 41 proposes next; [] before a choice is made."""
+    out = Path(results) / "laser_space"
+    choice = rr.read_json(out / "choice.json") if (out / "choice.json").is_file() else None
+    if not choice or choice.get("pending") or not (out / "choice.csv").is_file():
+        return []
+    table = pd.read_csv(out / "choice.csv")
+    chosen = table[(table.latent_box_sds == choice["latent_box_sds"]) & (table.sac_warmup == choice["sac_warmup"])]
+    per_task = [f"{r.task} {r.return_0:.4g} at 0, lowest {r.return_lowest:.4g}, {r.return_at_budget:.4g} at "
+                f"the budget ({r.below_start} of {len(str(r.seeds).split(', '))} seeds below step 0; "
+                f"{'stops' if r.stops_fall else 'does not stop'} the fall)" for r in chosen.itertuples()]
+    lines = ["", f"Issue 41's choice (`results/laser_space/choice.md`, by the rule `params/laser_space.yaml` wrote "
+             f"before its runs; the original and OSC spaces have no such knob): latent_box_sds "
+             f"{choice['latent_box_sds']:g}, sac_warmup {choice['sac_warmup']}, the setting of every second-study "
+             f"LASER run outside the candidates. The chosen candidate: {'; '.join(per_task)}."]
+    for task in design.tasks:
+        judged = table[table.task == task]
+        if len(judged) and not judged.stops_fall.astype(bool).any():
+            lines += ["", f"**No candidate stops the fall on {task}** (choice.md, with the original space over the "
+                         "same env steps beside them). Issue 41 proposes next, rather than a larger search, "
+                         "a critic warm-up (the actor held at its step-0 policy while the critic learns from it) or a "
+                         "pull of the actor's latent toward LASER's prior; neither is run here (`docs/study2.md`)."]
+    return lines
+
+
 def write_choice(results: str | Path, design: Design = STUDY) -> tuple[tuple[float, str] | None, Path]:
     """Build the table, choose, and write ``<results>/laser_space/choice.{csv,md,json}``."""
     out = Path(results) / "laser_space"

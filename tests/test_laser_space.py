@@ -87,8 +87,16 @@ def test_write_choice_reads_finished_run_folders_and_the_expert_choice(tmp_path)
     assert not stops[(0.0, "uniform", "door")] and stops[(2.0, "prior", "wipe")] and stops.sum() == 10
     assert "| 1 of 2 | no |" in md.read_text() and "No candidate stops the fall" not in md.read_text()
     assert (tmp_path / "laser_space/candidates.png").stat().st_size > 0
+    # the report's lines: the choice and its candidate on each task, from the files written
+    lines = "\n".join(ls.report_lines(tmp_path))
+    assert "latent_box_sds 2, sac_warmup prior" in lines and "No candidate stops the fall" not in lines
+    assert "door 150 at 0, lowest 150, 150 at the budget (0 of 2 seeds below step 0; stops the fall)" in lines
+    table.assign(stops_fall=table.stops_fall & (table.task != "wipe")).to_csv(tmp_path / "laser_space/choice.csv",
+                                                                            index=False)
+    assert "**No candidate stops the fall on wipe**" in "\n".join(ls.report_lines(tmp_path))  # read, not recomputed
     (tmp_path / "laser_space/door-CDVAE-2.0-prior-s1/status.json").write_text('{"status": "failed"}')
     assert ls.write_choice(tmp_path)[0] is None  # a seed not finished: no choice
+    assert ls.report_lines(tmp_path) == []  # choice.json says pending
 
 
 def _expert_run(root, task: str, seed: int, steps: list[int], returns: list[float], status: str = "done"):
