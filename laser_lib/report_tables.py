@@ -453,12 +453,12 @@ def claim_markers_note(results: Path, claim) -> str:
     if curves.empty or "progress_max" not in curves:
         return ""
     last = curves[curves["task"] == claim.task].sort_values("env_steps").groupby("run_id").tail(1)
-    parts = []
-    for side, variant in (("LASER", claim.laser), ("baseline", claim.baseline)):
-        logged = last.loc[(last["variant"] == variant), "progress_max"].dropna()
-        parts.append(f"{side} ({variant}) " + (f"{logged.mean():.2g} [{logged.min():.2g}, {logged.max():.2g}] over "
-                                               f"{len(logged)} run{'s' * (len(logged) != 1)}" if len(logged)
-                                               else "not logged (curves written before the column)"))
-    if all(p.endswith("(curves written before the column)") for p in parts):
+    sides = {(side, variant): last.loc[last["variant"] == variant, "progress_max"].dropna()
+             for side, variant in (("LASER", claim.laser), ("baseline", claim.baseline))}
+    if all(logged.empty for logged in sides.values()):
         return ""
+    parts = [f"{side} ({variant}) " + (f"{logged.mean():.2g} [{logged.min():.2g}, {logged.max():.2g}] over "
+                                       f"{len(logged)} run{'s' * (len(logged) != 1)}" if len(logged)
+                                       else "not logged (curves written before the column)")
+             for (side, variant), logged in sides.items()]
     return "Markers wiped at the last evaluation (`progress_max`, mean [range] over runs): " + "; ".join(parts) + "."

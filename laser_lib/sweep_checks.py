@@ -133,6 +133,7 @@ def check_space_choice(sweeps: list[Sweep], results: str | Path) -> None:
     from laser_lib.configs import NOTEBOOK_CONFIGS
 
     choice_file = repo_path(results) / "laser_space" / "choice.json"
+    choice = rr.read_json(choice_file) if choice_file.is_file() else None
     problems = []
     for sw in sweeps:
         if sw.profile not in SPACE_CHOICE_PROFILES or sw.experiment == "laser_space":
@@ -143,7 +144,6 @@ def check_space_choice(sweeps: list[Sweep], results: str | Path) -> None:
             cfg = vars(cls.from_params(run.config)) if cls else {}
             if "latent_box_sds" not in cfg or cfg.get("variant") in ("original", "osc"):
                 continue  # no LASER space to set (original / OSC space, or no SAC: Exp4)
-            choice = rr.read_json(choice_file) if choice_file.is_file() else None
             if not choice or choice.get("pending"):
                 problems.append(f"  {sw.experiment}/{run.run_id}: {choice_file} has no choice yet "
                                 "(run `python -m laser_lib.laser_space --results <results>` once every candidate has finished)")

@@ -60,6 +60,19 @@ def main(*params: Path, results: Path, extra: tuple[str, ...] = ()) -> int:
 
 
 
+def campaign_copy(tmp_path: Path, python: str | None = None) -> Path:
+    """tools/campaign.sh copied into ``tmp_path`` (the campaign's tests run it there); with ``python``,
+    a stand-in ``.venv/bin/python`` holding that bash script. Returns the stand-in's path."""
+    (tmp_path / "tools").mkdir()
+    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    fake = tmp_path / ".venv/bin/python"
+    if python is not None:
+        fake.parent.mkdir(parents=True)
+        fake.write_text(python)
+        fake.chmod(0o755)
+    return fake
+
+
 def test_run_names_are_the_swept_values_then_the_seed_and_parse_back():
     assert rr.run_name("wipe_circles", "CDVAE", seed=2) == "wipe_circles-CDVAE-s2"
     assert rr.run_name("door", seed=0) == "door-s0"  # an expert run
@@ -631,11 +644,7 @@ def test_a_campaign_lane_passes_over_the_rest_again_while_a_pass_finishes_a_run(
     the other lane is executing a run, and ends otherwise (two idle lanes must not wait on each other
     for ever). The sweeps are faked: a stand-in python logs each call, and finishes a run at the
     first sweep of issue 41's selection (laser_space) only."""
-    (tmp_path / "tools").mkdir()
-    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
-    fake = tmp_path / ".venv/bin/python"
-    fake.parent.mkdir(parents=True)
-    fake.write_text('''#!/bin/bash
+    fake = campaign_copy(tmp_path, '''#!/bin/bash
 echo "$*" >> calls.log
 if [[ "$*" == *"laser_space.yaml --profile study --results results --only task=door" ]] \\
    && [ ! -e results/laser_space/door-CDVAE-0.0-uniform-s0 ]; then
@@ -643,7 +652,6 @@ if [[ "$*" == *"laser_space.yaml --profile study --results results --only task=d
     echo '{"status": "done"}' > results/laser_space/door-CDVAE-0.0-uniform-s0/status.json
 fi
 ''')
-    fake.chmod(0o755)
     subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
                    capture_output=True, timeout=60)
     calls = (tmp_path / "calls.log").read_text().splitlines()
@@ -711,12 +719,7 @@ def test_with_a_session_end_a_lane_first_passes_over_the_rest_with_the_runs_that
     import re
     import time
 
-    (tmp_path / "tools").mkdir()
-    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
-    fake = tmp_path / ".venv/bin/python"
-    fake.parent.mkdir(parents=True)
-    fake.write_text('#!/bin/bash\necho "$*" >> calls.log\n')
-    fake.chmod(0o755)
+    fake = campaign_copy(tmp_path, '#!/bin/bash\necho "$*" >> calls.log\n')
     (tmp_path / "campaign-logs").mkdir()
 
     def rest_calls(until: float) -> list[str]:
@@ -762,11 +765,7 @@ def test_a_fitting_pass_repeats_a_sweep_while_it_finishes_runs_before_the_next(t
     finishes one of 3 candidates."""
     import time
 
-    (tmp_path / "tools").mkdir()
-    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
-    fake = tmp_path / ".venv/bin/python"
-    fake.parent.mkdir(parents=True)
-    fake.write_text('''#!/bin/bash
+    campaign_copy(tmp_path, '''#!/bin/bash
 echo "$*" >> calls.log
 if [[ "$*" == *"laser_space.yaml --profile study --results results --only task=wipe --max-steps-left"* ]]; then
   for k in 1 2 3; do
@@ -775,7 +774,6 @@ if [[ "$*" == *"laser_space.yaml --profile study --results results --only task=w
   done
 fi
 ''')
-    fake.chmod(0o755)
     (tmp_path / "campaign-logs").mkdir()
     (tmp_path / "campaign-logs/until").write_text(f"{int(time.time() + 3600)}\n")
     subprocess.run(["bash", str(tmp_path / "tools/campaign.sh"), "lane_b"], cwd=tmp_path, check=True,
@@ -796,8 +794,7 @@ fi
 def test_campaign_finished_lists_done_runs_not_committed_and_flags_a_large_file_without_a_reason(tmp_path):
     """`tools/campaign.sh finished`: the done run folders git does not track yet, and under each a
     file above 2 MB that docs/large_files.md gives no reason for (the test above fails on it)."""
-    (tmp_path / "tools").mkdir()
-    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    campaign_copy(tmp_path)
     (tmp_path / "docs").mkdir()
     (tmp_path / "docs/large_files.md").write_text("| `results/experts/door-s0/model_final.zip` | reason |\n")
     for name in ("door-s0", "wipe-s0", "wipe-s1"):
@@ -822,12 +819,8 @@ def test_campaign_commit_commits_each_finished_run_then_the_report_built_from_co
     files only) and committed. A report that fails to build stays pending and is built at the
     next call; a call with nothing new commits nothing."""
     git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(tmp_path)]
-    (tmp_path / "tools").mkdir()
-    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
-    fake = tmp_path / ".venv/bin/python"  # tools/readme_results.py: the README's tables rewritten
-    fake.parent.mkdir(parents=True)
-    fake.write_text('#!/bin/bash\n[ "$1" = tools/readme_results.py ] && echo "tables" >> README.md\ntrue\n')
-    fake.chmod(0o755)
+    # tools/readme_results.py: the README's tables rewritten
+    campaign_copy(tmp_path, '#!/bin/bash\n[ "$1" = tools/readme_results.py ] && echo "tables" >> README.md\ntrue\n')
     counting_figures = "figures:\n\tls results/offline | wc -l > results/REPORT.md\n"
     (tmp_path / "Makefile").write_text(counting_figures)
     (tmp_path / "docs").mkdir()
@@ -888,8 +881,7 @@ def test_campaign_commit_commits_each_finished_run_then_the_report_built_from_co
 def test_campaign_prune_deletes_only_the_checkpoints_of_done_committed_runs(tmp_path):
     """`tools/campaign.sh prune` (run by `start`): a done run whose files are committed loses its
     checkpoints; a done run not committed yet, and a run still training, keep theirs."""
-    (tmp_path / "tools").mkdir()
-    (tmp_path / "tools/campaign.sh").write_bytes((REPO / "tools/campaign.sh").read_bytes())
+    campaign_copy(tmp_path)
     runs = {"done-committed": '{"status": "done"}', "done-uncommitted": '{"status": "done"}', "training": None}
     for name, status in runs.items():
         run = tmp_path / "results/offline" / name
