@@ -652,6 +652,17 @@ def test_the_artefacts_a_finished_run_may_lack_are_the_ones_git_ignores():
         assert ignored("laser.pt", f"wipe-{variant}-s2"), variant
         assert OfflineConfig(variant=variant).artefacts() == ["curve.csv"]
     assert OfflineConfig(variant="CDVAE").artefacts() == ["curve.csv", "laser.pt"]
+    # issue 41's latent-box copy (laser_space.pt, rebuilt at each run's start) is git-ignored too, but for
+    # the runs whose clips Exp4 renders: render_clip reads their actor and the LASER their run.json names
+    import yaml
+
+    assert ignored("laser_space.pt") and ignored("laser_space.pt", "wipe-CDAE-s0")
+    clip_runs = yaml.safe_load((repo / "params/qualitative.yaml").read_text())["profiles"]["study"]["clip_runs"]
+    assert len(clip_runs) == 4
+    for run in clip_runs:
+        run = run.replace("{results}", "results")
+        for name in ("actor.pt", "laser_space.pt"):
+            assert subprocess.run(["git", "check-ignore", "-q", f"{run}/{name}"], cwd=repo).returncode == 1, (run, name)
 
 
 def test_save_png_writes_the_same_palette_png_twice_and_refuses_transparency(tmp_path):
