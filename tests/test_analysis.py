@@ -639,8 +639,13 @@ def test_the_artefacts_a_finished_run_may_lack_are_the_ones_git_ignores():
 
     repo = Path(__file__).resolve().parents[1]
 
+    def ignored_path(path: str) -> bool:  # git check-ignore: 0 ignored, 1 not; anything else is an error
+        code = subprocess.run(["git", "check-ignore", "-q", path], cwd=repo).returncode
+        assert code in (0, 1), f"git check-ignore {path} failed ({code})"
+        return code == 0
+
     def ignored(name: str, run: str = "door-CDVAE-s7") -> bool:  # in a run folder no .gitignore exception names
-        return subprocess.run(["git", "check-ignore", "-q", f"results/offline/{run}/{name}"], cwd=repo).returncode == 0
+        return ignored_path(f"results/offline/{run}/{name}")
 
     assert all(ignored(name) for name in rr.NOT_IN_GIT)
     assert not any(ignored(name) for name in ("curve.csv", "laser.pt", "laser_final.pt", "status.json",
@@ -660,9 +665,8 @@ def test_the_artefacts_a_finished_run_may_lack_are_the_ones_git_ignores():
     clip_runs = yaml.safe_load((repo / "params/qualitative.yaml").read_text())["profiles"]["study"]["clip_runs"]
     assert len(clip_runs) == 4
     for run in clip_runs:
-        run = run.replace("{results}", "results")
         for name in ("actor.pt", "laser_space.pt"):
-            assert subprocess.run(["git", "check-ignore", "-q", f"{run}/{name}"], cwd=repo).returncode == 1, (run, name)
+            assert not ignored_path(f"{run.replace('{results}', 'results')}/{name}"), (run, name)
 
 
 def test_save_png_writes_the_same_palette_png_twice_and_refuses_transparency(tmp_path):
